@@ -1,0 +1,401 @@
+"""Compiled kernels of the batched world: pure functions of arrays, one mission per ``prange`` lane.
+
+Every kernel is checked against the slow, obviously-correct :mod:`aoisearch.sim.reference` in the
+tests. Arrays are passed in (nothing is allocated here) so the world can reuse its buffers.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from aoisearch.sim.constants import (
+    ACTION_DELTAS,
+    BLOCKED_NEIGHBOUR_V,
+    DRONE_VALUE,
+    NEIGHBOUR_DELTAS,
+    OFF_MAP_VALUE,
+    TARGET_VALUE,
+    UNSEEN_VALUE,
+    EgoMode,
+)
+
+_NAVIGATE = int(EgoMode.NAVIGATE)
+_EXPLOIT = int(EgoMode.EXPLOIT)
+_FOLLOW = int(EgoMode.FOLLOW)
+_UNSEEN = np.float32(UNSEEN_VALUE)
+_OFF_MAP = np.float32(OFF_MAP_VALUE)
+_TARGET = np.float32(TARGET_VALUE)
+_DRONE = np.float32(DRONE_VALUE)
+_BLOCKED_V = np.float32(BLOCKED_NEIGHBOUR_V)
+_MAX_VISITS = 65535
+
+_JIT = {"cache": True, "nogil": True}
+
+
+@nb.njit(**_JIT)
+def _local_target(cr, cc, tr, tc, ego_half, s, height, width):  # pragma: no cover - jitted
+    """The cell of the window centred at (cr, cc), inside the allowed area, closest to (tr, tc)."""
+    lo_r = max(cr - ego_half, s)
+    hi_r = min(cr + ego_half, height - 1 - s)
+    lo_c = max(cc - ego_half, s)
+    hi_c = min(cc + ego_half, width - 1 - s)
+    r = int(np.floor(tr + 0.5))
+    c = int(np.floor(tc + 0.5))
+    return min(max(r, lo_r), hi_r), min(max(c, lo_c), hi_c)
+
+
+@nb.njit(**_JIT)
+def _image_footprint(
+    b,
+    m,
+    r,
+    c,
+    s,
+    truth,
+    detector,
+    region_id,
+    aoi_threshold,
+    seen,
+    known,
+    region_imaged,
+    region_aoi_seen,
+):  # pragma: no cover - jitted
+    """Write the footprint into M; return (newly imaged cells, their truth mass, detector mass)."""
+    new_cells = 0
+    new_truth = 0.0
+    new_det = 0.0
+    for rr in range(r - s, r + s + 1):
+        for cc in range(c - s, c + s + 1):
+            v = detector[m, rr, cc]
+            known[b, rr, cc] = v
+            if not seen[b, rr, cc]:
+                seen[b, rr, cc] = True
+                new_cells += 1
+                new_truth += truth[m, rr, cc]
+                new_det += v
+                k = region_id[rr, cc]
+                region_imaged[b, k] += 1
+                if v > aoi_threshold:
+                    region_aoi_seen[b, k] += 1
+    return new_cells, new_truth, new_det
+
+
+@nb.njit(parallel=True, **_JIT)
+def reset_kernel(
+    missions,
+    starts,
+    map_index,
+    s,
+    ego_half,
+    truth,
+    detector,
+    region_id,
+    centroids,
+    aoi_threshold,
+    pos,
+    steps,
+    done,
+    seen,
+    visits,
+    known,
+    region_flown,
+    region_imaged,
+    region_aoi_seen,
+    aoi_mass,
+    imaged_count,
+    flown_count,
+    aoi_total,
+    ego_center,
+    local_target,
+    target_region,
+    hist_aoi,
+    hist_flown,
+    hist_imaged,
+    record_history,
+):  # pragma: no cover - jitted
+    """Start the missions listed in ``missions`` at ``starts`` (one row per listed mission)."""
+    height = truth.shape[1]
+    width = truth.shape[2]
+    num_cells = height * width
+    for i in nb.prange(missions.shape[0]):
+        b = missions[i]
+        m = map_index[b]
+        r = starts[i, 0]
+        c = starts[i, 1]
+        seen[b] = False
+        visits[b] = 0
+        known[b] = _UNSEEN
+        region_flown[b] = 0
+        region_imaged[b] = 0
+        region_aoi_seen[b] = 0
+        pos[b, 0] = r
+        pos[b, 1] = c
+        steps[b] = 0
+        done[b] = False
+        visits[b, r, c] = 1
+        region_flown[b, region_id[r, c]] = 1
+        flown_count[b] = 1
+        cells, mass, _ = _image_footprint(
+            b,
+            m,
+            r,
+            c,
+            s,
+            truth,
+            detector,
+            region_id,
+            aoi_threshold,
+            seen,
+            known,
+            region_imaged,
+            region_aoi_seen,
+        )
+        imaged_count[b] = cells
+        aoi_mass[b] = mass
+        ego_center[b, 0] = r
+        ego_center[b, 1] = c
+        k = target_region[b]
+        tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, height, width)
+        local_target[b, 0] = tr
+        local_target[b, 1] = tc
+        if record_history:
+            total = aoi_total[m]
+            hist_aoi[b, 0] = mass / total if total > 0 else 0.0
+            hist_flown[b, 0] = 1.0 / num_cells
+            hist_imaged[b, 0] = cells / num_cells
+
+
+@nb.njit(parallel=True, **_JIT)
+def step_kernel(
+    actions,
+    map_index,
+    s,
+    ego_half,
+    budget,
+    truth,
+    detector,
+    region_id,
+    centroids,
+    aoi_threshold,
+    pos,
+    steps,
+    done,
+    seen,
+    visits,
+    known,
+    region_flown,
+    region_imaged,
+    region_aoi_seen,
+    aoi_mass,
+    imaged_count,
+    flown_count,
+    aoi_total,
+    ego_center,
+    local_target,
+    target_region,
+    ego_mode,
+    hist_aoi,
+    hist_flown,
+    hist_imaged,
+    record_history,
+    out_active,
+    out_moved,
+    out_prev_visits,
+    out_cell_value,
+    out_new_cells,
+    out_new_truth,
+    out_new_detector,
+    out_reached_target,
+    out_in_target_region,
+):  # pragma: no cover - jitted
+    """Advance every mission that is not done by one action; fill the per-step outputs."""
+    height = truth.shape[1]
+    width = truth.shape[2]
+    num_cells = height * width
+    for b in nb.prange(actions.shape[0]):
+        if done[b]:
+            out_active[b] = False
+            out_moved[b] = False
+            out_prev_visits[b] = 0
+            out_cell_value[b] = 0.0
+            out_new_cells[b] = 0
+            out_new_truth[b] = 0.0
+            out_new_detector[b] = 0.0
+            out_reached_target[b] = False
+            out_in_target_region[b] = False
+            continue
+        m = map_index[b]
+        a = actions[b]
+        r = pos[b, 0]
+        c = pos[b, 1]
+        nr = r + ACTION_DELTAS[a, 0]
+        nc = c + ACTION_DELTAS[a, 1]
+        if nr < s or nr > height - 1 - s or nc < s or nc > width - 1 - s:
+            nr = r
+            nc = c
+        moved = nr != r or nc != c
+        pos[b, 0] = nr
+        pos[b, 1] = nc
+        steps[b] += 1
+        prev = visits[b, nr, nc]
+        if prev < _MAX_VISITS:
+            visits[b, nr, nc] = prev + 1
+        if prev == 0:
+            flown_count[b] += 1
+            region_flown[b, region_id[nr, nc]] += 1
+        cells, mass, det_mass = _image_footprint(
+            b,
+            m,
+            nr,
+            nc,
+            s,
+            truth,
+            detector,
+            region_id,
+            aoi_threshold,
+            seen,
+            known,
+            region_imaged,
+            region_aoi_seen,
+        )
+        imaged_count[b] += cells
+        aoi_mass[b] += mass
+        # The local target and the window follow the current ego mode (BRIEF §2).
+        tr = local_target[b, 0]
+        tc = local_target[b, 1]
+        reached = abs(nr - tr) <= s and abs(nc - tc) <= s
+        mode = ego_mode[b]
+        recentre = (
+            mode == _FOLLOW
+            or (mode == _NAVIGATE and reached)
+            or (
+                mode == _EXPLOIT
+                and (abs(nr - ego_center[b, 0]) > ego_half or abs(nc - ego_center[b, 1]) > ego_half)
+            )
+        )
+        if recentre:
+            ego_center[b, 0] = nr
+            ego_center[b, 1] = nc
+            k = target_region[b]
+            tr, tc = _local_target(
+                nr, nc, centroids[k, 0], centroids[k, 1], ego_half, s, height, width
+            )
+            local_target[b, 0] = tr
+            local_target[b, 1] = tc
+        t = steps[b]
+        if t >= budget:
+            done[b] = True
+        if record_history:
+            total = aoi_total[m]
+            hist_aoi[b, t] = aoi_mass[b] / total if total > 0 else 0.0
+            hist_flown[b, t] = flown_count[b] / num_cells
+            hist_imaged[b, t] = imaged_count[b] / num_cells
+        out_active[b] = True
+        out_moved[b] = moved
+        out_prev_visits[b] = prev
+        out_cell_value[b] = detector[m, nr, nc]
+        out_new_cells[b] = cells
+        out_new_truth[b] = mass
+        out_new_detector[b] = det_mass
+        out_reached_target[b] = reached
+        out_in_target_region[b] = region_id[nr, nc] == target_region[b]
+
+
+@nb.njit(parallel=True, **_JIT)
+def observe_kernel(
+    map_index,
+    s,
+    ego_half,
+    binary_visits,
+    mark_drone,
+    detector,
+    pos,
+    visits,
+    known,
+    ego_center,
+    local_target,
+    out_state,
+    out_ego,
+):  # pragma: no cover - jitted
+    """Fill o_t, V of the 4 neighbours, the offset to T_L (out_state) and m_t (out_ego)."""
+    height = detector.shape[1]
+    width = detector.shape[2]
+    side = 2 * ego_half + 1
+    for b in nb.prange(pos.shape[0]):
+        m = map_index[b]
+        r = pos[b, 0]
+        c = pos[b, 1]
+        k = 0
+        for rr in range(r - s, r + s + 1):
+            for cc in range(c - s, c + s + 1):
+                out_state[b, k] = detector[m, rr, cc]
+                k += 1
+        for j in range(4):
+            nr = r + NEIGHBOUR_DELTAS[j, 0]
+            nc = c + NEIGHBOUR_DELTAS[j, 1]
+            if nr < s or nr > height - 1 - s or nc < s or nc > width - 1 - s:
+                out_state[b, k] = _BLOCKED_V
+            else:
+                n = visits[b, nr, nc]
+                if binary_visits:
+                    out_state[b, k] = 1.0 if n > 0 else 0.0
+                else:
+                    out_state[b, k] = n / (n + 1.0)
+            k += 1
+        out_state[b, k] = local_target[b, 0] - r
+        out_state[b, k + 1] = local_target[b, 1] - c
+        r0 = ego_center[b, 0] - ego_half
+        c0 = ego_center[b, 1] - ego_half
+        for i in range(side):
+            rr = r0 + i
+            if rr < 0 or rr >= height:
+                for j in range(side):
+                    out_ego[b, i, j] = _OFF_MAP
+                continue
+            for j in range(side):
+                cc = c0 + j
+                if cc < 0 or cc >= width:
+                    out_ego[b, i, j] = _OFF_MAP
+                else:
+                    out_ego[b, i, j] = known[b, rr, cc]
+        ti = local_target[b, 0] - r0
+        tj = local_target[b, 1] - c0
+        if 0 <= ti < side and 0 <= tj < side:
+            out_ego[b, ti, tj] = _TARGET
+        if mark_drone:
+            di = r - r0
+            dj = c - c0
+            if 0 <= di < side and 0 <= dj < side:
+                out_ego[b, di, dj] = _DRONE
+
+
+@nb.njit(parallel=True, **_JIT)
+def retarget_kernel(
+    missions,
+    regions,
+    modes,
+    s,
+    ego_half,
+    centroids,
+    height,
+    width,
+    pos,
+    ego_center,
+    local_target,
+    target_region,
+    ego_mode,
+):  # pragma: no cover - jitted
+    """Give the listed missions a new target region and ego mode; re-centre m_t on the drone."""
+    for i in nb.prange(missions.shape[0]):
+        b = missions[i]
+        k = regions[i]
+        target_region[b] = k
+        ego_mode[b] = modes[i]
+        r = pos[b, 0]
+        c = pos[b, 1]
+        ego_center[b, 0] = r
+        ego_center[b, 1] = c
+        tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, height, width)
+        local_target[b, 0] = tr
+        local_target[b, 1] = tc

@@ -1,0 +1,369 @@
+"""The batched world: B search missions over H x W maps, stepped together from a (B,) action array.
+
+One :class:`World` holds every mission's state as arrays whose first axis is the mission; the
+Gymnasium environments are views over it, never a second copy of the dynamics (STYLE.md).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from aoisearch.errors import ConfigError, MapFormatError
+from aoisearch.sim import kernels
+from aoisearch.sim.config import SelectorConfig, WorldConfig
+from aoisearch.sim.constants import NUM_ACTIONS, EgoMode
+from aoisearch.sim.regions import region_features, region_scores, segment
+from aoisearch.types import BoolArray, Float64Array, FloatArray, IntArray
+
+
+class MapLike(Protocol):
+    """Anything with a ground-truth and a detector grid (e.g. ``aoisearch.scenario.AoiMap``)."""
+
+    truth: np.ndarray
+    detector: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What happened in one step, per mission (arrays are the world's buffers: copy to keep)."""
+
+    active: BoolArray  # (B,) the mission was not done before this step (it acted)
+    moved: BoolArray  # (B,) the drone changed cell (False: hover or a blocked move)
+    prev_visits: IntArray  # (B,) visits of the new cell before this step (0: a new cell)
+    cell_value: FloatArray  # (B,) detector value p of the drone's new cell
+    new_cells: IntArray  # (B,) cells imaged for the first time this step
+    new_truth: Float64Array  # (B,) ground-truth AoI mass imaged for the first time
+    new_detector: Float64Array  # (B,) detector mass imaged for the first time
+    reached_target: BoolArray  # (B,) the local target T_L is inside the camera footprint
+    in_target_region: BoolArray  # (B,) the drone stands in its target region
+    done: BoolArray  # (B,) the budget is spent
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Observations of both sub-policies for the whole batch (the world's buffers: copy to keep)."""
+
+    state: FloatArray  # (B, (2s+1)^2 + 6): o_t, V(left, right, top, bottom), (d_row, d_col) to T_L
+    ego: FloatArray  # (B, (2s+1)^2, (2s+1)^2) egocentric map m_t with T_L (and drone) marked
+
+
+def _as_stack(arrays: Sequence[np.ndarray], name: str) -> FloatArray:
+    stack = np.ascontiguousarray(np.stack([np.asarray(a) for a in arrays]), dtype=np.float32)
+    if stack.ndim != 3:
+        raise MapFormatError(f"{name} maps must be 2-D grids; got a stack of shape {stack.shape}")
+    if not np.isfinite(stack).all():
+        raise MapFormatError(f"{name} maps hold NaN or infinite values; clean them first")
+    if stack.min() < 0.0 or stack.max() > 1.0:
+        raise MapFormatError(
+            f"{name} maps hold values in [{stack.min():g}, {stack.max():g}]; expected [0, 1]"
+        )
+    return stack
+
+
+class World:
+    """B missions over a shared stack of maps, stepped at once.
+
+    Args:
+        maps: the maps the missions fly over (objects with ``truth`` and ``detector`` H x W grids).
+        num_missions: B.
+        config: the world's parameters.
+
+    Each mission flies over ``map_index[b]``; :meth:`reset` sets it, with the mission's seed.
+    """
+
+    def __init__(
+        self, maps: Sequence[MapLike], num_missions: int, config: WorldConfig | None = None
+    ) -> None:
+        self.config = config if config is not None else WorldConfig()
+        if len(maps) == 0:
+            raise MapFormatError("the world needs at least one map; got an empty list")
+        if not isinstance(num_missions, int | np.integer) or num_missions < 1:
+            raise ConfigError(f"num_missions must be a positive integer, got {num_missions!r}")
+        shapes = {np.shape(m.truth) for m in maps} | {np.shape(m.detector) for m in maps}
+        if len(shapes) != 1:
+            raise MapFormatError(f"all maps must share one shape; got {sorted(shapes)}")
+        self.truth = _as_stack([m.truth for m in maps], "truth")
+        self.detector = _as_stack([m.detector for m in maps], "detector")
+        num_maps, height, width = self.truth.shape
+        side = self.config.footprint_side
+        if height < side or width < side:
+            raise MapFormatError(
+                f"maps of {height} x {width} cells are smaller than the {side} x {side} camera "
+                "footprint; use larger maps or a smaller WorldConfig.camera_half_size"
+            )
+        self.num_missions = int(num_missions)
+        self.height, self.width = height, width
+        self.segmentation = segment(height, width, self.config.region_rows, self.config.region_cols)
+        self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
+        self._allocate()
+
+    # ------------------------------------------------------------------ state
+    def _allocate(self) -> None:
+        B, H, W = self.num_missions, self.height, self.width
+        N = self.segmentation.num_regions
+        self.map_index = np.zeros(B, dtype=np.int64)  # (B,) map each mission flies over
+        self.seeds = np.zeros(B, dtype=np.int64)  # (B,) seed of each mission
+        self.pos = np.zeros((B, 2), dtype=np.int64)  # (B, 2) drone cell (row, col)
+        self.steps = np.zeros(B, dtype=np.int64)  # (B,) actions taken
+        self.done = np.ones(B, dtype=np.bool_)  # (B,) budget spent (True until reset)
+        self.seen = np.zeros((B, H, W), dtype=np.bool_)  # (B, H, W) ever inside the footprint
+        self.visits = np.zeros((B, H, W), dtype=np.uint16)  # (B, H, W) times stood on (saturating)
+        self.known = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) allocentric map M
+        self.region_flown = np.zeros((B, N), dtype=np.int64)  # (B, N) flown cells per region
+        self.region_imaged = np.zeros((B, N), dtype=np.int64)  # (B, N) imaged cells per region
+        self.region_aoi_seen = np.zeros((B, N), dtype=np.int64)  # (B, N) imaged AoI cells
+        self.aoi_mass = np.zeros(B, dtype=np.float64)  # (B,) truth mass ever imaged
+        self.imaged_count = np.zeros(B, dtype=np.int64)  # (B,) cells ever imaged
+        self.flown_count = np.zeros(B, dtype=np.int64)  # (B,) cells ever stood on
+        self.ego_center = np.zeros((B, 2), dtype=np.int64)  # (B, 2) centre of m_t
+        self.local_target = np.zeros((B, 2), dtype=np.int64)  # (B, 2) T_L (row, col)
+        self.target_region = np.zeros(B, dtype=np.int64)  # (B,) target region index
+        self.ego_mode = np.full(B, int(EgoMode.FOLLOW), dtype=np.int64)  # (B,) EgoMode
+        T = self.config.budget_steps + 1 if self.config.record_history else 1
+        self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
+        self.hist_flown = np.zeros((B, T), dtype=np.float32)  # (B, T+1) flown coverage
+        self.hist_imaged = np.zeros((B, T), dtype=np.float32)  # (B, T+1) imaged area
+        self._out = StepInfo(
+            active=np.zeros(B, dtype=np.bool_),
+            moved=np.zeros(B, dtype=np.bool_),
+            prev_visits=np.zeros(B, dtype=np.int64),
+            cell_value=np.zeros(B, dtype=np.float32),
+            new_cells=np.zeros(B, dtype=np.int64),
+            new_truth=np.zeros(B, dtype=np.float64),
+            new_detector=np.zeros(B, dtype=np.float64),
+            reached_target=np.zeros(B, dtype=np.bool_),
+            in_target_region=np.zeros(B, dtype=np.bool_),
+            done=self.done,
+        )
+        E = self.config.ego_side
+        self._obs = Observation(
+            state=np.zeros((B, self.config.state_size), dtype=np.float32),
+            ego=np.zeros((B, E, E), dtype=np.float32),
+        )
+
+    @property
+    def num_maps(self) -> int:
+        """Number of maps in the stack."""
+        return int(self.truth.shape[0])
+
+    @property
+    def aoi_coverage(self) -> Float64Array:
+        """(B,) truth mass ever inside the footprint / truth mass of the map (BRIEF §4)."""
+        total = self.aoi_total[self.map_index]
+        return np.divide(self.aoi_mass, total, out=np.zeros(self.num_missions), where=total > 0)
+
+    @property
+    def flown_coverage(self) -> Float64Array:
+        """(B,) fraction of cells the drone has stood on."""
+        return self.flown_count / float(self.height * self.width)
+
+    @property
+    def imaged_area(self) -> Float64Array:
+        """(B,) fraction of cells ever inside the footprint."""
+        return self.imaged_count / float(self.height * self.width)
+
+    @property
+    def current_region(self) -> IntArray:
+        """(B,) the region each drone stands in."""
+        return self.segmentation.region_id[self.pos[:, 0], self.pos[:, 1]].astype(np.int64)
+
+    # ------------------------------------------------------------------ reset
+    def start_cells(self, seeds: IntArray) -> IntArray:
+        """(len(seeds), 2) start cells drawn from each mission's own seed (BRIEF §2)."""
+        s = self.config.camera_half_size
+        lo_r, hi_r = s, self.height - 1 - s
+        lo_c, hi_c = s, self.width - 1 - s
+        low_r = min(max(self.config.start_low, lo_r), hi_r)
+        high_r = min(max(self.config.start_high, low_r), hi_r)
+        low_c = min(max(self.config.start_low, lo_c), hi_c)
+        high_c = min(max(self.config.start_high, low_c), hi_c)
+        starts = np.empty((len(seeds), 2), dtype=np.int64)
+        for i, seed in enumerate(seeds):
+            rng = np.random.default_rng(int(seed))
+            starts[i] = rng.integers([low_r, low_c], [high_r + 1, high_c + 1])
+        return starts
+
+    def reset(
+        self,
+        seeds: ArrayLike,
+        map_indices: ArrayLike | None = None,
+        *,
+        missions: ArrayLike | None = None,
+        starts: ArrayLike | None = None,
+    ) -> None:
+        """(Re)start missions: all of them, or those listed in ``missions``.
+
+        Args:
+            seeds: one seed per (listed) mission; it fixes the start cell.
+            map_indices: the map of each (listed) mission; default mission i -> map i % num_maps.
+            missions: indices of the missions to reset; default all.
+            starts: explicit (row, col) start cells, overriding the seeded draw.
+        """
+        idx = (
+            np.arange(self.num_missions, dtype=np.int64)
+            if missions is None
+            else np.asarray(missions, dtype=np.int64).reshape(-1)
+        )
+        if idx.size and (idx.min() < 0 or idx.max() >= self.num_missions):
+            raise ConfigError(f"mission indices must lie in [0, {self.num_missions}); got {idx}")
+        seeds_arr = np.broadcast_to(np.asarray(seeds, dtype=np.int64), idx.shape).copy()
+        if map_indices is None:
+            maps = idx % self.num_maps
+        else:
+            maps = np.broadcast_to(np.asarray(map_indices, dtype=np.int64), idx.shape).copy()
+        if maps.size and (maps.min() < 0 or maps.max() >= self.num_maps):
+            raise ConfigError(f"map indices must lie in [0, {self.num_maps}); got {maps}")
+        if starts is None:
+            start_arr = self.start_cells(seeds_arr)
+        else:
+            start_arr = np.asarray(starts, dtype=np.int64).reshape(idx.size, 2)
+            s = self.config.camera_half_size
+            ok = (
+                (start_arr[:, 0] >= s)
+                & (start_arr[:, 0] <= self.height - 1 - s)
+                & (start_arr[:, 1] >= s)
+                & (start_arr[:, 1] <= self.width - 1 - s)
+            )
+            if not ok.all():
+                raise ConfigError(
+                    f"start cells must lie in [{s}, {self.height - 1 - s}] x "
+                    f"[{s}, {self.width - 1 - s}] so the footprint stays on the map; "
+                    f"got {start_arr[~ok].tolist()}"
+                )
+        self.seeds[idx] = seeds_arr
+        self.map_index[idx] = maps
+        self.ego_mode[idx] = int(EgoMode.FOLLOW)
+        self.target_region[idx] = self.segmentation.region_id[start_arr[:, 0], start_arr[:, 1]]
+        c = self.config
+        kernels.reset_kernel(
+            idx, start_arr, self.map_index, c.camera_half_size, c.ego_half_size,
+            self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
+            c.aoi_threshold,
+            self.pos, self.steps, self.done, self.seen, self.visits, self.known,
+            self.region_flown, self.region_imaged, self.region_aoi_seen,
+            self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
+            self.ego_center, self.local_target, self.target_region,
+            self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: ArrayLike) -> StepInfo:
+        """Apply one action per mission; missions already done ignore theirs.
+
+        Returns the world's :class:`StepInfo` buffers (overwritten by the next step).
+        """
+        acts = np.asarray(actions)
+        if acts.shape != (self.num_missions,):
+            raise ConfigError(f"actions must have shape ({self.num_missions},); got {acts.shape}")
+        if acts.dtype.kind not in "iu":
+            if acts.dtype.kind == "f" and np.all(np.mod(acts, 1) == 0):
+                acts = acts.astype(np.int64)
+            else:
+                raise ConfigError(
+                    f"actions must be integers in [0, {NUM_ACTIONS}); got {acts.dtype}"
+                )
+        acts = acts.astype(np.int64, copy=False)
+        if acts.size and (acts.min() < 0 or acts.max() >= NUM_ACTIONS):
+            raise ConfigError(
+                f"actions must lie in [0, {NUM_ACTIONS}) (see aoisearch.sim.Action); "
+                f"got values in [{acts.min()}, {acts.max()}]"
+            )
+        c, o = self.config, self._out
+        kernels.step_kernel(
+            acts, self.map_index, c.camera_half_size, c.ego_half_size, c.budget_steps,
+            self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
+            c.aoi_threshold,
+            self.pos, self.steps, self.done, self.seen, self.visits, self.known,
+            self.region_flown, self.region_imaged, self.region_aoi_seen,
+            self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
+            self.ego_center, self.local_target, self.target_region, self.ego_mode,
+            self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
+            o.active, o.moved, o.prev_visits, o.cell_value, o.new_cells, o.new_truth,
+            o.new_detector, o.reached_target, o.in_target_region,
+        )  # fmt: skip
+        return o
+
+    # ------------------------------------------------------------------ observations
+    def observe(self) -> Observation:
+        """Fill and return both sub-policies' observations for every mission (BRIEF §2-§3)."""
+        c, o = self.config, self._obs
+        kernels.observe_kernel(
+            self.map_index, c.camera_half_size, c.ego_half_size,
+            c.visit_encoding == "binary", c.mark_drone,
+            self.detector, self.pos, self.visits, self.known, self.ego_center,
+            self.local_target, o.state, o.ego,
+        )  # fmt: skip
+        return o
+
+    # ------------------------------------------------------------------ regions
+    def region_features(self) -> tuple[Float64Array, Float64Array, Float64Array]:
+        """alpha, beta, zeta (each (B, N)) of every region for every mission."""
+        seg = self.segmentation
+        return region_features(
+            self.region_flown, self.region_aoi_seen, seg.num_cells, seg.centroids, self.pos
+        )
+
+    def select_regions(self, config: SelectorConfig | None = None) -> IntArray:
+        """(B,) the best region of each mission by the selector of paper Eq. 5."""
+        alpha, beta, zeta = self.region_features()
+        scores = region_scores(
+            alpha,
+            beta,
+            zeta,
+            self.current_region,
+            config if config is not None else SelectorConfig(),
+        )
+        return np.argmax(scores, axis=1).astype(np.int64)
+
+    def set_targets(
+        self,
+        regions: ArrayLike,
+        mode: EgoMode | ArrayLike = EgoMode.NAVIGATE,
+        missions: ArrayLike | None = None,
+    ) -> None:
+        """Give missions a target region and an ego mode; m_t is re-centred on the drone."""
+        idx = (
+            np.arange(self.num_missions, dtype=np.int64)
+            if missions is None
+            else np.asarray(missions, dtype=np.int64).reshape(-1)
+        )
+        regs = np.broadcast_to(np.asarray(regions, dtype=np.int64), idx.shape).copy()
+        modes = np.broadcast_to(np.asarray(mode, dtype=np.int64), idx.shape).copy()
+        N = self.segmentation.num_regions
+        if regs.size and (regs.min() < 0 or regs.max() >= N):
+            raise ConfigError(f"target regions must lie in [0, {N}); got {regs}")
+        valid_modes = [int(m) for m in EgoMode]
+        if modes.size and not np.isin(modes, valid_modes).all():
+            raise ConfigError(f"ego modes must be one of {valid_modes} (EgoMode); got {modes}")
+        c = self.config
+        kernels.retarget_kernel(
+            idx, regs, modes, c.camera_half_size, c.ego_half_size, self.segmentation.centroids,
+            self.height, self.width, self.pos, self.ego_center, self.local_target,
+            self.target_region, self.ego_mode,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ history
+    def history(self, mission: int) -> dict[str, FloatArray]:
+        """Per-step AoI coverage, flown coverage and imaged area of one mission (steps 0..t)."""
+        if not self.config.record_history:
+            raise ConfigError("this world was built with WorldConfig.record_history = False")
+        t = int(self.steps[mission]) + 1
+        return {
+            "aoi_coverage": self.hist_aoi[mission, :t].copy(),
+            "flown_coverage": self.hist_flown[mission, :t].copy(),
+            "imaged_area": self.hist_imaged[mission, :t].copy(),
+        }
+
+    def metrics(self) -> dict[str, Any]:
+        """The current metrics of every mission, as (B,) arrays."""
+        return {
+            "aoi_coverage": self.aoi_coverage,
+            "flown_coverage": self.flown_coverage,
+            "imaged_area": self.imaged_area,
+            "step": self.steps.copy(),
+        }
