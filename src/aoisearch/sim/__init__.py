@@ -2,6 +2,7 @@
 
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, Action, EgoMode
+from aoisearch.sim.handover import HandoverConfig, exploit_gain, exploit_should_end
 from aoisearch.sim.regions import Segmentation, segment
 from aoisearch.sim.world import Observation, StepInfo, World
 
@@ -9,11 +10,14 @@ __all__ = [
     "NUM_ACTIONS",
     "Action",
     "EgoMode",
+    "HandoverConfig",
     "Observation",
     "Segmentation",
     "SelectorConfig",
     "StepInfo",
     "World",
     "WorldConfig",
+    "exploit_gain",
+    "exploit_should_end",
     "segment",
 ]
