@@ -1,8 +1,8 @@
 """Helpers for the typed, validated configuration dataclasses.
 
-Every concern (world, camera, rewards, selector, DQN, A2C, evaluation, generator) has one frozen,
-keyword-only dataclass; its ``__post_init__`` calls the checkers below so that a bad value is refused
-at construction with a message naming the field, the value and the allowed range.
+Every concern (world, camera, rewards, selector, DQN, A2C, evaluation, generator) has one
+frozen, keyword-only dataclass; its ``__post_init__`` calls the checkers below so that a bad value
+is refused at construction with a message naming the field, the value and the allowed range.
 """
 
 from __future__ import annotations
