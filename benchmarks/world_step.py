@@ -1,0 +1,97 @@
+"""Env-steps per second of the batched world on 180 x 180 maps.
+
+Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024,
+after a warm-up so Numba compilation is not counted. Prints a table whose last line reads
+``B=1024 with observations: N env-steps/s`` and writes ``benchmarks/results/world_step.json``
+stamped with the git revision.
+
+Run: ``.venv/bin/python benchmarks/world_step.py [--seconds S]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from aoisearch.scenario import generate_maps, get_preset
+from aoisearch.sim import World, WorldConfig
+
+BATCHES = (1, 64, 1024)
+
+
+def _revision() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> float:
+    """Env-steps/s over repeated passes of ``actions`` until ``seconds`` have elapsed."""
+    batch = world.num_missions
+    steps = 0
+    start = time.perf_counter()
+    while True:
+        for row in actions:
+            world.step(row)
+            if observe:
+                world.observe()
+        steps += actions.shape[0] * batch
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return steps / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
+    args = parser.parse_args()
+    maps = generate_maps(get_preset("paper"), 8, seed=0)
+    # History recording is part of the world's work, so it stays on (the default).
+    config = WorldConfig(budget_steps=1_000_000)
+    rng = np.random.default_rng(0)
+    rows = []
+    for batch in BATCHES:
+        world = World(maps, batch, config)
+        world.reset(np.arange(batch))
+        actions = rng.integers(0, 5, size=(max(20, 20_000 // batch), batch))
+        world.step(actions[0])  # warm-up: compile or load the cached kernels
+        world.observe()
+        for observe in (False, True):
+            rows.append(
+                {
+                    "batch": batch,
+                    "observations": observe,
+                    "rate": _rate(world, actions, observe, args.seconds),
+                }
+            )
+    print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
+    for row in rows:
+        print(f"{row['batch']:>6} {str(row['observations']):>13} {row['rate']:>14,.0f}")
+    out = Path(__file__).parent / "results" / "world_step.json"
+    out.parent.mkdir(exist_ok=True)
+    record = {
+        "revision": _revision(),
+        "machine": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "results": rows,
+    }
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(record, indent=2))
+    os.replace(tmp, out)
+    last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
+    print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""A slow, obviously-correct model of one mission, to cross-check the compiled kernels.
+
+Nothing here is on a hot path: it loops over cells in plain Python on purpose, so the tests can
+compare it with :class:`aoisearch.sim.World` step for step (STYLE.md: every kernel has a plain
+version it is checked against).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aoisearch.sim.constants import ACTION_DELTAS
+
+
+@dataclass
+class ReferenceMission:
+    """One mission over one map, stepped in plain Python."""
+
+    truth: np.ndarray
+    detector: np.ndarray
+    start: tuple[int, int]
+    camera_half_size: int = 2
+    budget_steps: int = 18_000
+    path: list[tuple[int, int]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.path = [tuple(self.start)]
+
+    @property
+    def height(self) -> int:
+        """Map rows."""
+        return int(self.truth.shape[0])
+
+    @property
+    def width(self) -> int:
+        """Map columns."""
+        return int(self.truth.shape[1])
+
+    def step(self, action: int) -> None:
+        """Apply one action (a move off the allowed area is a hover)."""
+        if len(self.path) - 1 >= self.budget_steps:
+            return
+        s = self.camera_half_size
+        r, c = self.path[-1]
+        nr, nc = r + int(ACTION_DELTAS[action, 0]), c + int(ACTION_DELTAS[action, 1])
+        if not (s <= nr <= self.height - 1 - s and s <= nc <= self.width - 1 - s):
+            nr, nc = r, c
+        self.path.append((nr, nc))
+
+    def metrics(self) -> dict[str, float]:
+        """AoI coverage, flown coverage and imaged area recomputed from the whole path."""
+        s = self.camera_half_size
+        seen = np.zeros(self.truth.shape, dtype=bool)
+        flown = np.zeros(self.truth.shape, dtype=bool)
+        for r, c in self.path:
+            flown[r, c] = True
+            for rr in range(r - s, r + s + 1):
+                for cc in range(c - s, c + s + 1):
+                    seen[rr, cc] = True
+        total = float(self.truth.sum(dtype=np.float64))
+        cells = float(self.truth.size)
+        return {
+            "aoi_coverage": float(self.truth[seen].sum(dtype=np.float64)) / total if total else 0.0,
+            "flown_coverage": flown.sum() / cells,
+            "imaged_area": seen.sum() / cells,
+        }
+
+    def visit_counts(self) -> np.ndarray:
+        """Times each cell was stood on."""
+        counts = np.zeros(self.truth.shape, dtype=np.int64)
+        for r, c in self.path:
+            counts[r, c] += 1
+        return counts

@@ -1,0 +1,104 @@
+"""The observations the two sub-policies need, on hand-built maps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import GridMap, random_map
+
+from aoisearch.sim import Action, EgoMode, SelectorConfig, World, WorldConfig
+from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE, UNSEEN_VALUE
+
+
+def test_observation_holds_o_t_neighbour_visits_and_target_offset() -> None:
+    world = World([random_map(40, 40, 3)], 1, WorldConfig())
+    world.reset([0], starts=[[20, 20]])
+    world.step(np.array([Action.RIGHT]))  # (20, 21); (20, 20) is now the left neighbour, visited
+    world.step(np.array([Action.RIGHT]))  # (20, 22)
+    world.step(np.array([Action.LEFT]))  # (20, 21): left visited once, right once
+    obs = world.observe()
+    np.testing.assert_array_equal(obs.state[0, :25], world.detector[0, 18:23, 19:24].ravel())
+    # V of left, right, top, bottom, graded n / (n + 1)
+    np.testing.assert_allclose(obs.state[0, 25:29], [0.5, 0.5, 0.0, 0.0])
+    r, c = world.pos[0]
+    np.testing.assert_array_equal(obs.state[0, 29:31], world.local_target[0] - [r, c])
+
+
+def test_binary_visits_and_blocked_neighbours() -> None:
+    world = World([random_map(20, 20, 3)], 1, WorldConfig(visit_encoding="binary"))
+    world.reset([0], starts=[[2, 2]])  # the corner of the allowed area: left and top blocked
+    world.step(np.array([Action.RIGHT]))
+    world.step(np.array([Action.RIGHT]))
+    world.step(np.array([Action.LEFT]))
+    world.step(np.array([Action.LEFT]))  # back at (2, 2); right visited twice -> binary 1
+    obs = world.observe()
+    np.testing.assert_allclose(obs.state[0, 25:29], [1.0, 1.0, 1.0, 0.0])
+
+
+def test_egocentric_map_marks_target_drone_unseen_and_off_map() -> None:
+    truth = np.zeros((60, 60), dtype=np.float32)
+    world = World([GridMap(truth, truth.copy())], 1, WorldConfig(region_rows=2, region_cols=2))
+    world.reset([0], starts=[[5, 5]])
+    world.set_targets([3], EgoMode.NAVIGATE)  # bottom-right region, centroid (44.5, 44.5)
+    obs = world.observe()
+    ego = obs.ego[0]
+    # window rows/cols 5-12 .. 5+12 = -7 .. 17: the first 7 rows and columns are off the map
+    assert np.all(ego[:7, :] == OFF_MAP_VALUE) and np.all(ego[:, :7] == OFF_MAP_VALUE)
+    assert ego[12, 12] == DRONE_VALUE
+    # T_L: the window cell closest to the centroid, i.e. the window's far corner (17, 17)
+    np.testing.assert_array_equal(world.local_target[0], [17, 17])
+    assert ego[24, 24] == TARGET_VALUE
+    assert ego[11, 11] == 0.0  # cell (4, 4), imaged at the start: its detector value
+    assert ego[20, 20] == UNSEEN_VALUE
+
+
+def test_navigate_mode_recentres_on_reaching_the_local_target() -> None:
+    truth = np.zeros((80, 80), dtype=np.float32)
+    world = World([GridMap(truth, truth.copy())], 1, WorldConfig(region_rows=1, region_cols=2))
+    world.reset([0], starts=[[40, 10]])
+    world.set_targets([1], EgoMode.NAVIGATE)  # right region, centroid (39.5, 59.5) -> (40, 60)
+    assert tuple(world.local_target[0]) == (40, 22)
+    for _ in range(9):  # (40, 19): T_L not yet inside the 5 x 5 footprint
+        info = world.step(np.array([Action.RIGHT]))
+        assert not info.reached_target[0]
+    assert tuple(world.ego_center[0]) == (40, 10)
+    info = world.step(np.array([Action.RIGHT]))  # (40, 20): T_L at distance 2, inside
+    assert info.reached_target[0]
+    assert tuple(world.ego_center[0]) == (40, 20)
+    assert tuple(world.local_target[0]) == (40, 32)
+
+
+def test_exploit_mode_recentres_on_leaving_the_window() -> None:
+    truth = np.zeros((80, 80), dtype=np.float32)
+    world = World([GridMap(truth, truth.copy())], 1, WorldConfig())
+    world.reset([0], starts=[[30, 30]])
+    world.set_targets([4], EgoMode.EXPLOIT)
+    for _ in range(12):
+        world.step(np.array([Action.FORWARD]))
+    assert tuple(world.ego_center[0]) == (30, 30)  # 12 rows away: still inside the window
+    world.step(np.array([Action.FORWARD]))
+    assert tuple(world.ego_center[0]) == (43, 30)
+
+
+def test_selector_picks_the_obvious_region() -> None:
+    truth = np.zeros((90, 90), dtype=np.float32)
+    world = World([GridMap(truth, truth.copy())], 1, WorldConfig())
+    world.reset([0], starts=[[15, 15]])
+    # nothing known: the nearest region other than the current one wins (distance is a cost)
+    assert world.select_regions()[0] in (1, 3)
+    # AoI seen in the far region makes it the best
+    world.region_aoi_seen[0, 8] = 40
+    world.region_flown[0, 8] = 10
+    assert world.select_regions()[0] == 8
+    # without the AoI weight the far region loses again
+    assert world.select_regions(SelectorConfig(aoi_weight=0.0))[0] != 8
+
+
+def test_region_features_are_fractions_and_distances() -> None:
+    world = World([random_map(90, 90, 1)], 2, WorldConfig())
+    world.reset([0, 1], starts=[[15, 15], [45, 45]])
+    alpha, beta, zeta = world.region_features()
+    assert alpha.shape == (2, 9)
+    assert alpha[0, 0] == pytest.approx(1 / 900)
+    assert zeta[1, 4] == pytest.approx(np.hypot(45 - 44.5, 45 - 44.5))
+    assert np.all(beta >= 0)
