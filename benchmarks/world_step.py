@@ -77,7 +77,7 @@ def main() -> None:
             )
     print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
     for row in rows:
-        print(f"{row['batch']:>6} {str(row['observations']):>13} {row['rate']:>14,.0f}")
+        print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>14,.0f}")
     out = Path(__file__).parent / "results" / "world_step.json"
     out.parent.mkdir(exist_ok=True)
     record = {
