@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import GridMap, random_map
 
 from aoisearch.sim import Action, EgoMode, SelectorConfig, World, WorldConfig
 from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE, UNSEEN_VALUE
+from aoisearch.testing import grid_map, random_map
 
 
 def test_observation_holds_o_t_neighbour_visits_and_target_offset() -> None:
@@ -37,7 +37,7 @@ def test_binary_visits_and_blocked_neighbours() -> None:
 
 def test_egocentric_map_marks_target_drone_unseen_and_off_map() -> None:
     truth = np.zeros((60, 60), dtype=np.float32)
-    world = World([GridMap(truth, truth.copy())], 1, WorldConfig(region_rows=2, region_cols=2))
+    world = World([grid_map(truth)], 1, WorldConfig(region_rows=2, region_cols=2))
     world.reset([0], starts=[[5, 5]])
     world.set_targets([3], EgoMode.NAVIGATE)  # bottom-right region, centroid (44.5, 44.5)
     obs = world.observe()
@@ -54,7 +54,7 @@ def test_egocentric_map_marks_target_drone_unseen_and_off_map() -> None:
 
 def test_navigate_mode_recentres_on_reaching_the_local_target() -> None:
     truth = np.zeros((80, 80), dtype=np.float32)
-    world = World([GridMap(truth, truth.copy())], 1, WorldConfig(region_rows=1, region_cols=2))
+    world = World([grid_map(truth)], 1, WorldConfig(region_rows=1, region_cols=2))
     world.reset([0], starts=[[40, 10]])
     world.set_targets([1], EgoMode.NAVIGATE)  # right region, centroid (39.5, 59.5) -> (40, 60)
     assert tuple(world.local_target[0]) == (40, 22)
@@ -70,7 +70,7 @@ def test_navigate_mode_recentres_on_reaching_the_local_target() -> None:
 
 def test_exploit_mode_recentres_on_leaving_the_window() -> None:
     truth = np.zeros((80, 80), dtype=np.float32)
-    world = World([GridMap(truth, truth.copy())], 1, WorldConfig())
+    world = World([grid_map(truth)], 1, WorldConfig())
     world.reset([0], starts=[[30, 30]])
     world.set_targets([4], EgoMode.EXPLOIT)
     for _ in range(12):
@@ -82,7 +82,7 @@ def test_exploit_mode_recentres_on_leaving_the_window() -> None:
 
 def test_selector_picks_the_obvious_region() -> None:
     truth = np.zeros((90, 90), dtype=np.float32)
-    world = World([GridMap(truth, truth.copy())], 1, WorldConfig())
+    world = World([grid_map(truth)], 1, WorldConfig())
     world.reset([0], starts=[[15, 15]])
     # nothing known: the nearest region other than the current one wins (distance is a cost)
     assert world.select_regions()[0] in (1, 3)

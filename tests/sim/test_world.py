@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import GridMap, random_map
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.sim import Action, World, WorldConfig
 from aoisearch.sim.reference import ReferenceMission
+from aoisearch.testing import grid_map, random_map
 
 SETTINGS = settings(max_examples=40, deadline=None)
 
@@ -147,7 +147,7 @@ def test_metrics_on_a_hand_built_map() -> None:
     truth = np.zeros((9, 9), dtype=np.float32)
     truth[1, 1] = 1.0  # imaged from the start (2, 2)
     truth[2, 7] = 0.5  # imaged once the drone reaches column 5
-    world = World([GridMap(truth, truth.copy())], 1, WorldConfig(budget_steps=10))
+    world = World([grid_map(truth)], 1, WorldConfig(budget_steps=10))
     world.reset([0], starts=[[2, 2]])
     assert world.aoi_coverage[0] == pytest.approx(1.0 / 1.5)
     assert world.imaged_area[0] == pytest.approx(25 / 81)
@@ -172,7 +172,7 @@ def test_metrics_on_a_hand_built_map() -> None:
 )
 def test_bad_maps_are_refused_with_a_clear_message(truth, message) -> None:
     with pytest.raises(MapFormatError, match=message.replace("[", r"\[").replace("]", r"\]")):
-        World([GridMap(truth, np.clip(np.nan_to_num(truth), 0, 1))], 1)
+        World([grid_map(truth, np.clip(np.nan_to_num(truth), 0, 1))], 1)
 
 
 def test_bad_actions_are_refused() -> None:
