@@ -1,0 +1,193 @@
+"""``aoisearch scenario ...``: generate, import, show and list AoI maps.
+
+Bad values raise our own errors (``ConfigError``, ``ImportFailedError``, ``MapFormatError``); the
+root ``main()`` prints them as ``error: ...`` and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from aoisearch.errors import ConfigError
+
+app = typer.Typer(
+    help="Generate synthetic AoI maps, import real imagery into maps, and draw maps as PNG.",
+    no_args_is_help=True,
+)
+
+_GRID_RE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+_INT_RE = re.compile(r"^\s*\d+\s*$")
+
+
+def parse_grid(text: str) -> tuple[int, int]:
+    """Parse ``ROWSxCOLS`` (e.g. ``180x180``) into two positive integers."""
+    match = _GRID_RE.match(text)
+    if not match:
+        raise ConfigError(f"--grid must look like ROWSxCOLS, e.g. 180x180; got {text!r}")
+    rows, cols = int(match.group(1)), int(match.group(2))
+    if rows < 1 or cols < 1:
+        raise ConfigError(f"--grid needs positive rows and cols, got {text!r}")
+    return (rows, cols)
+
+
+def parse_box(text: str, option: str) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
+    """Parse ``A,B,C:A,B,C`` (low:high, three integers each) for ``--rgb-box``/``--hsv-box``."""
+    kind = "R,G,B" if option == "--rgb-box" else "H,S,V"
+    parts = text.split(":")
+    triples = [p.split(",") for p in parts]
+    if len(parts) != 2 or any(len(t) != 3 for t in triples):
+        raise ConfigError(
+            f"{option} must look like {kind}:{kind} (low:high, three integers each), got {text!r}"
+        )
+    if not all(_INT_RE.match(v) for t in triples for v in t):
+        raise ConfigError(f"{option} values must be non-negative integers, got {text!r}")
+    low, high = (tuple(int(v) for v in t) for t in triples)
+    from aoisearch.scenario.imagery import check_box
+
+    return check_box((low, high), "rgb" if option == "--rgb-box" else "hsv")
+
+
+def parse_window(text: str) -> tuple[float, float, float]:
+    """Parse ``LON,LAT,KM`` (window centre in degrees, side in km)."""
+    from aoisearch.scenario.geo import check_window
+
+    values = text.split(",")
+    try:
+        if len(values) != 3:
+            raise ValueError
+        numbers = tuple(float(v) for v in values)
+    except ValueError:
+        raise ConfigError(
+            f"--window must look like LON,LAT,KM (e.g. -70.38,-12.96,8), got {text!r}"
+        ) from None
+    return check_window(numbers)
+
+
+@app.command()
+def generate(
+    out: Annotated[
+        Path, typer.Option("--out", help="Folder to write map_000.npz, map_001.npz, ...")
+    ],
+    preset: Annotated[
+        str, typer.Option("--preset", help="Preset name (see `aoisearch scenario presets`).")
+    ] = "paper",
+    count: Annotated[
+        int | None,
+        typer.Option("--count", help="Number of maps [default: 20; 5, all of them, for mining]."),
+    ] = None,
+    seed: Annotated[
+        int, typer.Option("--seed", help="Base seed; map i uses a seed derived from (seed, i).")
+    ] = 0,
+) -> None:
+    """Write a set of maps from a preset: generated from a seed, or the real-data mining windows."""
+    from tqdm import tqdm
+
+    from aoisearch.scenario.generator import generate_map, map_seed
+    from aoisearch.scenario.io import save_map
+    from aoisearch.scenario.presets import default_count, get_preset, preset_maps
+
+    num = default_count(preset) if count is None else count
+    if num < 0:
+        raise ConfigError(f"--count must be a non-negative integer, got {num}")
+    if seed < 0:
+        raise ConfigError(f"--seed must be a non-negative integer, got {seed}")
+    width = max(3, len(str(max(num - 1, 0))))
+    fractions = []
+    if preset == "mining":
+        maps = iter(preset_maps(preset, count=num))
+        make = lambda index: next(maps)  # noqa: E731
+    else:
+        config = get_preset(preset)
+        make = lambda index: generate_map(  # noqa: E731
+            config, map_seed(seed, index), name=f"{preset}_{index:03d}"
+        )
+    for index in tqdm(range(num), desc=f"{preset} maps", unit="map"):
+        aoi_map = make(index)
+        if preset != "mining":
+            aoi_map.meta.update(base_seed=seed, index=index, preset=preset)
+        save_map(out / f"map_{index:0{width}d}.npz", aoi_map)
+        fractions.append(aoi_map.aoi_fraction())
+    mean = sum(fractions) / len(fractions) if fractions else 0.0
+    typer.echo(f"wrote {num} {preset} map(s) to {out} (mean AoI fraction {mean:.3f})")
+
+
+@app.command("import")
+def import_(
+    path: Annotated[
+        Path, typer.Argument(help="Image (png/jpg/jpeg), GeoTIFF (tif/tiff) or GeoJSON.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="The map file to write (.npz).")],
+    grid: Annotated[str, typer.Option("--grid", help="Map size ROWSxCOLS.")] = "180x180",
+    rgb_box: Annotated[
+        str | None,
+        typer.Option(
+            "--rgb-box",
+            help="Inclusive RGB rule R,G,B:R,G,B (low:high), e.g. 230,0,0:255,160,160 for red.",
+        ),
+    ] = None,
+    hsv_box: Annotated[
+        str | None,
+        typer.Option(
+            "--hsv-box",
+            help="Inclusive HSV rule H,S,V:H,S,V in OpenCV's scale (H 0-179, S,V 0-255); a hue "
+            "range with low > high wraps around. E.g. 90,50,50:135,255,255 for blue tarps.",
+        ),
+    ] = None,
+    window: Annotated[
+        str | None,
+        typer.Option(
+            "--window", help="GeoJSON only: LON,LAT,KM window centre (degrees) and side (km)."
+        ),
+    ] = None,
+    band: Annotated[
+        int | None,
+        typer.Option("--band", help="GeoTIFF only: 1-based band holding probabilities in [0, 1]."),
+    ] = None,
+    supersample: Annotated[
+        int, typer.Option("--supersample", help="GeoJSON only: sub-pixels per cell side.")
+    ] = 8,
+) -> None:
+    """Turn imagery into a map: per cell, the fraction of pixels passing the rule (or covered)."""
+    from aoisearch.scenario.importers import import_file
+    from aoisearch.scenario.io import save_map
+
+    aoi_map = import_file(
+        path,
+        grid=parse_grid(grid),
+        rgb_box=None if rgb_box is None else parse_box(rgb_box, "--rgb-box"),
+        hsv_box=None if hsv_box is None else parse_box(hsv_box, "--hsv-box"),
+        window=None if window is None else parse_window(window),
+        band=band,
+        supersample=supersample,
+    )
+    save_map(out, aoi_map)
+    typer.echo(
+        f"wrote {out}: {aoi_map.height} x {aoi_map.width} cells, mean value "
+        f"{float(aoi_map.truth.mean()):.4f}, AoI fraction {aoi_map.aoi_fraction():.4f}"
+    )
+
+
+@app.command()
+def show(
+    path: Annotated[Path, typer.Argument(help="A map file (.npz).")],
+    out: Annotated[Path, typer.Option("--out", help="The picture to write (.png, .pdf or .svg).")],
+) -> None:
+    """Draw a map's truth and detector side by side, with a colour bar."""
+    from aoisearch.scenario.io import load_map
+    from aoisearch.scenario.viewer import render_map
+
+    render_map(load_map(path), out)
+    typer.echo(f"wrote {out}")
+
+
+@app.command()
+def presets() -> None:
+    """List the presets with what each one is."""
+    from aoisearch.scenario.presets import PRESET_SUMMARIES
+
+    for name, summary in PRESET_SUMMARIES.items():
+        typer.echo(f"{name:10s} {summary}")

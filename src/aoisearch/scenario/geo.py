@@ -1,0 +1,290 @@
+"""Geospatial imports: GeoTIFF rasters (rasterio) and GeoJSON polygons (shapely, pyproj).
+
+These need the ``geo`` extra (``pip install aoisearch[geo]``); the libraries are imported when a
+function is called, so the rest of :mod:`aoisearch.scenario` works without them.
+
+GeoJSON windows are square in a local **azimuthal equidistant** projection centred on the
+window's centre (``+proj=aeqd``), so a window of ``km`` kilometres is ``km`` × ``km`` on the
+ground wherever it lies; row 0 of the map is the window's northern edge, column 0 its western one.
+A cell's value is the fraction of its area covered by the polygons, measured by rasterising them
+on a grid ``supersample`` times finer than the map and averaging each block (overlapping polygons
+count once). Imported maps have ``detector == truth``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from aoisearch.config import check_int, check_range
+from aoisearch.errors import ConfigError, ImportFailedError
+from aoisearch.scenario.imagery import Box, cell_means, check_grid, map_from_mask, rule_mask
+from aoisearch.scenario.types import AoiMap
+
+#: Metres per degree of latitude (mean); used only to pre-select polygons and check bounds.
+METRES_PER_DEGREE = 111_320.0
+
+
+def _require(module: str) -> Any:
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        raise ImportFailedError(
+            f"{module} is needed for geospatial imports: pip install 'aoisearch[geo]'"
+        ) from exc
+
+
+def check_window(window: Any) -> tuple[float, float, float]:
+    """Validate a (lon, lat, km) window: centre in degrees, side in kilometres."""
+    try:
+        lon, lat, km = (float(v) for v in window)
+    except (TypeError, ValueError):
+        raise ConfigError(f"window must be (lon, lat, km), got {window!r}") from None
+    check_range("window", "lon", lon, -180.0, 180.0)
+    check_range("window", "lat", lat, -85.0, 85.0)
+    check_range("window", "km", km, 0.0, 2000.0, low_open=True)
+    return (lon, lat, km)
+
+
+def window_lonlat_bounds(window: tuple[float, float, float]) -> tuple[float, float, float, float]:
+    """Approximate (west, south, east, north) in degrees of a (lon, lat, km) window."""
+    lon, lat, km = window
+    half_lat = 500.0 * km / METRES_PER_DEGREE
+    half_lon = half_lat / max(math.cos(math.radians(lat)), 1e-6)
+    return (lon - half_lon, lat - half_lat, lon + half_lon, lat + half_lat)
+
+
+def local_projection(lon: float, lat: float) -> str:
+    """The PROJ string of the azimuthal equidistant projection centred on (lon, lat), in metres."""
+    return f"+proj=aeqd +lat_0={lat:.10f} +lon_0={lon:.10f} +x_0=0 +y_0=0 +datum=WGS84 +units=m"
+
+
+def read_geojson_polygons(path: str | Path) -> list[Any]:
+    """Every Polygon/MultiPolygon of a GeoJSON file (lon/lat, WGS84) as shapely geometries.
+
+    Raises:
+        ImportFailedError: missing file, invalid JSON, or no polygon in it.
+    """
+    shapely_geometry = _require("shapely.geometry")
+    path = Path(path)
+    if not path.is_file():
+        raise ImportFailedError(f"GeoJSON file {str(path)!r} does not exist")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ImportFailedError(f"{str(path)!r} is not valid GeoJSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ImportFailedError(f"{str(path)!r} is not a GeoJSON object")
+    if data.get("type") == "FeatureCollection":
+        geometries = [f.get("geometry") for f in data.get("features", []) if isinstance(f, dict)]
+    elif data.get("type") == "Feature":
+        geometries = [data.get("geometry")]
+    else:
+        geometries = [data]
+    polygons = []
+    for geometry in geometries:
+        if isinstance(geometry, dict) and geometry.get("type") in ("Polygon", "MultiPolygon"):
+            try:
+                polygons.append(shapely_geometry.shape(geometry))
+            except (ValueError, TypeError, AttributeError) as exc:
+                raise ImportFailedError(f"{str(path)!r} holds a malformed polygon: {exc}") from exc
+    if not polygons:
+        raise ImportFailedError(f"{str(path)!r} holds no Polygon or MultiPolygon geometry")
+    return polygons
+
+
+def rasterise_coverage(
+    polygons: list[Any], bounds_m: tuple[float, float, float, float], shape: tuple[int, int]
+) -> np.ndarray:
+    """A (rows, cols) uint8 mask: 1 where a pixel centre lies inside a polygon (metric coords).
+
+    ``bounds_m`` is (west, south, east, north); row 0 is the northern edge.
+    """
+    features = _require("rasterio.features")
+    transform_mod = _require("rasterio.transform")
+    if not polygons:
+        return np.zeros(shape, dtype=np.uint8)
+    transform = transform_mod.from_bounds(*bounds_m, width=shape[1], height=shape[0])
+    return features.rasterize(
+        ((p, 1) for p in polygons), out_shape=shape, transform=transform, fill=0, dtype="uint8"
+    )
+
+
+def import_geojson(
+    path: str | Path,
+    *,
+    window: tuple[float, float, float],
+    grid: tuple[int, int] = (180, 180),
+    supersample: int = 8,
+) -> AoiMap:
+    """Rasterise the polygons inside a square window into a map of covered-area fractions.
+
+    Args:
+        path: a GeoJSON file of polygons in lon/lat (WGS84).
+        window: (lon, lat, km): the window's centre in degrees and its side in kilometres.
+        grid: (rows, cols) of the map.
+        supersample: sub-pixels per cell side used to measure the covered fraction.
+
+    Returns:
+        A map whose cells hold the covered fraction, ``detector == truth``; meta records the
+        source, window, grid, projection and cell size.
+
+    Raises:
+        ImportFailedError: missing/invalid file, or a window that lies outside the data's bounds.
+        ConfigError: a bad window, grid or supersample.
+    """
+    shapely = _require("shapely")
+    pyproj = _require("pyproj")
+    lon, lat, km = check_window(window)
+    rows, cols = check_grid(grid)
+    check_int("import_geojson", "supersample", supersample, 1, 64)
+    polygons = read_geojson_polygons(path)
+
+    data_bounds = shapely.total_bounds(np.array(polygons, dtype=object))
+    west, south, east, north = window_lonlat_bounds((lon, lat, km))
+    if (
+        west > data_bounds[2]
+        or east < data_bounds[0]
+        or south > data_bounds[3]
+        or north < data_bounds[1]
+    ):
+        raise ImportFailedError(
+            f"window centred at lon {lon:g}, lat {lat:g} ({km:g} km) lies outside the data's "
+            f"bounds lon {data_bounds[0]:.4f}..{data_bounds[2]:.4f}, lat {data_bounds[1]:.4f}.."
+            f"{data_bounds[3]:.4f} of {str(path)!r}"
+        )
+    # Keep only polygons near the window (a generous lon/lat box) before projecting them.
+    margin = 0.5 * (east - west)
+    near_box = shapely.box(west - margin, south - margin, east + margin, north + margin)
+    near = [p for p in polygons if p.intersects(near_box)]
+    projection = local_projection(lon, lat)
+    to_local = pyproj.Transformer.from_crs("EPSG:4326", projection, always_xy=True)
+    local = [
+        shapely.transform(p, lambda xy: np.column_stack(to_local.transform(xy[:, 0], xy[:, 1])))
+        for p in near
+    ]
+
+    half = 500.0 * km
+    fine = rasterise_coverage(
+        local, (-half, -half, half, half), (rows * supersample, cols * supersample)
+    )
+    truth = fine.reshape(rows, supersample, cols, supersample).mean(axis=(1, 3)).astype(np.float32)
+    if not truth.any():
+        warnings.warn(
+            f"no polygon of {str(path)!r} covers the window at lon {lon:g}, lat {lat:g} "
+            f"({km:g} km); the map holds no AoI",
+            UserWarning,
+            stacklevel=2,
+        )
+    meta = {
+        "source": "geojson",
+        "name": f"{Path(path).stem}_{lon:.4f}_{lat:.4f}_{km:g}km",
+        "path": str(path),
+        "rule": {"kind": "polygon_coverage", "supersample": supersample},
+        "window": {"lon": lon, "lat": lat, "km": km},
+        "grid": [rows, cols],
+        "projection": projection,
+        "cell_size_m": [1000.0 * km / rows, 1000.0 * km / cols],
+        "detector": "equals truth",
+    }
+    return AoiMap(truth=truth, detector=truth.copy(), meta=meta)
+
+
+def import_geotiff(
+    path: str | Path,
+    *,
+    grid: tuple[int, int],
+    rgb_box: Box | None = None,
+    hsv_box: Box | None = None,
+    band: int | None = None,
+) -> AoiMap:
+    """Turn a GeoTIFF into a map.
+
+    A single band (or the 1-based ``band``) holding values in [0, 1] is taken as a probability
+    and each cell gets the mean of its pixels (nodata pixels count as 0, with a warning). An RGB
+    raster (8-bit bands 1–3) goes through the colour rule, as :func:`import_image` does.
+
+    Raises:
+        ImportFailedError: missing or unreadable file, raster smaller than the grid, a
+            probability band with values outside [0, 1], or a rule on a non-RGB raster.
+        ConfigError: an ambiguous choice (several bands and neither a rule nor ``band``), both a
+            rule and ``band``, or a bad box or grid.
+    """
+    rasterio = _require("rasterio")
+    grid = check_grid(grid)
+    path = Path(path)
+    if not path.is_file():
+        raise ImportFailedError(f"GeoTIFF file {str(path)!r} does not exist")
+    has_rule = rgb_box is not None or hsv_box is not None
+    if has_rule and band is not None:
+        raise ConfigError("give either a colour rule (RGB raster) or band (probability), not both")
+    try:
+        with rasterio.open(path) as dataset:
+            info = {
+                "crs": str(dataset.crs) if dataset.crs else None,
+                "bounds": list(dataset.bounds),
+            }
+            count, dtypes = dataset.count, dataset.dtypes
+            if has_rule:
+                if count < 3 or any(d != "uint8" for d in dtypes[:3]):
+                    raise ImportFailedError(
+                        f"{str(path)!r} has {count} band(s) of {dtypes}; a colour rule needs "
+                        f"8-bit R, G, B bands 1-3"
+                    )
+                rgb = np.moveaxis(dataset.read((1, 2, 3)), 0, -1)
+            else:
+                if band is None and count != 1:
+                    raise ConfigError(
+                        f"{str(path)!r} has {count} bands: give a colour rule for an RGB raster, "
+                        f"or band=K (1..{count}) for a probability band"
+                    )
+                chosen = 1 if band is None else band
+                check_int("import_geotiff", "band", chosen, 1, count)
+                values = dataset.read(chosen, masked=True)
+    except rasterio.errors.RasterioIOError as exc:
+        raise ImportFailedError(f"{str(path)!r} is not a readable GeoTIFF: {exc}") from exc
+    if has_rule:
+        mask, rule = rule_mask(rgb, rgb_box=rgb_box, hsv_box=hsv_box)
+        aoi_map = map_from_mask(mask, grid, rule=rule, source="geotiff", path=path)
+        aoi_map.meta.update(info)
+        return aoi_map
+    return _probability_map(path, values, grid, chosen, info)
+
+
+def _probability_map(
+    path: Path, values: np.ma.MaskedArray, grid: tuple[int, int], band: int, info: dict[str, Any]
+) -> AoiMap:
+    data = np.ma.filled(values.astype(np.float64), np.nan)
+    missing = ~np.isfinite(data)
+    if missing.any():
+        warnings.warn(
+            f"{int(missing.sum())} nodata/NaN pixel(s) of {str(path)!r} band {band} count as 0",
+            UserWarning,
+            stacklevel=3,
+        )
+        data = np.where(missing, 0.0, data)
+    low, high = float(data.min()), float(data.max())
+    if low < 0.0 or high > 1.0:
+        raise ImportFailedError(
+            f"{str(path)!r} band {band} holds values {low:g}..{high:g}; a probability band must "
+            f"lie in [0, 1] (scale it first, or give a colour rule for an RGB raster)"
+        )
+    truth = np.clip(cell_means(data, grid), 0.0, 1.0).astype(np.float32)
+    meta = {
+        "source": "geotiff",
+        "name": path.stem,
+        "path": str(path),
+        "rule": {"kind": "probability_band", "band": band},
+        "grid": list(grid),
+        "pixels": list(data.shape),
+        "detector": "equals truth",
+        **info,
+    }
+    return AoiMap(truth=truth, detector=truth.copy(), meta=meta)

@@ -1,0 +1,158 @@
+"""The map file format: one ``.npz`` per map holding ``truth``, ``detector`` and ``meta``.
+
+``truth`` and ``detector`` are float32 (H, W) grids in [0, 1]; ``meta`` is a JSON string (a 0-d
+unicode array) describing where the map came from. Files are written atomically and read with
+``allow_pickle=False``, so loading a map never executes code.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from aoisearch.errors import ConfigError, MapFormatError
+from aoisearch.scenario.types import AoiMap
+
+MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
+
+
+def save_map(path: str | Path, aoi_map: AoiMap) -> None:
+    """Write ``aoi_map`` to ``path`` (a ``.npz``; parent folders are created).
+
+    The file is written to a temporary name beside it and moved into place with ``os.replace``,
+    so a reader never sees a half-written map.
+
+    Raises:
+        MapFormatError: ``path`` does not end in ``.npz`` or ``aoi_map`` is not an ``AoiMap``.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".npz":
+        raise MapFormatError(f"map files must end in .npz, got {str(path)!r}")
+    if not isinstance(aoi_map, AoiMap):
+        raise MapFormatError(f"save_map needs an AoiMap, got {type(aoi_map).__name__}")
+    atomic_savez(
+        path,
+        truth=aoi_map.truth,
+        detector=aoi_map.detector,
+        meta=np.array(json.dumps(aoi_map.meta, sort_keys=True)),
+    )
+
+
+def atomic_savez(path: Path, **arrays: np.ndarray) -> None:
+    """``np.savez_compressed`` to a temporary file beside ``path``, then ``os.replace`` it."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz.tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            np.savez_compressed(handle, **arrays)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp_name, path)
+    except BaseException:
+        Path(tmp_name).unlink(missing_ok=True)
+        raise
+
+
+def load_map(path: str | Path) -> AoiMap:
+    """Read and validate a map file written by :func:`save_map`.
+
+    Raises:
+        MapFormatError: the file is missing or not an ``.npz`` archive, a key is missing, an array
+            has the wrong dtype or shape, holds NaN or values outside [0, 1], or ``meta`` is not
+            a JSON object. The message names the file and the problem.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MapFormatError(f"map file {str(path)!r} does not exist")
+    if not path.is_file():
+        raise MapFormatError(f"map file {str(path)!r} is not a file")
+    try:
+        archive = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise MapFormatError(f"{str(path)!r} is not a readable .npz map file: {exc}") from exc
+    if not isinstance(archive, np.lib.npyio.NpzFile):
+        raise MapFormatError(
+            f"{str(path)!r} holds a single array, not an .npz archive with keys {MAP_KEYS}"
+        )
+    with archive:
+        missing = [key for key in MAP_KEYS if key not in archive.files]
+        if missing:
+            raise MapFormatError(
+                f"{str(path)!r} lacks key(s) {', '.join(missing)}; a map file holds "
+                f"{', '.join(MAP_KEYS)} (found: {', '.join(archive.files) or 'nothing'})"
+            )
+        try:
+            truth, detector, meta_raw = (archive[key] for key in MAP_KEYS)
+        except (ValueError, OSError, zipfile.BadZipFile) as exc:  # e.g. an object array
+            raise MapFormatError(f"{str(path)!r} has an unreadable array: {exc}") from exc
+    meta = _parse_meta(path, meta_raw)
+    try:
+        return AoiMap(truth=truth, detector=detector, meta=meta)
+    except MapFormatError as exc:
+        raise MapFormatError(f"{str(path)!r}: {exc}") from exc
+
+
+def _parse_meta(path: Path, raw: np.ndarray) -> dict:
+    if raw.ndim != 0 or raw.dtype.kind not in "US":
+        raise MapFormatError(
+            f"{str(path)!r}: meta must be a JSON string, got an array of dtype {raw.dtype} "
+            f"and shape {raw.shape}"
+        )
+    text = raw.item()
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    try:
+        meta = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise MapFormatError(f"{str(path)!r}: meta is not valid JSON ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise MapFormatError(
+            f"{str(path)!r}: meta must be a JSON object, got {type(meta).__name__}"
+        )
+    return meta
+
+
+def load_maps(source: str | Path, *, count: int | None = None, seed: int = 0) -> list[AoiMap]:
+    """Load a set of maps from a folder, a file or a preset name.
+
+    Args:
+        source: a folder of ``.npz`` maps (read in name order), one ``.npz`` file, or a preset name
+            (``aoisearch.scenario.preset_names()``): generator presets are generated from
+            ``seed``, ``mining`` is read from the packaged windows.
+        count: how many maps; ``None`` means every map of a folder, or the preset's default count
+            (20, the paper's test set, for generator presets; 5 for ``mining``). For a folder a
+            ``count`` larger than the folder holds is an error.
+        seed: base seed of generated presets (ignored for files and ``mining``).
+
+    Raises:
+        ConfigError: an unknown preset name (the message lists the presets), or a bad count.
+        MapFormatError: a map file is invalid, or a folder holds no ``.npz`` file.
+    """
+    from aoisearch.scenario.presets import preset_maps, preset_names
+
+    if count is not None and (isinstance(count, bool) or not isinstance(count, int) or count < 0):
+        raise ConfigError(f"load_maps count must be a non-negative integer or None, got {count!r}")
+    path = Path(source)
+    if path.is_dir():
+        files = sorted(path.glob("*.npz"))
+        if not files:
+            raise MapFormatError(f"folder {str(path)!r} holds no .npz map files")
+        if count is not None and count > len(files):
+            raise ConfigError(
+                f"asked for {count} maps but folder {str(path)!r} holds only {len(files)}"
+            )
+        return [load_map(f) for f in files[: len(files) if count is None else count]]
+    if path.is_file() or path.suffix.lower() == ".npz":
+        return [load_map(path)]  # a missing .npz gets load_map's "does not exist"
+    name = str(source)
+    if name in preset_names():
+        return preset_maps(name, count=count, seed=seed)
+    raise ConfigError(
+        f"map source {name!r} is neither an existing folder or .npz file nor a preset; "
+        f"presets: {', '.join(preset_names())}"
+    )
