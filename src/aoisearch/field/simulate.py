@@ -1,0 +1,65 @@
+"""Fly one mission in the simulator and return its path: the input of flight plans and pictures."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from aoisearch.field.live import PolicyLike, resolve_policy
+from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.world import MapLike
+from aoisearch.types import IntArray
+
+
+@dataclass(frozen=True)
+class SimulatedMission:
+    """The path and final metrics of one simulated mission."""
+
+    path: IntArray  # (T+1, 2) cells flown, the start included
+    aoi_coverage: float  # truth mass ever imaged / truth mass of the map
+    imaged_area: float  # fraction of the cells ever imaged
+    steps: int  # actions taken
+
+
+def simulate_mission(
+    maps: Sequence[MapLike],
+    policy: str | PolicyLike,
+    config: WorldConfig | None = None,
+    *,
+    seed: int = 0,
+    map_index: int = 0,
+    steps: int | None = None,
+    start: ArrayLike | None = None,
+) -> SimulatedMission:
+    """Fly one mission over ``maps[map_index]`` with ``policy``; the batched world with B = 1.
+
+    Args:
+        maps: the maps (``AoiMap`` or anything with ``truth`` and ``detector``).
+        policy: a policy object, or a name for ``aoisearch.policies.make_policy``.
+        config: the world's parameters.
+        seed: the mission's seed (fixes the start cell unless ``start`` is given).
+        map_index: which map to fly.
+        steps: the budget, overriding ``config.budget_steps``.
+        start: an explicit (row, col) start cell.
+    """
+    config = config if config is not None else WorldConfig()
+    if steps is not None:
+        config = dataclasses.replace(config, budget_steps=steps)
+    world = World(list(maps), 1, config)
+    agent = resolve_policy(policy)
+    world.reset([seed], [map_index], starts=None if start is None else [start])
+    agent.reset(world)
+    path = [world.pos[0].copy()]
+    while not world.done[0]:
+        world.step(np.asarray(agent.act(world), dtype=np.int64).reshape(1))
+        path.append(world.pos[0].copy())
+    return SimulatedMission(
+        path=np.array(path, dtype=np.int64),
+        aoi_coverage=float(world.aoi_coverage[0]),
+        imaged_area=float(world.imaged_area[0]),
+        steps=int(world.steps[0]),
+    )
