@@ -117,20 +117,47 @@ def test_sizes_scale_with_the_map() -> None:
 
 def test_ellipse_area_orientation_and_gradient() -> None:
     canvas = np.zeros((101, 101))
-    draw_ellipse(canvas, (50.0, 50.0), 40.0, 0.75, 0.0, peak_value=1.0, margin_value=0.3,
-                 num_levels=4, gradient=False)  # fmt: skip
+    draw_ellipse(
+        canvas,
+        (50.0, 50.0),
+        40.0,
+        0.75,
+        0.0,
+        peak_value=1.0,
+        margin_value=0.3,
+        num_levels=4,
+        gradient=False,
+    )
     assert canvas.sum() == pytest.approx(math.pi * 40 * 30, rel=0.01)
     rows, cols = np.nonzero(canvas)
     assert (rows.max() - rows.min(), cols.max() - cols.min()) == (80, 60)  # height along rows
     turned = np.zeros((101, 101))
-    draw_ellipse(turned, (50.0, 50.0), 40.0, 0.75, math.pi / 2, peak_value=1.0, margin_value=0.3,
-                 num_levels=4, gradient=True)  # fmt: skip
+    draw_ellipse(
+        turned,
+        (50.0, 50.0),
+        40.0,
+        0.75,
+        math.pi / 2,
+        peak_value=1.0,
+        margin_value=0.3,
+        num_levels=4,
+        gradient=True,
+    )
     rows, cols = np.nonzero(turned)
     assert (rows.max() - rows.min(), cols.max() - cols.min()) == (60, 80)
     assert turned[50, 50] == 1.0 and turned[50, 11] == pytest.approx(0.3)
     clipped = np.zeros((10, 10))
-    draw_ellipse(clipped, (-3.0, 5.0), 6.0, 0.75, 0.3, peak_value=0.8, margin_value=0.3,
-                 num_levels=4, gradient=False)  # fmt: skip
+    draw_ellipse(
+        clipped,
+        (-3.0, 5.0),
+        6.0,
+        0.75,
+        0.3,
+        peak_value=0.8,
+        margin_value=0.3,
+        num_levels=4,
+        gradient=False,
+    )
     assert clipped.max() == pytest.approx(0.8) and clipped[9].sum() == 0
 
 

@@ -80,7 +80,10 @@ def generate(
         typer.Option("--count", help="Number of maps [default: 20; 5, all of them, for mining]."),
     ] = None,
     seed: Annotated[
-        int, typer.Option("--seed", help="Base seed; map i uses a seed derived from (seed, i).")
+        int,
+        typer.Option(
+            "--seed", help="Base seed; map i uses a seed derived from (seed, i) (mining: unused)."
+        ),
     ] = 0,
 ) -> None:
     """Write a set of maps from a preset: generated from a seed, or the real-data mining windows."""

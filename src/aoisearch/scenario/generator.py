@@ -167,7 +167,7 @@ def generate_map(config: GeneratorConfig, seed: int, *, name: str | None = None)
     _check_seed(seed)
     rng = np.random.default_rng(seed)
     shape, scale = config.shape, config.scale
-    profile = {
+    profile: dict[str, Any] = {
         "peak_value": config.peak_value,
         "margin_value": config.margin_value,
         "num_levels": config.num_levels,

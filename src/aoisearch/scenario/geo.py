@@ -111,7 +111,11 @@ def rasterise_coverage(
     transform_mod = _require("rasterio.transform")
     if not polygons:
         return np.zeros(shape, dtype=np.uint8)
-    transform = transform_mod.from_bounds(*bounds_m, width=shape[1], height=shape[0])
+    west, south, east, north = bounds_m
+    # Built directly: rasterio's from_bounds multiplies Affines with the deprecated `*`.
+    transform = transform_mod.Affine(
+        (east - west) / shape[1], 0.0, west, 0.0, -(north - south) / shape[0], north
+    )
     return features.rasterize(
         ((p, 1) for p in polygons), out_shape=shape, transform=transform, fill=0, dtype="uint8"
     )

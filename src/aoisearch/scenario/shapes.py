@@ -152,7 +152,7 @@ def random_ellipses(
     """Sizes (uniform in ``size_range``), rotations (uniform in [0, 180) degrees) and styles."""
     count = centres.shape[0]
     low, high = size_range
-    semi_major = low + (high - low) * rng.random(count)
-    angle = np.pi * rng.random(count)
-    gradient = rng.random(count) < gradient_fraction
+    semi_major = np.asarray(low + (high - low) * rng.random(count), dtype=np.float64)
+    angle = np.asarray(np.pi * rng.random(count), dtype=np.float64)
+    gradient = np.asarray(rng.random(count) < gradient_fraction)
     return Ellipses(centre_rc=centres, semi_major=semi_major, angle_rad=angle, gradient=gradient)

@@ -27,17 +27,17 @@ def render_map(aoi_map: AoiMap, out: str | Path, *, dpi: int = 120) -> Path:
     figure = Figure(figsize=(10.5, 4.8), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots(1, 2)
-    image = None
+    images = []
     panels = (
         ("truth", aoi_map.truth, f"truth (AoI cells {100 * aoi_map.aoi_fraction():.1f} %)"),
         ("detector", aoi_map.detector, "detector (what the drone sees)"),
     )
     for ax, (_, grid, title) in zip(axes, panels, strict=True):
-        image = ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="magma", interpolation="nearest")
+        images.append(ax.imshow(grid, vmin=0.0, vmax=1.0, cmap="magma", interpolation="nearest"))
         ax.set_title(title)
         ax.set_xlabel("column")
         ax.set_ylabel("row")
-    figure.colorbar(image, ax=list(axes), label="AoI probability", shrink=0.9)
+    figure.colorbar(images[0], ax=list(axes), label="AoI probability", shrink=0.9)
     name = aoi_map.meta.get("name", "map")
     source = aoi_map.meta.get("source", "?")
     figure.suptitle(f"{name} ({source}, {aoi_map.height} x {aoi_map.width})")

@@ -1,0 +1,62 @@
+"""The mining preset: the packaged cache equals a rebuild, and the windows are what they claim."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aoisearch.errors import ConfigError, MapFormatError
+from aoisearch.scenario import load_maps
+from aoisearch.scenario.mining import (
+    NUM_WINDOWS,
+    WINDOW_KM,
+    build_mining_preset,
+    load_mining_maps,
+)
+
+shapely = pytest.importorskip("shapely")
+pyproj = pytest.importorskip("pyproj")
+pytest.importorskip("rasterio")
+
+
+def test_cache_equals_a_rebuild() -> None:
+    cached = load_mining_maps()
+    rebuilt = build_mining_preset(write=False)
+    assert len(cached) == len(rebuilt) == NUM_WINDOWS
+    for old, new in zip(cached, rebuilt, strict=True):
+        assert np.array_equal(old.truth, new.truth)
+        assert old.meta == new.meta
+
+
+def test_windows_are_dense_ordered_and_disjoint() -> None:
+    maps = load_maps("mining")
+    for rank, m in enumerate(maps, start=1):
+        print(
+            f"{m.meta['name']}: lon {m.meta['window']['lon']}, lat {m.meta['window']['lat']}, "
+            f"AoI cells {m.aoi_fraction():.3f}, covered {float(m.truth.mean()):.3f}"
+        )
+        assert m.shape == (180, 180) and m.meta["rank"] == rank
+        assert np.array_equal(m.detector, m.truth)
+        assert m.meta["window"]["km"] == WINDOW_KM
+        assert 0.3 < m.aoi_fraction() < 0.8
+    covered = [float(m.truth.mean()) for m in maps]
+    assert covered == sorted(covered, reverse=True)
+    # The windows' outlines in lon/lat (each from its own projection) must not overlap.
+    outlines = []
+    for m in maps:
+        w = m.meta["window"]
+        back = pyproj.Transformer.from_crs(m.meta["projection"], "EPSG:4326", always_xy=True)
+        h = 500.0 * w["km"]
+        xs, ys = back.transform([-h, h, h, -h], [-h, -h, h, h])
+        outlines.append(shapely.Polygon(zip(xs, ys, strict=True)))
+    for i in range(len(outlines)):
+        for j in range(i + 1, len(outlines)):
+            assert outlines[i].intersection(outlines[j]).area == 0.0
+
+
+def test_mining_count_and_bad_cache(tmp_path) -> None:
+    assert len(load_maps("mining", count=2)) == 2
+    with pytest.raises(ConfigError, match="has 5 maps; asked for 6"):
+        load_maps("mining", count=6)
+    with pytest.raises(MapFormatError, match=r"missing or corrupt.*build_mining_preset"):
+        load_mining_maps(tmp_path / "none.npz")
