@@ -1,0 +1,96 @@
+"""``aoisearch evaluate`` and ``aoisearch report``: run the harness, (re)build the report.
+
+Bad values raise our own errors (``ConfigError``, ``MapFormatError``); the root ``main()`` prints
+them as ``error: ...`` and exits with status 2.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def evaluate(
+    maps: Annotated[
+        str,
+        typer.Option(
+            "--maps",
+            help="A preset (paper, uniform, clustered, sparse, mining) or a folder of .npz maps.",
+        ),
+    ] = "paper",
+    methods: Annotated[
+        str,
+        typer.Option("--methods", help="Comma-separated methods, e.g. sweep,lawnmower,oracle."),
+    ] = "sweep,lawnmower,random,frontier,greedy,oracle",
+    seeds: Annotated[int, typer.Option("--seeds", help="Missions (seeds) per map.")] = 5,
+    steps: Annotated[int, typer.Option("--steps", help="Budget T of every mission.")] = 18_000,
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Folder for summary.json, curves.npz, report.md and the PNGs."),
+    ] = Path("runs/eval"),
+    count: Annotated[
+        int | None, typer.Option("--count", help="Number of maps [default: the source's].")
+    ] = None,
+    backend: Annotated[
+        str, typer.Option("--backend", help="local (processes on this machine) or ray.")
+    ] = "local",
+    batch: Annotated[int, typer.Option("--batch", help="Missions per batched world.")] = 50,
+    workers: Annotated[
+        int, typer.Option("--workers", help="Worker processes / Ray CPUs (0: one per core).")
+    ] = 0,
+    seed: Annotated[int, typer.Option("--seed", help="Base of the mission seeds.")] = 0,
+    map_seed: Annotated[
+        int, typer.Option("--map-seed", help="Base seed of generated map presets.")
+    ] = 0,
+    ray_address: Annotated[
+        str | None, typer.Option("--ray-address", help="Join this Ray cluster (backend ray).")
+    ] = None,
+    no_report: Annotated[
+        bool, typer.Option("--no-report", help="Write only summary.json and curves.npz.")
+    ] = False,
+) -> None:
+    """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report."""
+    from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
+
+    config = EvalConfig(
+        methods=tuple(m.strip() for m in methods.split(",") if m.strip()),
+        maps=maps,
+        num_maps=count,
+        map_seed=map_seed,
+        num_seeds=seeds,
+        seed=seed,
+        budget_steps=steps,
+        batch_size=batch,
+        backend=backend,
+        num_workers=workers,
+        ray_address=ray_address,
+    )
+    result = evaluate(config)
+    summary_path, curves_path = save_results(result, out)
+    typer.echo(f"wrote {summary_path} and {curves_path}")
+    if not no_report:
+        typer.echo(f"wrote {build_report(out)}")
+    for info in result.summary["methods"].values():
+        aoi, flown = info["aoi_coverage"], info["flown_coverage"]
+        typer.echo(
+            f"  {info['label']:<20} AoI {aoi['mean']:.3f} ± {aoi['std']:.3f}   "
+            f"flown {flown['mean']:.3f} ± {flown['std']:.3f}   (n = {info['n']})"
+        )
+    typer.echo(f"wall time {result.summary['wall_time_s']:.1f} s")
+
+
+def report(
+    directory: Annotated[Path, typer.Argument(help="A folder written by `aoisearch evaluate`.")],
+) -> None:
+    """Rebuild report.md and its PNGs from a results folder's summary.json and curves.npz."""
+    from aoisearch.experiments import build_report
+
+    typer.echo(f"wrote {build_report(directory)}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add the ``evaluate`` and ``report`` commands to the root app."""
+    app.command("evaluate")(evaluate)
+    app.command("report")(report)

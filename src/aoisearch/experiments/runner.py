@@ -1,0 +1,275 @@
+"""Run methods x maps x seeds, batched, locally or on Ray, and summarise every metric.
+
+Missions are (map i, seed j) for i < num_maps, j < num_seeds, numbered ``i * num_seeds + j``; the
+seed of mission (i, j) is a pure function of (``EvalConfig.seed``, i, j), so every method flies from
+the same start cells and a rerun gives the same numbers bit for bit, whatever the backend, the
+batch size or the number of workers (the world and every policy are per-mission deterministic).
+
+The work is cut into units of one method over a chunk of ``batch_size`` consecutive missions: one
+:class:`~aoisearch.sim.World` per unit. Units run in this process, in local worker processes, or
+as Ray tasks; the results are reassembled by mission number.
+
+``summary.json`` (written by :func:`aoisearch.experiments.results.save_results`)::
+
+    {"methods": {NAME: {"n": int, "label": str, "uses_ground_truth": bool,
+                        "aoi_coverage": {"mean": float, "std": float},
+                        "flown_coverage": {...}, "imaged_area": {...},
+                        "steps_to_aoi": {"50": {...}, "70": {...}, "90": {...}},
+                        "steps_to_aoi_not_reached": {"50": int, "70": int, "90": int},
+                        "aoi_at": {"1000": {...}, "3000": {...}, "6000": {...}, "18000": {...}},
+                        "aoi_auc": {...}}},
+     "steps": T, "maps": [map names], "seeds": [seed indices], "mission_seeds": [[...] per map],
+     "source": str, "config": {...}, "wall_time_s": float}
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
+from multiprocessing import get_context
+from typing import Any
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from aoisearch.config import check_choice, check_int, to_dict
+from aoisearch.errors import ConfigError
+from aoisearch.experiments.metrics import CURVE_NAMES, method_summary
+from aoisearch.experiments.units import Grid, UnitResult, WorkUnit, run_unit
+from aoisearch.policies import check_policy_names, make_policy
+from aoisearch.sim import WorldConfig
+
+BACKENDS = ("local", "ray")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EvalConfig:
+    """One evaluation: which methods, on which maps, with how many seeds and steps, run where."""
+
+    methods: tuple[str, ...]
+    """Registered method names (``aoisearch.policies.policy_names()``)."""
+    maps: str = "paper"
+    """A preset name or a folder of ``.npz`` maps (``aoisearch.scenario.load_maps``)."""
+    num_maps: int | None = None
+    """How many maps of the source (None: the preset's default, or the whole folder)."""
+    map_seed: int = 0
+    """Base seed of generated presets."""
+    num_seeds: int = 5
+    """Missions per map, each from its own seed (start cell, random actions)."""
+    seed: int = 0
+    """Base of the mission seeds."""
+    budget_steps: int = 18_000
+    """T, the steps of every mission."""
+    batch_size: int = 50
+    """Missions per world (per work unit)."""
+    backend: str = "local"
+    """'local' (this process or local worker processes) or 'ray' (Ray tasks)."""
+    num_workers: int = 0
+    """Worker processes or Ray CPUs; 0: one per CPU core, at most one per work unit."""
+    ray_address: str | None = None
+    """Address of an existing Ray cluster; None starts a local Ray instance."""
+    method_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    """Options per method, passed to ``make_policy(name, **options)``."""
+    world: WorldConfig = field(default_factory=WorldConfig)
+    """The world's parameters; its budget is replaced by ``budget_steps``."""
+
+    def __post_init__(self) -> None:
+        owner = "EvalConfig"
+        object.__setattr__(self, "methods", check_policy_names(self.methods))
+        if self.num_maps is not None:
+            check_int(owner, "num_maps", self.num_maps, 1)
+        check_int(owner, "map_seed", self.map_seed, 0)
+        check_int(owner, "num_seeds", self.num_seeds, 1, 100_000)
+        check_int(owner, "seed", self.seed, 0)
+        check_int(owner, "budget_steps", self.budget_steps, 1, 10_000_000)
+        check_int(owner, "batch_size", self.batch_size, 1, 100_000)
+        check_choice(owner, "backend", self.backend, BACKENDS)
+        check_int(owner, "num_workers", self.num_workers, 0, 4096)
+        unknown = sorted(set(self.method_options) - set(self.methods))
+        if unknown:
+            raise ConfigError(
+                f"EvalConfig.method_options names methods that are not evaluated: "
+                f"{', '.join(unknown)}; evaluated: {', '.join(self.methods)}"
+            )
+        for name in self.methods:  # build each once so a bad option fails before any work
+            make_policy(name, **dict(self.method_options.get(name, {})))
+
+    @property
+    def world_config(self) -> WorldConfig:
+        """The world of every mission, with T = ``budget_steps`` and the history recorded."""
+        return replace(self.world, budget_steps=self.budget_steps, record_history=True)
+
+
+def mission_seed(base: int, map_index: int, seed_index: int) -> int:
+    """The seed of mission (map, seed): independent of the method, the batch and the backend."""
+    state = np.random.SeedSequence([base, map_index, seed_index]).generate_state(1)
+    return int(state[0])
+
+
+def mission_table(config: EvalConfig, num_maps: int) -> tuple[np.ndarray, ...]:
+    """(map index, seed index, seed), each (n,) int64, of missions 0..n-1."""
+    ids = np.arange(num_maps * config.num_seeds, dtype=np.int64)
+    map_of, seed_of = np.divmod(ids, config.num_seeds)
+    seeds = [
+        mission_seed(config.seed, int(m), int(j)) for m, j in zip(map_of, seed_of, strict=True)
+    ]
+    return map_of, seed_of, np.asarray(seeds, dtype=np.int64)
+
+
+@dataclass
+class EvalResult:
+    """Everything an evaluation measured; :mod:`aoisearch.experiments.results` saves it."""
+
+    summary: dict[str, Any]
+    curves: dict[str, dict[str, np.ndarray]]  # method -> curve name -> (n, T+1) float32
+    map_index: np.ndarray  # (n,) map of each mission
+    seed_index: np.ndarray  # (n,) seed index of each mission
+    mission_seeds: np.ndarray  # (n,) seed of each mission
+    sample_visits: dict[str, np.ndarray]  # method -> (H, W) visit counts of mission 0
+    sample_truth: np.ndarray  # (H, W) ground truth of mission 0's map
+
+
+def plan_units(config: EvalConfig, maps: Sequence[Any], *, single_thread: bool) -> list[WorkUnit]:
+    """Cut the evaluation into (method, chunk of missions) units, each with the maps it needs."""
+    map_of, _, seeds = mission_table(config, len(maps))
+    n = map_of.size
+    ids = np.arange(n, dtype=np.int64)
+    grids = [Grid(np.asarray(m.truth), np.asarray(m.detector)) for m in maps]
+    units = []
+    for method in config.methods:
+        options = dict(config.method_options.get(method, {}))
+        for lo in range(0, n, config.batch_size):
+            chunk = ids[lo : lo + config.batch_size]
+            used, local = np.unique(map_of[chunk], return_inverse=True)
+            units.append(
+                WorkUnit(
+                    method=method,
+                    options=options,
+                    maps=tuple(grids[int(m)] for m in used),
+                    local_map=local.astype(np.int64),
+                    mission_ids=chunk,
+                    seeds=seeds[chunk],
+                    world=config.world_config,
+                    keep_visits=0 if lo == 0 else None,
+                    single_thread=single_thread,
+                )
+            )
+    return units
+
+
+def _run_local(units: list[WorkUnit], workers: int, bar: tqdm) -> list[UnitResult]:
+    if workers <= 1:
+        results = []
+        for unit in units:
+            results.append(run_unit(unit))
+            bar.update()
+        return results
+    # spawn, not fork: Numba's thread pool and Ray are not fork-safe
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        futures = [pool.submit(run_unit, u) for u in units]
+        for _ in as_completed(futures):
+            bar.update()
+        return [f.result() for f in futures]
+
+
+def _run_ray(units: list[WorkUnit], workers: int, address: str | None, bar: tqdm) -> list:
+    try:
+        import ray
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ConfigError("backend 'ray' needs Ray: pip install 'aoisearch[distributed]'") from exc
+    started = not ray.is_initialized()
+    if started:
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        task = ray.remote(num_cpus=1)(run_unit)
+        refs = [task.remote(u) for u in units]
+        pending = list(refs)
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            bar.update(len(finished))
+        return ray.get(refs)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _map_names(maps: Sequence[Any]) -> list[str]:
+    names = []
+    for i, m in enumerate(maps):
+        meta = getattr(m, "meta", None)
+        names.append(str(meta.get("name", f"map_{i}")) if isinstance(meta, dict) else f"map_{i}")
+    return names
+
+
+def load_eval_maps(config: EvalConfig) -> list[Any]:
+    """The maps of an evaluation, from its preset or folder."""
+    from aoisearch.scenario import load_maps
+
+    return load_maps(config.maps, count=config.num_maps, seed=config.map_seed)
+
+
+def evaluate(
+    config: EvalConfig, maps: Sequence[Any] | None = None, *, progress: bool = True
+) -> EvalResult:
+    """Run the evaluation and summarise it.
+
+    Args:
+        config: what to run.
+        maps: the maps (objects with ``truth`` and ``detector``); default loaded from
+            ``config.maps``.
+        progress: show a progress bar over the work units.
+    """
+    t0 = time.perf_counter()
+    maps = list(maps) if maps is not None else load_eval_maps(config)
+    if not maps:
+        raise ConfigError(f"map source {config.maps!r} gave no maps")
+    units_per_method = -(-len(maps) * config.num_seeds // config.batch_size)
+    num_units = units_per_method * len(config.methods)
+    workers = config.num_workers or os.cpu_count() or 1
+    workers = min(workers, num_units)
+    in_process = config.backend == "local" and workers <= 1
+    units = plan_units(config, maps, single_thread=not in_process)
+    with tqdm(total=len(units), desc="evaluate", unit="unit", disable=not progress) as bar:
+        if config.backend == "ray":
+            results = _run_ray(units, workers, config.ray_address, bar)
+        else:
+            results = _run_local(units, workers, bar)
+    n = len(maps) * config.num_seeds
+    T = config.budget_steps
+    curves = {m: {c: np.zeros((n, T + 1), np.float32) for c in CURVE_NAMES} for m in config.methods}
+    visits: dict[str, np.ndarray] = {}
+    uses_truth: dict[str, bool] = {}
+    for res in results:
+        for c in CURVE_NAMES:
+            curves[res.method][c][res.mission_ids] = res.curves[c]
+        if res.visits is not None:
+            visits[res.method] = res.visits
+        uses_truth[res.method] = res.uses_ground_truth
+    map_of, seed_of, seeds = mission_table(config, len(maps))
+    methods = {}
+    for m in config.methods:
+        label = f"{m} (oracle)" if uses_truth[m] else m
+        methods[m] = {
+            "label": label,
+            "uses_ground_truth": uses_truth[m],
+            **method_summary(curves[m]),
+        }
+    summary = {
+        "methods": methods,
+        "steps": T,
+        "maps": _map_names(maps),
+        "seeds": list(range(config.num_seeds)),
+        "mission_seeds": seeds.reshape(len(maps), config.num_seeds).tolist(),
+        "source": str(config.maps),
+        "config": to_dict(config),
+        "wall_time_s": round(time.perf_counter() - t0, 3),
+    }
+    return EvalResult(
+        summary, curves, map_of, seed_of, seeds, visits, np.asarray(maps[0].truth, np.float32)
+    )

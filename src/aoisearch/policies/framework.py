@@ -1,0 +1,140 @@
+"""The selector / navigate / exploit framework of the paper (§IV), as one reusable controller.
+
+Each mission cycles: the region selector (``world.select_regions``, paper Eq. 5) picks a target
+region; a navigation policy flies there until the drone stands in it or kappa_1 steps have passed;
+an exploitation policy then searches the region (the target region, or the region the drone is in
+after a kappa_1 timeout) until the kappa_2 rule or ``exploit_max_steps`` ends it; then the selector
+runs again. The hand-over rules are :mod:`aoisearch.sim.handover`'s, shared with the environments.
+
+The ``random`` baseline plugs a uniformly random action into both slots; the learned adaptive
+method plugs in its two networks.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from enum import IntEnum
+
+import numpy as np
+
+from aoisearch.sim import (
+    Action,
+    EgoMode,
+    HandoverConfig,
+    SelectorConfig,
+    World,
+    exploit_gain,
+    exploit_should_end,
+)
+from aoisearch.types import BoolArray, IntArray
+
+SubPolicyFn = Callable[[World, BoolArray], IntArray]
+"""(world, missions mask (B,)) -> (B,) actions; only the entries under the mask are used."""
+
+
+class Phase(IntEnum):
+    """What a mission of the :class:`RegionController` is doing."""
+
+    NAVIGATE = 0
+    EXPLOIT = 1
+
+
+class RegionController:
+    """Selector -> navigate -> exploit -> ..., tracked per mission over the whole batch.
+
+    Args:
+        navigate_fn: the target-directed navigation policy pi_n.
+        exploit_fn: the AoI exploitation policy pi_r.
+        handover: kappa_1, kappa_2, ``exploit_max_steps`` and the gain threshold.
+        selector: the weights of the region selector.
+        name: the method name shown in tables.
+        uses_ground_truth: whether either sub-policy reads the truth (never for real methods).
+
+    Attributes (after :meth:`reset`):
+        phase: (B,) :class:`Phase` of every mission.
+        steps_in_phase: (B,) steps flown in the current phase.
+        num_handovers: (B,) phases started so far (a diagnostic).
+    """
+
+    def __init__(
+        self,
+        navigate_fn: SubPolicyFn,
+        exploit_fn: SubPolicyFn,
+        *,
+        handover: HandoverConfig | None = None,
+        selector: SelectorConfig | None = None,
+        name: str = "region_controller",
+        uses_ground_truth: bool = False,
+    ) -> None:
+        self.navigate_fn = navigate_fn
+        self.exploit_fn = exploit_fn
+        self.handover = handover if handover is not None else HandoverConfig()
+        self.selector = selector if selector is not None else SelectorConfig()
+        self.name = name
+        self.uses_ground_truth = uses_ground_truth
+
+    def reset(self, world: World) -> None:
+        """Select a first target region for every mission and start navigating to it."""
+        B = world.num_missions
+        self.phase = np.full(B, int(Phase.NAVIGATE), dtype=np.int64)
+        self.steps_in_phase = np.zeros(B, dtype=np.int64)
+        self.num_handovers = np.zeros(B, dtype=np.int64)
+        self._aoi_at_check = np.zeros(B, dtype=np.int64)  # (B,) region AoI count at last check
+        self._navigate(world, np.arange(B))
+
+    def _navigate(self, world: World, missions: IntArray) -> None:
+        if missions.size == 0:
+            return
+        best = world.select_regions(self.selector)[missions]
+        world.set_targets(best, EgoMode.NAVIGATE, missions=missions)
+        self.phase[missions] = int(Phase.NAVIGATE)
+        self.steps_in_phase[missions] = 0
+        self.num_handovers[missions] += 1
+
+    def _exploit(self, world: World, missions: IntArray, regions: IntArray) -> None:
+        if missions.size == 0:
+            return
+        world.set_targets(regions, EgoMode.EXPLOIT, missions=missions)
+        self.phase[missions] = int(Phase.EXPLOIT)
+        self.steps_in_phase[missions] = 0
+        self.num_handovers[missions] += 1
+        self._aoi_at_check[missions] = world.region_aoi_seen[missions, regions]
+
+    def _hand_over(self, world: World) -> None:
+        active = ~world.done
+        h = self.handover
+        exploiting = active & (self.phase == int(Phase.EXPLOIT))
+        t = self.steps_in_phase
+        check = exploiting & (t > 0) & (t % h.check_every == 0)
+        end = exploiting & (t >= h.exploit_max_steps)
+        if check.any():
+            idx = np.flatnonzero(check)
+            region = world.target_region[idx]
+            now = world.region_aoi_seen[idx, region]
+            gain = exploit_gain(now, self._aoi_at_check[idx], world.segmentation.num_cells[region])
+            best = world.select_regions(self.selector)[idx]
+            stop = exploit_should_end(gain, best, region, h)
+            end[idx[stop]] = True
+            self._aoi_at_check[idx] = now  # the next gain is measured from this check
+        # navigation starts before arrivals are tested, so a mission whose new target is the
+        # region it stands in goes straight back to exploiting
+        self._navigate(world, np.flatnonzero(end))
+        navigating = active & (self.phase == int(Phase.NAVIGATE))
+        arrived = navigating & (world.current_region == world.target_region)
+        timeout = navigating & ~arrived & (self.steps_in_phase >= h.navigate_max_steps)
+        start = np.flatnonzero(arrived | timeout)
+        # after a timeout the drone exploits where it is
+        regions = np.where(arrived[start], world.target_region[start], world.current_region[start])
+        self._exploit(world, start, regions)
+
+    def act(self, world: World) -> IntArray:
+        """Hand over where a rule says so, then ask each sub-policy for its missions' actions."""
+        self._hand_over(world)
+        active = ~world.done
+        actions = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
+        for phase, fn in ((Phase.NAVIGATE, self.navigate_fn), (Phase.EXPLOIT, self.exploit_fn)):
+            mask = active & (self.phase == int(phase))
+            if mask.any():
+                actions[mask] = np.asarray(fn(world, mask), dtype=np.int64)[mask]
+        self.steps_in_phase[active] += 1
+        return actions

@@ -1,0 +1,80 @@
+"""Vectorised helpers shared by the planners: moving towards a cell, per-mission randomness."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aoisearch.sim.constants import Action
+from aoisearch.types import BoolArray, IntArray
+
+_FORWARD, _RIGHT, _BACK, _LEFT, _HOVER = (int(a) for a in Action)
+
+
+def step_towards(pos: IntArray, target: IntArray, *, rows_first: bool = True) -> IntArray:
+    """(B,) the action of one shortest (Manhattan) step from ``pos`` towards ``target``.
+
+    The allowed area is an obstacle-free rectangle, so any monotone staircase is a shortest path;
+    the rows are closed first (or the columns, with ``rows_first=False``) so paths are predictable.
+    A mission already on its target hovers.
+
+    Args:
+        pos: (B, 2) drone cells (row, col).
+        target: (B, 2) target cells (row, col).
+        rows_first: close the row offset before the column offset.
+    """
+    d_row = target[:, 0] - pos[:, 0]
+    d_col = target[:, 1] - pos[:, 1]
+    row_act = np.where(d_row > 0, _FORWARD, _BACK)
+    col_act = np.where(d_col > 0, _RIGHT, _LEFT)
+    if rows_first:
+        act = np.where(d_row != 0, row_act, np.where(d_col != 0, col_act, _HOVER))
+    else:
+        act = np.where(d_col != 0, col_act, np.where(d_row != 0, row_act, _HOVER))
+    return act.astype(np.int64)
+
+
+def at_target(pos: IntArray, target: IntArray) -> BoolArray:
+    """(B,) the drone stands on its target cell."""
+    return (pos[:, 0] == target[:, 0]) & (pos[:, 1] == target[:, 1])
+
+
+def flip_actions(actions: IntArray, flip_rows: BoolArray, flip_cols: BoolArray) -> IntArray:
+    """Map actions planned in a mirrored frame back to the world (FORWARD<->BACK, RIGHT<->LEFT)."""
+    out = actions.copy()
+    out[flip_rows & (actions == _FORWARD)] = _BACK
+    out[flip_rows & (actions == _BACK)] = _FORWARD
+    out[flip_cols & (actions == _RIGHT)] = _LEFT
+    out[flip_cols & (actions == _LEFT)] = _RIGHT
+    return out
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_MIX_1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX_2 = np.uint64(0x94D049BB133111EB)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    x = x + _GOLDEN
+    x = (x ^ (x >> np.uint64(30))) * _MIX_1
+    x = (x ^ (x >> np.uint64(27))) * _MIX_2
+    return x ^ (x >> np.uint64(31))
+
+
+def mission_random_ints(seeds: IntArray, counters: IntArray, stream: int, high: int) -> IntArray:
+    """(B,) integers in [0, high), a pure function of each mission's (seed, counter, stream).
+
+    A counter-based generator (splitmix64 hashing) rather than one ``Generator`` per mission: the
+    draw of a mission never depends on which other missions share its batch, so a mission gives
+    the same path alone, in any batch, in any worker; and the whole batch is drawn in one call.
+
+    Args:
+        seeds: (B,) mission seeds (``world.seeds``).
+        counters: (B,) per-mission counters, e.g. ``world.steps``.
+        stream: separates independent uses within one mission (navigate vs exploit, ...).
+        high: exclusive upper bound (> 0).
+    """
+    with np.errstate(over="ignore"):
+        x = seeds.astype(np.uint64) * _MIX_1
+        x = _splitmix64(x ^ np.uint64(stream))
+        x = _splitmix64(x ^ counters.astype(np.uint64))
+    return (x % np.uint64(high)).astype(np.int64)

@@ -1,0 +1,173 @@
+"""An oracle that knows the ground truth: the practical upper reference of every table.
+
+It clusters the AoI cells (8-connected components of ``truth > aoi_min``), visits the clusters in
+nearest-neighbour order (the tour is built online: after each cluster, the nearest one that still
+holds unimaged AoI, measured to the corners of its bounding box), and images each with
+footprint-spaced horizontal passes over its bounding box, entered at the nearest corner; a pass
+whose strip holds no unimaged AoI any more is skipped, and each pass starts at its end nearer the
+drone. When no cluster is left it plans greedily on the remaining unimaged truth mass per step of
+travel, then hovers once everything is imaged.
+
+It is declared ``uses_ground_truth = True`` and every report marks it "(oracle)".
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from aoisearch.config import check_int, check_range
+from aoisearch.policies import kernels
+from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.coverage import pass_rows
+from aoisearch.policies.moves import at_target, step_towards
+from aoisearch.sim import World
+from aoisearch.types import IntArray
+
+
+@dataclass(frozen=True, kw_only=True)
+class OracleConfig:
+    """Options of the ground-truth oracle."""
+
+    side_overlap: int = 0
+    """Rows shared by the footprints of neighbouring passes over a cluster."""
+    aoi_min: float = 0.0
+    """Cells with truth above this are clustered; the rest is left to the greedy tail."""
+
+    def __post_init__(self) -> None:
+        check_int("OracleConfig", "side_overlap", self.side_overlap, 0)
+        check_range("OracleConfig", "aoi_min", self.aoi_min, 0.0, 1.0, high_open=True)
+
+
+@dataclass(frozen=True)
+class _Clusters:
+    labels: np.ndarray  # (H, W) int32 cluster of each cell, -1 outside any
+    boxes: np.ndarray  # (K, 4) int64 row0, row1, col0, col1 (inclusive) of each cluster
+
+
+def _clusters(truth: np.ndarray, aoi_min: float) -> _Clusters:
+    labels, count = kernels.label_components(truth > aoi_min)
+    rows, cols = np.nonzero(labels >= 0)
+    lab = labels[rows, cols]
+    boxes = np.empty((count, 4), dtype=np.int64)
+    boxes[:, 0] = np.iinfo(np.int64).max
+    boxes[:, 1] = -1
+    boxes[:, 2] = np.iinfo(np.int64).max
+    boxes[:, 3] = -1
+    np.minimum.at(boxes[:, 0], lab, rows)
+    np.maximum.at(boxes[:, 1], lab, rows)
+    np.minimum.at(boxes[:, 2], lab, cols)
+    np.maximum.at(boxes[:, 3], lab, cols)
+    return _Clusters(labels, boxes)
+
+
+class OraclePolicy:
+    """Cluster tour with footprint-spaced passes, then greedy on the remaining truth mass."""
+
+    name = "oracle"
+    uses_ground_truth = True
+
+    def __init__(self, config: OracleConfig | None = None) -> None:
+        self.config = config if config is not None else OracleConfig()
+
+    def reset(self, world: World) -> None:
+        """Cluster the AoI of every map in use and start each mission's tour."""
+        B = world.num_missions
+        self.spacing = max(world.config.footprint_side - self.config.side_overlap, 1)
+        self._clusters = {
+            int(m): _clusters(world.truth[m], self.config.aoi_min)
+            for m in np.unique(world.map_index)
+        }
+        self.targets = world.pos.copy()  # (B, 2) current waypoint of each mission
+        self.finished = np.zeros(B, dtype=np.bool_)  # (B,) all AoI imaged: hover
+        self._gains = np.zeros(B, dtype=np.float64)
+        self._passes: list[deque[tuple[int, int, int]]] = [deque() for _ in range(B)]
+        self._pass_end: list[tuple[int, int] | None] = [None] * B
+        for b in range(B):
+            self._advance(world, b)
+
+    def act(self, world: World) -> IntArray:
+        """Advance the plans of the missions that reached their waypoint; step towards the rest."""
+        arrived = at_target(world.pos, self.targets) & ~world.done & ~self.finished
+        for b in np.flatnonzero(arrived):
+            self._advance(world, int(b))
+        return step_towards(world.pos, self.targets)
+
+    def _clamp(self, world: World, value: int, size: int) -> int:
+        s = world.config.camera_half_size
+        return min(max(value, s), size - 1 - s)
+
+    def _advance(self, world: World, b: int) -> None:
+        pos = (int(world.pos[b, 0]), int(world.pos[b, 1]))
+        while True:
+            end = self._pass_end[b]
+            if end is not None:  # the drone stands at a pass start: fly the pass
+                self._pass_end[b] = None
+                if end != pos:
+                    self.targets[b] = end
+                    return
+                continue
+            if self._passes[b]:
+                row, lo, hi = self._passes[b].popleft()
+                if not self._strip_has_aoi(world, b, row, lo, hi):
+                    continue
+                start, stop = (lo, hi) if abs(pos[1] - lo) <= abs(pos[1] - hi) else (hi, lo)
+                self._pass_end[b] = (row, stop)
+                if (row, start) != pos:
+                    self.targets[b] = (row, start)
+                    return
+                continue
+            if not self._plan_cluster(world, b, pos):
+                self._plan_greedy(world, b)
+                return
+
+    def _strip_has_aoi(self, world: World, b: int, row: int, lo: int, hi: int) -> bool:
+        s = world.config.camera_half_size
+        window = (slice(row - s, row + s + 1), slice(lo - s, hi + s + 1))
+        aoi = world.truth[world.map_index[b]][window] > self.config.aoi_min
+        return bool(np.any(aoi & ~world.seen[b][window]))
+
+    def _plan_cluster(self, world: World, b: int, pos: tuple[int, int]) -> bool:
+        """Queue the passes of the nearest cluster that still holds unimaged AoI."""
+        m = int(world.map_index[b])
+        clusters = self._clusters[m]
+        if clusters.boxes.shape[0] == 0:
+            return False
+        inside = (clusters.labels >= 0) & ~world.seen[b]
+        left = np.bincount(clusters.labels[inside], minlength=clusters.boxes.shape[0])
+        todo = np.flatnonzero(left > 0)
+        if todo.size == 0:
+            return False
+        s, H, W = world.config.camera_half_size, world.height, world.width
+        boxes = clusters.boxes[todo]
+        rows0 = np.clip(boxes[:, 0] + s, s, H - 1 - s)
+        rows1 = np.maximum(np.clip(boxes[:, 1] - s, s, H - 1 - s), rows0)
+        cols0 = np.clip(boxes[:, 2] + s, s, W - 1 - s)
+        cols1 = np.maximum(np.clip(boxes[:, 3] - s, s, W - 1 - s), cols0)
+        d_top, d_bottom = np.abs(rows0 - pos[0]), np.abs(rows1 - pos[0])
+        d_col = np.minimum(np.abs(cols0 - pos[1]), np.abs(cols1 - pos[1]))
+        dist = np.minimum(d_top, d_bottom) + d_col
+        k = int(np.argmin(dist))  # ties: the lowest cluster label (row-major first cell)
+        r0, r1, c0, c1 = int(rows0[k]), int(rows1[k]), int(cols0[k]), int(cols1[k])
+        # pass rows over the box, as the lawnmower lays them over the map
+        rows = pass_rows(r1 - r0 + 1 + 2 * s, s, self.spacing) + r0 - s
+        if d_bottom[k] < d_top[k]:
+            rows = rows[::-1]
+        self._passes[b].extend((int(r), c0, c1) for r in rows)
+        return True
+
+    def _plan_greedy(self, world: World, b: int) -> None:
+        missions = np.array([b], dtype=np.int64)
+        kernels.best_views(
+            missions, world.pos, world.seen, world.truth, world.map_index,
+            world.config.camera_half_size, 0.0, self.targets, self._gains,
+        )  # fmt: skip
+        if self._gains[b] <= 0.0:
+            self.finished[b] = True
+
+
+def make_oracle(**options: object) -> Policy:
+    """The ground-truth oracle; options: :class:`OracleConfig` fields."""
+    return OraclePolicy(from_options(OracleConfig, options))
