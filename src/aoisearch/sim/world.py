@@ -289,9 +289,30 @@ class World:
         return o
 
     # ------------------------------------------------------------------ observations
-    def observe(self) -> Observation:
-        """Fill and return both sub-policies' observations for every mission (BRIEF §2-§3)."""
-        c, o = self.config, self._obs
+    def observe(self, out: Observation | None = None) -> Observation:
+        """Fill and return both sub-policies' observations for every mission (BRIEF §2-§3).
+
+        Args:
+            out: arrays to fill instead of the world's own buffers (shapes and dtypes of
+                :class:`Observation`), e.g. fresh arrays an environment hands out without a copy.
+        """
+        c = self.config
+        if out is None:
+            o = self._obs
+        elif (
+            out.state.shape != self._obs.state.shape
+            or out.ego.shape != self._obs.ego.shape
+            or out.state.dtype != np.float32
+            or out.ego.dtype != np.float32
+            or not (out.state.flags.c_contiguous and out.ego.flags.c_contiguous)
+        ):
+            raise ConfigError(
+                f"observe(out=...) needs C-contiguous float32 arrays of shapes "
+                f"{self._obs.state.shape} and {self._obs.ego.shape}; got {out.state.shape} "
+                f"{out.state.dtype} and {out.ego.shape} {out.ego.dtype}"
+            )
+        else:
+            o = out
         kernels.observe_kernel(
             self.map_index, c.camera_half_size, c.ego_half_size,
             c.visit_encoding == "binary", c.mark_drone,
