@@ -1,0 +1,54 @@
+"""Gymnasium environments over the batched world: navigation, exploitation, the whole mission.
+
+- ``aoisearch/Navigate-v0``: :class:`NavigateEnv`, :class:`NavigateVectorEnv`,
+  :class:`NavigateEnvConfig` (target-directed navigation, pi_n's task);
+- ``aoisearch/Exploit-v0``: :class:`ExploitEnv`, :class:`ExploitVectorEnv`,
+  :class:`ExploitEnvConfig` (AoI exploitation, pi_r's task);
+- ``aoisearch/Mission-v0``: :class:`MissionEnv`, :class:`MissionVectorEnv`,
+  :class:`MissionEnvConfig` (the whole search; reward = AoI coverage gained).
+
+:class:`HistoryStack` / :class:`HistoryStackVector` stack the last 5 observations (the paper's
+[5, 31] and [5, 625] inputs).
+
+Names are imported lazily so that ``import aoisearch`` (which registers the ids) stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "AblationConfig": "aoisearch.envs.config",
+    "ExploitEnvConfig": "aoisearch.envs.config",
+    "MapSourceConfig": "aoisearch.envs.config",
+    "MissionEnvConfig": "aoisearch.envs.config",
+    "NavigateEnvConfig": "aoisearch.envs.config",
+    "StartConfig": "aoisearch.envs.config",
+    "ExploitRewardConfig": "aoisearch.envs.rewards",
+    "NavigateRewardConfig": "aoisearch.envs.rewards",
+    "NavigateEnv": "aoisearch.envs.navigate",
+    "NavigateVectorEnv": "aoisearch.envs.navigate",
+    "NavigateTask": "aoisearch.envs.navigate",
+    "ExploitEnv": "aoisearch.envs.exploit",
+    "ExploitVectorEnv": "aoisearch.envs.exploit",
+    "ExploitTask": "aoisearch.envs.exploit",
+    "MissionEnv": "aoisearch.envs.mission",
+    "MissionVectorEnv": "aoisearch.envs.mission",
+    "MissionTask": "aoisearch.envs.mission",
+    "HistoryStack": "aoisearch.envs.history",
+    "HistoryStackVector": "aoisearch.envs.history",
+    "ENV_IDS": "aoisearch.envs.registration",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'aoisearch.envs' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -1,0 +1,177 @@
+"""The single and the native vector environment over any :class:`~aoisearch.envs.core.Task`.
+
+:class:`TaskEnv` is a view of a task over a world of one mission; :class:`TaskVectorEnv` is the
+task over a world of ``num_envs`` missions, with Gymnasium's next-step autoreset: the step after
+a sub-environment ends, it is reset (its action ignored, reward 0, not terminated or truncated).
+Sub-environment ``i`` of ``reset(seed=s)`` is seeded with ``s + i``, as
+:class:`gymnasium.vector.SyncVectorEnv` seeds its copies, so the two give the same rollouts.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from aoisearch.envs.core import Task
+from aoisearch.envs.render import render_frame
+from aoisearch.errors import ConfigError
+from aoisearch.sim import NUM_ACTIONS
+
+_ONE = np.zeros(1, dtype=np.int64)
+_NONE = np.zeros(0, dtype=np.int64)
+RENDER_MODES = ("rgb_array",)
+
+
+class TaskEnv(gym.Env[dict[str, np.ndarray], np.int64]):
+    """A Gymnasium environment that is a view of a task over a world of one mission.
+
+    Args:
+        task: the task, built over a world with ``num_missions = 1``.
+        render_mode: None or 'rgb_array' (the map, the imaged area, the flown cells, the drone).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 10}
+
+    def __init__(self, task: Task, render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in RENDER_MODES:
+            raise ConfigError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
+        self.task = task
+        self.render_mode = render_mode
+        self.observation_space = task.observation_space
+        self.action_space = spaces.Discrete(NUM_ACTIONS)
+        self._actions = np.zeros(1, dtype=np.int64)
+
+    @property
+    def world(self) -> Any:
+        """The world of one mission this environment is a view of."""
+        return self.task.world
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Begin an episode; a seeded reset always starts a new mission."""
+        super().reset(seed=seed)
+        seeded = np.array([seed is not None])
+        self.task.reset_missions(_ONE, [self.np_random], seeded, options)
+        return self._first(self.task.observe()), self._first(self.task.info())
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        """Apply one action (an int in [0, 5), see :class:`aoisearch.sim.Action`)."""
+        if not self.action_space.contains(action):
+            raise ConfigError(f"action must be an int in [0, {NUM_ACTIONS}); got {action!r}")
+        self._actions[0] = int(action)
+        reward, terminated, truncated = self.task.step(self._actions, _NONE)
+        obs, info = self._first(self.task.observe()), self._first(self.task.info())
+        return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
+        """An (H*k, W*k, 3) uint8 image of the mission, or None without a render mode."""
+        if self.render_mode is None:
+            return None
+        return render_frame(self.task.world, 0)
+
+    @staticmethod
+    def _first(batch: dict[str, np.ndarray]) -> dict[str, Any]:
+        return {key: value[0] for key, value in batch.items()}
+
+
+class TaskVectorEnv(VectorEnv):
+    """A native Gymnasium vector environment that is the batched task itself.
+
+    Args:
+        task: the task over a world of ``num_envs`` missions.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": [],
+    }
+
+    def __init__(self, task: Task) -> None:
+        self.task = task
+        self.num_envs = task.world.num_missions
+        self.single_observation_space = task.observation_space
+        self.single_action_space = spaces.Discrete(NUM_ACTIONS)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.render_mode = None
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._all = np.arange(self.num_envs, dtype=np.int64)
+
+    @property
+    def world(self) -> Any:
+        """The batched world."""
+        return self.task.world
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        """Reset every sub-environment, or those in ``options['reset_mask']``."""
+        n = self.num_envs
+        if seed is None or isinstance(seed, int | np.integer):
+            if seed is not None:
+                super().reset(seed=int(seed))
+            seeds = [None if seed is None else int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ConfigError(f"reset got {len(seeds)} seeds for {n} sub-environments")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            missions = self._all
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_ or not mask.any():
+                raise ConfigError(
+                    f"options['reset_mask'] must be a bool array of shape ({n},) with a True "
+                    f"value; got {mask!r}"
+                )
+            missions = np.flatnonzero(mask)
+        for i in missions:
+            if seeds[i] is not None or self._rngs[i] is None:
+                self._rngs[i] = seeding.np_random(seeds[i])[0]
+        seeded = np.array([seeds[i] is not None for i in missions], dtype=np.bool_)
+        rngs = [self._rngs[i] for i in missions]
+        self.task.reset_missions(missions, rngs, seeded, options)  # type: ignore[arg-type]
+        self._autoreset[missions] = False
+        present = np.zeros(n, dtype=np.bool_)
+        present[missions] = True
+        return self.task.observe(), self._with_masks(self.task.info(), present)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Step every sub-environment; those that ended on the previous step are reset instead."""
+        actions = np.asarray(actions)
+        restart = np.flatnonzero(self._autoreset)
+        if restart.size:
+            rngs = [self._rngs[i] for i in restart]
+            self.task.reset_missions(
+                restart,
+                rngs,
+                np.zeros(restart.size, dtype=np.bool_),
+                None,  # type: ignore[arg-type]
+            )
+        reward, terminated, truncated = self.task.step(actions, restart)
+        self._autoreset = terminated | truncated
+        info = self._with_masks(self.task.info(), np.ones(self.num_envs, dtype=np.bool_))
+        return self.task.observe(), reward, terminated, truncated, info
+
+    @staticmethod
+    def _with_masks(info: dict[str, np.ndarray], present: np.ndarray) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in info.items():
+            out[key] = value
+            out[f"_{key}"] = present.copy()
+        return out

@@ -1,0 +1,119 @@
+"""Compiled helpers of the environments: the coarse global view and the T_L mark.
+
+The coarse global view of Mission-v0 holds, per block of ``k x k`` cells, three fractions: the
+known AoI mass (sum of the allocentric map's values over imaged cells / block cells), the imaged
+cells and the flown cells. Recomputing it every step would read every block near the drone, so it
+is kept up to date incrementally: before a step :func:`snapshot_edges` records whether the cells
+just outside each side of the footprint were already imaged; after the step
+:func:`update_view` adds the cells the move brought into the footprint that were not. Only the
+world decides where the drone went (the move is read from its positions); :func:`full_view`
+rebuilds the view of freshly reset missions and is the reference the tests compare with.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+_JIT = {"cache": True, "nogil": True}
+
+KNOWN, IMAGED, FLOWN = 0, 1, 2
+NUM_VIEW_CHANNELS = 3
+
+
+@nb.njit(parallel=True, **_JIT)
+def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma: no cover - jitted
+    """Rebuild the view of the listed missions from the world's arrays."""
+    height = seen.shape[1]
+    width = seen.shape[2]
+    for i in nb.prange(missions.shape[0]):
+        b = missions[i]
+        view[b] = 0.0
+        for r in range(height):
+            br = r // block
+            for c in range(width):
+                bc = c // block
+                w = inv_cells[br, bc]
+                if seen[b, r, c]:
+                    view[b, KNOWN, br, bc] += known[b, r, c] * w
+                    view[b, IMAGED, br, bc] += w
+                if visits[b, r, c] > 0:
+                    view[b, FLOWN, br, bc] += w
+
+
+@nb.njit(parallel=True, **_JIT)
+def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
+    """out[b, side, j]: cell j of the line just outside side (+row, +col, -row, -col) was imaged.
+
+    Cells off the map count as imaged (the footprint never reaches them).
+    """
+    height = seen.shape[1]
+    width = seen.shape[2]
+    for b in nb.prange(pos.shape[0]):
+        r = pos[b, 0]
+        c = pos[b, 1]
+        for j in range(2 * s + 1):
+            rr = r - s + j
+            cc = c - s + j
+            out[b, 0, j] = r + s + 1 >= height or seen[b, r + s + 1, cc]
+            out[b, 1, j] = c + s + 1 >= width or seen[b, rr, c + s + 1]
+            out[b, 2, j] = r - s - 1 < 0 or seen[b, r - s - 1, cc]
+            out[b, 3, j] = c - s - 1 < 0 or seen[b, rr, c - s - 1]
+
+
+@nb.njit(parallel=True, **_JIT)
+def update_view(
+    s, block, pos_before, pos, active, prev_visits, known, edges, inv_cells, view
+):  # pragma: no cover - jitted
+    """Add what one step newly imaged and flew to the view (``edges`` from before the step)."""
+    for b in nb.prange(pos.shape[0]):
+        if not active[b]:
+            continue
+        r = pos[b, 0]
+        c = pos[b, 1]
+        if prev_visits[b] == 0:
+            view[b, FLOWN, r // block, c // block] += inv_cells[r // block, c // block]
+        dr = r - pos_before[b, 0]
+        dc = c - pos_before[b, 1]
+        if dr == 0 and dc == 0:
+            continue
+        side = 0 if dr > 0 else (2 if dr < 0 else (1 if dc > 0 else 3))
+        for j in range(2 * s + 1):
+            if edges[b, side, j]:
+                continue
+            if side == 0:
+                rr, cc = r + s, c - s + j
+            elif side == 2:
+                rr, cc = r - s, c - s + j
+            elif side == 1:
+                rr, cc = r - s + j, c + s
+            else:
+                rr, cc = r - s + j, c - s
+            br = rr // block
+            bc = cc // block
+            w = inv_cells[br, bc]
+            view[b, KNOWN, br, bc] += known[b, rr, cc] * w
+            view[b, IMAGED, br, bc] += w
+
+
+def block_inverse_cells(height: int, width: int, block: int) -> np.ndarray:
+    """(ceil(H/k), ceil(W/k)) float32: 1 / cells of each block (edge blocks may be smaller)."""
+    rows = np.minimum(block, height - np.arange(0, height, block))
+    cols = np.minimum(block, width - np.arange(0, width, block))
+    return (1.0 / np.outer(rows, cols)).astype(np.float32)
+
+
+@nb.njit(parallel=True, **_JIT)
+def unmark_target(
+    ego_half, mark_drone, pos, ego_center, local_target, known, ego
+):  # pragma: no cover - jitted
+    """Replace the T_L mark in m_t by the allocentric value under it (tasks without a target)."""
+    for b in nb.prange(pos.shape[0]):
+        tr = local_target[b, 0]
+        tc = local_target[b, 1]
+        if mark_drone and tr == pos[b, 0] and tc == pos[b, 1]:
+            continue  # the drone's own mark (when enabled) sits on top of it
+        i = tr - ego_center[b, 0] + ego_half
+        j = tc - ego_center[b, 1] + ego_half
+        if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
+            ego[b, i, j] = known[b, tr, tc]

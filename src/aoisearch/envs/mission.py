@@ -1,0 +1,175 @@
+"""``aoisearch/Mission-v0``: the whole search with its budget, one action per step."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from aoisearch.envs import kernels
+from aoisearch.envs.base import TaskEnv, TaskVectorEnv
+from aoisearch.envs.config import MissionEnvConfig, StartConfig
+from aoisearch.envs.core import (
+    START_OPTIONS,
+    MapsArg,
+    MissionStarter,
+    as_config,
+    check_options,
+    metrics_info,
+    resolve_maps,
+    step_world,
+)
+from aoisearch.envs.observations import ego_space, observe_fresh, state_space
+from aoisearch.envs.rewards import mission_reward
+from aoisearch.sim import World
+from aoisearch.types import BoolArray, Float64Array, IntArray
+
+_NEW_MISSION = StartConfig(carry_knowledge=False)
+
+
+class MissionTask:
+    """The batched mission task (see :class:`MissionEnv` for its definition).
+
+    Args:
+        config: the environment's configuration.
+        maps: the maps (or a preset name / directory; None: ``config.maps``).
+        num_missions: B.
+    """
+
+    def __init__(self, config: MissionEnvConfig, maps: MapsArg, num_missions: int) -> None:
+        self.config = config
+        w = self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
+        self.starter = MissionStarter(w, _NEW_MISSION)
+        k = config.global_block
+        self.inv_cells = kernels.block_inverse_cells(w.height, w.width, k)
+        rows, cols = self.inv_cells.shape
+        # (B, 3, rows, cols) known AoI mass, imaged and flown fractions per block
+        self.view = np.zeros((num_missions, kernels.NUM_VIEW_CHANNELS, rows, cols), np.float32)
+        s = w.config.camera_half_size
+        self._edges = np.zeros((num_missions, 4, 2 * s + 1), dtype=np.bool_)  # (B, 4, 2s+1)
+        self._aoi_total = np.zeros(num_missions, dtype=np.float64)  # (B,) truth mass of the map
+        self.observation_space = spaces.Dict(
+            {
+                "state": state_space(w, with_offset=False),
+                "ego": ego_space(w),
+                "global": spaces.Box(0.0, 1.0, self.view.shape[1:], dtype=np.float32),
+                "budget": spaces.Box(0.0, 1.0, (1,), dtype=np.float32),
+            }
+        )
+
+    def reset_missions(
+        self,
+        missions: IntArray,
+        rngs: Sequence[np.random.Generator],
+        seeded: BoolArray,
+        options: Mapping[str, Any] | None,
+    ) -> None:
+        """Start a new mission for each listed one (map and start cell from its generator)."""
+        opts = check_options(options, START_OPTIONS)
+        self.starter.begin(missions, rngs, seeded, opts)
+        w = self.world
+        kernels.full_view(
+            missions, self.config.global_block, w.seen, w.visits, w.known, self.inv_cells,
+            self.view,
+        )  # fmt: skip
+        self._aoi_total[missions] = w.aoi_total[w.map_index[missions]]
+
+    def step(
+        self, actions: np.ndarray, hold: IntArray
+    ) -> tuple[Float64Array, BoolArray, BoolArray]:
+        """Step; the episode terminates when the budget is spent (it is in the observation)."""
+        w = self.world
+        s = w.config.camera_half_size
+        pos_before = w.pos.copy()
+        kernels.snapshot_edges(s, pos_before, w.seen, self._edges)
+        info = step_world(w, actions, hold)
+        kernels.update_view(
+            s, self.config.global_block, pos_before, w.pos, info.active, info.prev_visits,
+            w.known, self._edges, self.inv_cells, self.view,
+        )  # fmt: skip
+        reward = mission_reward(info, self._aoi_total, self.config.reward_scale)
+        terminated = info.done & info.active
+        return reward, terminated, np.zeros(w.num_missions, dtype=np.bool_)
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1)."""
+        w = self.world
+        state, ego = observe_fresh(w, self.config.ablation, with_offset=False, show_target=False)
+        budget = 1.0 - w.steps.astype(np.float32) / np.float32(w.config.budget_steps)
+        return {
+            "state": state,
+            "ego": ego,
+            "global": self.view.copy(),
+            "budget": budget[:, None],
+        }
+
+    def info(self) -> dict[str, np.ndarray]:
+        """The world's metrics and the mission step."""
+        return metrics_info(self.world)
+
+
+_DOC = """
+
+    The environment any RL library can train an end-to-end agent on (and the one the curiosity
+    baseline and the evaluation harness use): one episode is one mission over a map drawn from
+    the seed, from the world's start cell until the budget (``config.world.budget_steps``,
+    default 18,000) is spent.
+
+    Observation:
+        ``Dict`` of float32 boxes (s = 2, 180 x 180 maps, k = ``config.global_block`` = 10):
+
+        - ``state`` ``(F + 4,)`` = (29,): o_t and V of the 4 neighbours;
+        - ``ego`` ``(E, E)`` = (25, 25): m_t centred on the drone (see
+          :mod:`aoisearch.envs.observations`; no T_L mark);
+        - ``global`` ``(3, ceil(H/k), ceil(W/k))`` = (3, 18, 18): per block of k x k cells the
+          known AoI mass (sum of M over imaged cells / block cells), the imaged fraction and the
+          flown fraction, all in [0, 1];
+        - ``budget`` ``(1,)``: the fraction of the budget left.
+
+    Action:
+        ``Discrete(5)``: :class:`aoisearch.sim.Action`.
+
+    Reward:
+        The AoI coverage gained this step (ground-truth mass newly imaged / the map's AoI mass,
+        :func:`aoisearch.envs.rewards.mission_reward`) times ``config.reward_scale``; an episode's
+        return is its final AoI coverage (times the scale) minus the start footprint's share.
+
+    Termination:
+        terminated when the budget is spent (the remaining budget is observed, so this is part
+        of the task, not a time limit); never truncated.
+
+    Info:
+        aoi_coverage, flown_coverage, imaged_area (float64), step (int64).
+
+    Configuration:
+        :class:`aoisearch.envs.MissionEnvConfig`. Reset options: map_index, start (row, col),
+        new_mission.
+"""
+
+
+class MissionEnv(TaskEnv):
+    __doc__ = "The whole search mission on a world of one mission." + _DOC
+
+    def __init__(
+        self,
+        config: MissionEnvConfig | Mapping[str, Any] | None = None,
+        *,
+        maps: MapsArg = None,
+        render_mode: str | None = None,
+    ) -> None:
+        super().__init__(MissionTask(as_config(MissionEnvConfig, config), maps, 1), render_mode)
+
+
+class MissionVectorEnv(TaskVectorEnv):
+    __doc__ = "``num_envs`` missions stepped as one batched world (next-step autoreset)." + _DOC
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        config: MissionEnvConfig | Mapping[str, Any] | None = None,
+        *,
+        maps: MapsArg = None,
+    ) -> None:
+        super().__init__(MissionTask(as_config(MissionEnvConfig, config), maps, num_envs))

@@ -1,0 +1,75 @@
+"""Observation spaces and fresh observation arrays shared by the three tasks.
+
+Layout of one mission's observation (s = camera half-size, F = (2s+1)^2, E = (2s+1)^2 on a side):
+
+- ``state`` float32 ``(F + 6,)`` for navigation: o_t (F detector values of the footprint,
+  row-major), V of the left, right, top and bottom neighbours (1 where blocked), and the
+  (d_row, d_col) offset from the drone to T_L; ``(F + 4,)`` without the offset for exploitation
+  and the mission.
+- ``ego`` float32 ``(E, E)``: the egocentric map m_t, a window of the allocentric map M: detector
+  values in [0, 1], ``UNSEEN_VALUE`` (-0.5) for cells never imaged, ``OFF_MAP_VALUE`` (-1) off the
+  map, ``TARGET_VALUE`` (2) on T_L (navigation only), ``DRONE_VALUE`` (3) on the drone.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from aoisearch.envs.config import AblationConfig
+from aoisearch.envs.kernels import unmark_target
+from aoisearch.sim import World
+from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE
+from aoisearch.sim.world import Observation
+from aoisearch.types import FloatArray
+
+
+def state_space(world: World, with_offset: bool) -> spaces.Box:
+    """Box of the state vector (see the module docstring), with exact per-entry bounds."""
+    f = world.config.num_footprint_cells
+    low = [0.0] * (f + 4)
+    high = [1.0] * (f + 4)
+    if with_offset:
+        low += [-(world.height - 1.0), -(world.width - 1.0)]
+        high += [world.height - 1.0, world.width - 1.0]
+    return spaces.Box(np.array(low, np.float32), np.array(high, np.float32), dtype=np.float32)
+
+
+def ego_space(world: World) -> spaces.Box:
+    """Box of the egocentric map m_t."""
+    e = world.config.ego_side
+    high = max(DRONE_VALUE, TARGET_VALUE)
+    return spaces.Box(OFF_MAP_VALUE, high, shape=(e, e), dtype=np.float32)
+
+
+def observe_fresh(
+    world: World, ablation: AblationConfig, *, with_offset: bool, show_target: bool
+) -> tuple[FloatArray, FloatArray]:
+    """(state, ego) of every mission in new arrays (the world writes into them: no copy).
+
+    Args:
+        world: the batched world.
+        ablation: ``no_visits`` zeroes the neighbours' V, ``no_ego_map`` zeroes m_t.
+        with_offset: keep the offset to T_L at the end of the state.
+        show_target: keep the T_L mark in m_t (else the map's value under it is restored).
+    """
+    B, c = world.num_missions, world.config
+    out = Observation(
+        state=np.empty((B, c.state_size), dtype=np.float32),
+        ego=np.empty((B, c.ego_side, c.ego_side), dtype=np.float32),
+    )
+    world.observe(out=out)
+    state, ego = out.state, out.ego
+    f = c.num_footprint_cells
+    if not with_offset:
+        state = np.ascontiguousarray(state[:, : f + 4])
+    if ablation.no_visits:
+        state[:, f : f + 4] = 0.0
+    if ablation.no_ego_map:
+        ego[...] = 0.0
+    elif not show_target:
+        unmark_target(
+            c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
+            world.known, ego,
+        )  # fmt: skip
+    return state, ego
