@@ -23,6 +23,7 @@ app = typer.Typer(
 _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
     ("aoisearch.cli.scenario", "scenario"),
     ("aoisearch.cli.demo", None),
+    ("aoisearch.cli.evaluate", None),
 )
 
 
