@@ -47,6 +47,8 @@ def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> f
             if observe:
                 world.observe()
         steps += actions.shape[0] * batch
+        if world.done.any():  # a spent mission does no work: start it again (not timed away)
+            world.reset(world.seeds)
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:
             return steps / elapsed
@@ -57,14 +59,14 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
     args = parser.parse_args()
     maps = generate_maps(get_preset("paper"), 8, seed=0)
-    # History recording is part of the world's work, so it stays on (the default).
-    config = WorldConfig(budget_steps=1_000_000)
+    # The paper's budget, with the per-step history recorded (part of the world's work).
+    config = WorldConfig()
     rng = np.random.default_rng(0)
     rows = []
     for batch in BATCHES:
         world = World(maps, batch, config)
         world.reset(np.arange(batch))
-        actions = rng.integers(0, 5, size=(max(20, 20_000 // batch), batch))
+        actions = rng.integers(0, 5, size=(max(20, 4_000 // batch), batch))
         world.step(actions[0])  # warm-up: compile or load the cached kernels
         world.observe()
         for observe in (False, True):

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -63,6 +64,11 @@ def _as_stack(arrays: Sequence[np.ndarray], name: str) -> FloatArray:
             f"{name} maps hold values in [{stack.min():g}, {stack.max():g}]; expected [0, 1]"
         )
     return stack
+
+
+PARALLEL_MIN_MISSIONS = 128
+"""Smaller batches run the kernels on one thread: a parallel region costs more than it saves
+there, and far more when the cores are shared with other processes."""
 
 
 class World:
@@ -145,6 +151,18 @@ class World:
             state=np.zeros((B, self.config.state_size), dtype=np.float32),
             ego=np.zeros((B, E, E), dtype=np.float32),
         )
+
+    def _run(self, kernel: Any, *args: Any) -> None:
+        """Call a kernel, single-threaded for small batches (see PARALLEL_MIN_MISSIONS)."""
+        if self.num_missions >= PARALLEL_MIN_MISSIONS:
+            kernel(*args)
+            return
+        previous = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            kernel(*args)
+        finally:
+            numba.set_num_threads(previous)
 
     @property
     def num_maps(self) -> int:
@@ -240,7 +258,8 @@ class World:
         self.ego_mode[idx] = int(EgoMode.FOLLOW)
         self.target_region[idx] = self.segmentation.region_id[start_arr[:, 0], start_arr[:, 1]]
         c = self.config
-        kernels.reset_kernel(
+        self._run(
+            kernels.reset_kernel,
             idx, start_arr, self.map_index, c.camera_half_size, c.ego_half_size,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
@@ -274,7 +293,8 @@ class World:
                 f"got values in [{acts.min()}, {acts.max()}]"
             )
         c, o = self.config, self._out
-        kernels.step_kernel(
+        self._run(
+            kernels.step_kernel,
             acts, self.map_index, c.camera_half_size, c.ego_half_size, c.budget_steps,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
@@ -313,7 +333,8 @@ class World:
             )
         else:
             o = out
-        kernels.observe_kernel(
+        self._run(
+            kernels.observe_kernel,
             self.map_index, c.camera_half_size, c.ego_half_size,
             c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
@@ -362,7 +383,8 @@ class World:
         if modes.size and not np.isin(modes, valid_modes).all():
             raise ConfigError(f"ego modes must be one of {valid_modes} (EgoMode); got {modes}")
         c = self.config
-        kernels.retarget_kernel(
+        self._run(
+            kernels.retarget_kernel,
             idx, regs, modes, c.camera_half_size, c.ego_half_size, self.segmentation.centroids,
             self.height, self.width, self.pos, self.ego_center, self.local_target,
             self.target_region, self.ego_mode,
