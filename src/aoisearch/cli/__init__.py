@@ -24,6 +24,7 @@ _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
     ("aoisearch.cli.scenario", "scenario"),
     ("aoisearch.cli.demo", None),
     ("aoisearch.cli.evaluate", None),
+    ("aoisearch.cli.field", None),
 )
 
 

@@ -23,9 +23,10 @@ from aoisearch.field.flightplan import (
 from aoisearch.field.geo import GeoReference, altitude_for_footprint, footprint_for_altitude
 from aoisearch.field.imagery_world import ImageryScene, cell_px_for_footprint
 from aoisearch.field.live import LiveMission, PolicyLike, resolve_policy
-from aoisearch.field.mavlink import FlightReport, FlyConfig, fly
+from aoisearch.field.mavlink import FlightReport, FrameSource, fly
 from aoisearch.field.picture import imaged_cells, plot_mission
 from aoisearch.field.simulate import SimulatedMission, simulate_mission
+from aoisearch.field.vehicle import FlyConfig, Vehicle
 
 __all__ = [
     "BLUE_TARP_HSV",
@@ -33,11 +34,13 @@ __all__ = [
     "FlightPlan",
     "FlightReport",
     "FlyConfig",
+    "FrameSource",
     "GeoReference",
     "ImageryScene",
     "LiveMission",
     "PolicyLike",
     "SimulatedMission",
+    "Vehicle",
     "altitude_for_footprint",
     "cell_px_for_footprint",
     "fly",

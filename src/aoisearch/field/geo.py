@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
-from pyproj import Transformer
+from pyproj import Proj
 
 from aoisearch.config import check_range
 from aoisearch.errors import FieldError
@@ -46,16 +46,9 @@ class GeoReference:
         check_range(owner, "heading_deg", self.heading_deg, -360.0, 360.0)
 
     @cached_property
-    def _to_geo(self) -> Transformer:
-        return Transformer.from_crs(self._aeqd, "EPSG:4326", always_xy=True)
-
-    @cached_property
-    def _from_geo(self) -> Transformer:
-        return Transformer.from_crs("EPSG:4326", self._aeqd, always_xy=True)
-
-    @property
-    def _aeqd(self) -> str:
-        return (
+    def _aeqd(self) -> Proj:
+        """The local azimuthal equidistant projection: WGS84 (lon, lat) <-> (east, north) m."""
+        return Proj(
             f"+proj=aeqd +lat_0={self.origin_lat!r} +lon_0={self.origin_lon!r} "
             "+x_0=0 +y_0=0 +datum=WGS84 +units=m +no_defs"
         )
@@ -85,12 +78,12 @@ class GeoReference:
     def cell_to_latlon(self, rows: ArrayLike, cols: ArrayLike) -> tuple[Float64Array, Float64Array]:
         """(lat, lon) in degrees of the given (fractional) cell coordinates; integers = centres."""
         east, north = self.cell_to_local(rows, cols)
-        lon, lat = self._to_geo.transform(east, north, errcheck=True)
+        lon, lat = self._aeqd(east, north, inverse=True, errcheck=True)
         return np.asarray(lat, dtype=np.float64), np.asarray(lon, dtype=np.float64)
 
     def latlon_to_cell(self, lat: ArrayLike, lon: ArrayLike) -> tuple[Float64Array, Float64Array]:
         """Fractional (row, col) of the given latitudes/longitudes (round to get the cell)."""
-        east, north = self._from_geo.transform(
+        east, north = self._aeqd(
             np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64), errcheck=True
         )
         return self.local_to_cell(east, north)
