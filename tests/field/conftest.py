@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,18 @@ from aoisearch.scenario.resources import data_path
 
 BLUE_RGB = (30, 70, 200)  # hue ≈ 112 (OpenCV), S ≈ 217, V = 200: passes the blue-tarp rule
 SOIL_RGB = (130, 95, 60)  # hue ≈ 15: fails it
+
+
+@pytest.fixture(autouse=True)
+def _restore_mavlink_version() -> Iterator[None]:
+    """pymavlink switches itself to MAVLink 2 process-wide on the first v2 packet: undo it."""
+    had_v2 = "MAVLINK20" in os.environ
+    yield
+    if not had_v2 and "MAVLINK20" in os.environ:
+        from pymavlink import mavutil
+
+        del os.environ["MAVLINK20"]
+        mavutil.set_dialect(mavutil.current_dialect)
 
 
 @pytest.fixture(scope="session")

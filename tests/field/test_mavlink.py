@@ -5,9 +5,7 @@ Every wait is bounded (timeouts of at most a few seconds), so a broken driver fa
 
 from __future__ import annotations
 
-import os
 import time
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -30,16 +28,6 @@ FAST = FlyConfig(
 )
 START = (3, 4)
 STEPS = 25
-
-
-@pytest.fixture(autouse=True)
-def _restore_mavlink_version() -> Iterator[None]:
-    """pymavlink switches itself to MAVLink 2 globally on the first v2 packet: undo it."""
-    had_v2 = "MAVLINK20" in os.environ
-    yield
-    if not had_v2 and "MAVLINK20" in os.environ:
-        del os.environ["MAVLINK20"]
-        mavutil.set_dialect(mavutil.current_dialect)
 
 
 @pytest.fixture

@@ -9,12 +9,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
+import numpy as np
 import typer
 
 from aoisearch.errors import ConfigError
 
 if TYPE_CHECKING:
-    import numpy as np
     from numpy.typing import NDArray
 
     from aoisearch.field.geo import GeoReference
@@ -138,7 +138,7 @@ def plan(
     start_cell = None if start is None else parse_pair(start, "--start", int)
     mission = simulate_mission([aoi_map], method, config, seed=seed, start=start_cell)
     side_m = config.footprint_side * cell_size
-    alt = altitude if altitude is not None else altitude_for_footprint(side_m, fov)
+    alt = altitude if altitude is not None else round(altitude_for_footprint(side_m, fov), 2)
     flight = plan_from_path(
         mission.path,
         geo,
@@ -163,7 +163,9 @@ def plan(
             f"{config.footprint_side}-cell footprint: AoI coverage {mission.aoi_coverage:.0%}, "
             f"imaged area {mission.imaged_area:.0%}"
         )
-        plot_mission(imagery, mission.path, picture, title=imagery.name, subtitle=subtitle)
+        rows, cols = imagery.shape
+        title = f"{imagery.name}: {rows} x {cols} cells of {cell_size:g} m"
+        plot_mission(imagery, mission.path, picture, title=title, subtitle=subtitle)
         typer.echo(f"wrote {picture}")
 
 
@@ -242,7 +244,8 @@ def _opencv_camera(index: int) -> FrameSource:
         h, w = bgr.shape[:2]
         side = min(h, w)  # the footprint is square: keep the centre of the frame
         y0, x0 = (h - side) // 2, (w - side) // 2
-        return cv2.cvtColor(bgr[y0 : y0 + side, x0 : x0 + side], cv2.COLOR_BGR2RGB)
+        rgb = cv2.cvtColor(bgr[y0 : y0 + side, x0 : x0 + side], cv2.COLOR_BGR2RGB)
+        return np.asarray(rgb, dtype=np.uint8)
 
     return frames
 

@@ -6,8 +6,8 @@ A :class:`GeoReference` places the map on the ground: the centre of cell (0, 0) 
 (clockwise from true north; 0 = north-up, +col = east, +row = south). The cell grid is laid on a
 local **azimuthal equidistant** projection centred on the origin (PROJ ``aeqd`` on the WGS84
 ellipsoid, computed with geodesics), so distances and bearings from the origin are exact and the
-grid is a flat metric plane over the few kilometres a mission spans (the scale error at 5 km is
-below 0.1 mm per metre). Round trips cell → lat/lon → cell agree to well under a millimetre.
+grid is a flat metric plane over the few kilometres a mission spans (the transverse scale error
+is about 10⁻⁷ at 5 km from the origin). Round trips cell → lat/lon → cell agree to nanometres.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ def plot_mission(
     *,
     title: str = "",
     subtitle: str = "",
-    dpi: int = 150,
+    dpi: int = 110,
 ) -> Path:
     """Draw ``path`` (cells) over the scene's photo, the never-imaged area dimmed, and save a PNG.
 
@@ -86,6 +86,19 @@ def plot_mission(
     )
     ax.scatter([centres[0, 1]], [centres[0, 0]], s=70, marker="o", color="yellow", zorder=4)
     ax.scatter([centres[-1, 1]], [centres[-1, 0]], s=90, marker="X", color="red", zorder=4)
+    if scene.metres_per_px:
+        bar_px = 10.0 / scene.metres_per_px  # a 10 m scale bar, bottom right
+        x1, y = width_px - 0.03 * width_px, height_px - 0.04 * height_px
+        ax.plot([x1 - bar_px, x1], [y, y], color="white", lw=3)
+        ax.text(x1 - bar_px / 2, y - 0.015 * height_px, "10 m", color="white", ha="center")
+    handles = [
+        plt.Line2D([], [], color="#1f77ff", lw=1.6, marker=".", label="path (dots: waypoints)"),
+        plt.Line2D([], [], color="yellow", marker="s", ls="", mfc="none", label="start footprint"),
+        plt.Line2D([], [], color="red", marker="X", ls="", label="end"),
+        plt.Line2D([], [], color=(1.0, 0.2, 0.0), marker="s", ls="", label="detector: tarp px"),
+        plt.Line2D([], [], color="0.3", marker="s", ls="", label="never imaged (dimmed)"),
+    ]
+    ax.legend(handles=handles, loc="lower left", fontsize=7, framealpha=0.8)
     ax.set_axis_off()
     ax.set_title(title + (f"\n{subtitle}" if subtitle else ""), fontsize=10)
     fig.tight_layout()

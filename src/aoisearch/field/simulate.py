@@ -51,7 +51,8 @@ def simulate_mission(
         config = dataclasses.replace(config, budget_steps=steps)
     world = World(list(maps), 1, config)
     agent = resolve_policy(policy)
-    world.reset([seed], [map_index], starts=None if start is None else [start])
+    starts = None if start is None else np.asarray(start, dtype=np.int64).reshape(1, 2)
+    world.reset([seed], [map_index], starts=starts)
     agent.reset(world)
     path = [world.pos[0].copy()]
     while not world.done[0]:
