@@ -25,8 +25,15 @@ from aoisearch.types import BoolArray, Float64Array, FloatArray, IntArray
 class MapLike(Protocol):
     """Anything with a ground-truth and a detector grid (e.g. ``aoisearch.scenario.AoiMap``)."""
 
-    truth: np.ndarray
-    detector: np.ndarray
+    @property
+    def truth(self) -> np.ndarray:
+        """(H, W) ground-truth AoI values in [0, 1]."""
+        ...
+
+    @property
+    def detector(self) -> np.ndarray:
+        """(H, W) what the drone's detector reports, in [0, 1]."""
+        ...
 
 
 @dataclass(frozen=True)

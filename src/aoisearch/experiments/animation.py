@@ -1,0 +1,92 @@
+"""An animated GIF of one mission: the map, the drone, the imaged area growing.
+
+Frames are composed directly as RGB arrays with NumPy (one image per frame, no plotting library on
+the loop) and written with Pillow, so a whole 18,000-step mission animates in a few seconds.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from aoisearch.sim import World, WorldConfig
+
+_GROUND = np.array([238, 232, 214], dtype=np.float32)  # bare ground
+_AOI = np.array([196, 30, 30], dtype=np.float32)  # full AoI
+_FLOWN = np.array([40, 70, 190], dtype=np.float32)  # the drone's track
+_DRONE = np.array([255, 200, 0], dtype=np.uint8)
+
+
+def _frame(truth: np.ndarray, seen: np.ndarray, visits: np.ndarray, pos: np.ndarray, scale: int):
+    g = truth[..., None]
+    rgb = _GROUND * (1.0 - g) + _AOI * g
+    rgb = np.where(seen[..., None], rgb, rgb * 0.35)  # never imaged: dimmed
+    flown = np.minimum(visits, 3)[..., None] / 3.0
+    rgb = np.where(
+        visits[..., None] > 0, rgb * (1 - 0.55 - 0.3 * flown) + _FLOWN * (0.55 + 0.3 * flown), rgb
+    )
+    img = np.repeat(np.repeat(rgb.clip(0, 255).astype(np.uint8), scale, 0), scale, 1)
+    r, c = int(pos[0]) * scale, int(pos[1]) * scale
+    half = max(2, scale)
+    img[max(r - half, 0) : r + scale + half, max(c - half, 0) : c + scale + half] = _DRONE
+    return img
+
+
+def animate_mission(
+    policy: Any,
+    aoi_map: Any,
+    out: str | Path,
+    *,
+    seed: int = 0,
+    config: WorldConfig | None = None,
+    num_frames: int = 120,
+    scale: int = 2,
+    frame_ms: int = 60,
+) -> Path:
+    """Fly one mission of ``policy`` over ``aoi_map`` and write it as a looping GIF.
+
+    Args:
+        policy: any :class:`aoisearch.policies.Policy`.
+        aoi_map: the map (``truth`` and ``detector`` grids).
+        out: the GIF to write (atomically).
+        seed: the mission's seed (start cell).
+        config: the world (default: the paper's, 18,000 steps).
+        num_frames: frames over the whole mission (the last one shows the end).
+        scale: pixels per cell.
+        frame_ms: display time of each frame.
+
+    Returns:
+        The path written.
+    """
+    world = World([aoi_map], 1, config if config is not None else WorldConfig())
+    world.reset([seed])
+    policy.reset(world)
+    truth = world.truth[0]
+    every = max(1, world.config.budget_steps // max(num_frames - 1, 1))
+    frames = [_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale)]
+    while not world.done[0]:
+        world.step(policy.act(world))
+        if world.steps[0] % every == 0 or world.done[0]:
+            frames.append(_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale))
+    images = [
+        Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames
+    ]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".gif.tmp")
+    os.close(fd)
+    try:
+        durations = [frame_ms] * (len(images) - 1) + [frame_ms * 25]  # hold the last frame
+        images[0].save(
+            tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0
+        )
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
