@@ -56,7 +56,7 @@ def plot_curves(
     ax.set_ylim(0.0, 1.02)
     ax.set_xlim(0, max(v.shape[1] - 1 for v in curves.values()))
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path)

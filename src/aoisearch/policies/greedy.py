@@ -4,7 +4,8 @@ Every allowed cell is a candidate view. Its value is the expected AoI mass of th
 its footprint, estimated from the detector values seen so far (a local mean, shrunk towards an
 uninformed prior: the mean detector value seen so far, or :attr:`GreedyConfig.prior`), plus a
 small bonus per unimaged cell; it is divided by the Manhattan travel + 1. The best view is chosen
-for all candidates at once with summed-area tables (:mod:`aoisearch.policies.kernels`), the drone
+over all candidates with summed-area tables (:func:`aoisearch.policies.kernels.best_views`,
+searching outwards from the drone and stopping once no farther view can be better), the drone
 flies there, and plans again on arrival or every :attr:`GreedyConfig.replan_every` steps.
 
 It reads ``world.seen``, ``world.known`` and ``world.pos`` only.
@@ -40,6 +41,9 @@ class GreedyConfig:
     """Value per unimaged cell on top of the expected AoI: breaks ties towards new ground."""
     replan_every: int = 10
     """Plan again after this many steps even before arriving."""
+    start_window: int = 8
+    """Half side of the first search window around the drone; it doubles until no view outside
+    can beat the best inside (the result does not depend on it, only the cost does)."""
 
     def __post_init__(self) -> None:
         owner = "GreedyConfig"
@@ -49,6 +53,7 @@ class GreedyConfig:
         check_range(owner, "prior_count", self.prior_count, 0.0, None, low_open=True)
         check_range(owner, "unseen_bonus", self.unseen_bonus, 0.0, None, low_open=True)
         check_int(owner, "replan_every", self.replan_every, 1)
+        check_int(owner, "start_window", self.start_window, 1)
 
 
 class GreedyPolicy:
@@ -66,30 +71,22 @@ class GreedyPolicy:
         self.targets = world.pos.copy()  # (B, 2) chosen view of each mission
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
-        self._values = np.zeros((B, world.height, world.width), dtype=np.float32)
+        self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
+        self._bound = np.ones(B, dtype=np.float64)  # (B,) upper bound of a cell's value
+        self._no_values = np.zeros((1, 1, 1), dtype=np.float32)  # greedy never reads a grid
+        self._value_index = np.zeros(B, dtype=np.int64)
         self._plan(world, np.arange(B))
-
-    def _prior(self, world: World, missions: IntArray) -> np.ndarray:
-        prior = np.zeros(world.num_missions, dtype=np.float64)
-        if self.config.prior is not None:
-            prior[:] = self.config.prior
-            return prior
-        # the detector mean over what each mission has imaged (known holds a sentinel elsewhere)
-        seen = world.seen[missions]
-        total = np.where(seen, world.known[missions], 0.0).sum(axis=(1, 2), dtype=np.float64)
-        prior[missions] = total / np.maximum(seen.sum(axis=(1, 2)), 1)
-        return prior
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
-        kernels.expected_values(
-            missions, world.seen, world.known, c.smoothing_radius,
-            self._prior(world, missions), c.prior_count, self._values,
-        )  # fmt: skip
+        if c.prior is None:
+            kernels.seen_means(missions, world.seen, world.known, self._prior)
+        # no cell is worth more than a detector value of 1 (or the prior) plus the bonus
+        self._bound[:] = max(1.0, c.prior or 0.0) + c.unseen_bonus
         kernels.best_views(
-            missions, world.pos, world.seen, self._values,
-            np.arange(world.num_missions, dtype=np.int64), world.config.camera_half_size,
-            c.unseen_bonus, self.targets, self.gains,
+            missions, world.pos, world.seen, world.known, self._no_values, self._value_index,
+            False, world.config.camera_half_size, c.smoothing_radius, self._prior,
+            c.prior_count, c.unseen_bonus, self._bound, c.start_window, self.targets, self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 

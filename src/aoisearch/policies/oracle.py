@@ -160,9 +160,10 @@ class OraclePolicy:
 
     def _plan_greedy(self, world: World, b: int) -> None:
         missions = np.array([b], dtype=np.int64)
+        bound = np.full(world.num_missions, float(world.truth.max()), dtype=np.float64)
         kernels.best_views(
-            missions, world.pos, world.seen, world.truth, world.map_index,
-            world.config.camera_half_size, 0.0, self.targets, self._gains,
+            missions, world.pos, world.seen, world.known, world.truth, world.map_index, True,
+            world.config.camera_half_size, 0, bound, 1.0, 0.0, bound, 8, self.targets, self._gains,
         )  # fmt: skip
         if self._gains[b] <= 0.0:
             self.finished[b] = True
