@@ -1,0 +1,197 @@
+"""Act-time wrappers of the trained sub-policies for a batched :class:`~aoisearch.sim.World`.
+
+:class:`LearnedSubPolicy` is a ``navigate_fn`` / ``exploit_fn`` of the region controller
+(``(world, mask) -> (B,) actions``): it observes the world as the training environment did,
+keeps one recurrent state per mission, zeroes it when a mission starts a new leg, and runs the
+network in ``torch.inference_mode`` on the masked missions only.
+
+A mission starts a new leg when it did not act through this policy on the previous world step,
+or its target region or seed changed since; :meth:`LearnedSubPolicy.reset` forces it.
+
+:func:`load_default_navigator` / :func:`load_default_exploiter` load the shipped weights
+(``weights/navigate.*`` and ``weights/exploit.*``; the folder can be moved with the
+``AOISEARCH_WEIGHTS`` environment variable).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from aoisearch.agents.a2c import ActorCritic
+from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint
+from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
+from aoisearch.envs.config import AblationConfig
+from aoisearch.envs.observations import observe_fresh
+from aoisearch.errors import CheckpointError
+from aoisearch.policies.moves import mission_random_ints
+from aoisearch.sim import NUM_ACTIONS, World
+from aoisearch.types import BoolArray, IntArray
+
+WEIGHTS_ENV = "AOISEARCH_WEIGHTS"
+_SAMPLE_STREAM = 0x7A11
+_RESOLUTION = 1 << 24
+
+
+def weights_dir() -> Path:
+    """The folder of the shipped weights (``$AOISEARCH_WEIGHTS`` or the repository's weights/)."""
+    env = os.environ.get(WEIGHTS_ENV)
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[3] / "weights"
+
+
+class LearnedSubPolicy:
+    """A trained pi_n or pi_r acting on the masked missions of a world.
+
+    Args:
+        checkpoint: a loaded checkpoint (``task`` 'navigate' or 'exploit').
+        greedy: act by argmax (True) or sample from the policy (False); None takes the
+            checkpoint's recommended ``act_mode`` (navigation is always greedy).
+        name: shown in errors and tables.
+    """
+
+    def __init__(
+        self, checkpoint: Checkpoint, *, greedy: bool | None = None, name: str | None = None
+    ) -> None:
+        meta = checkpoint.meta
+        self.task = str(meta["task"])
+        self.name = name or f"learned_{self.task}"
+        self.network_config = NetworkConfig.from_dict(meta["network"])
+        self.ablation = AblationConfig(**meta.get("env", {}).get("ablation", {}))
+        if int(meta["num_actions"]) != NUM_ACTIONS:
+            raise CheckpointError(f"checkpoint has {meta['num_actions']} actions; need 5")
+        self.model: torch.nn.Module
+        if self.task == "navigate":
+            self.model = TwoStreamNet(self.network_config, NUM_ACTIONS)
+            self.greedy = True
+        elif self.task == "exploit":
+            shared = bool(meta.get("shared_trunk", True))
+            self.model = ActorCritic(self.network_config, NUM_ACTIONS, shared)
+            self.greedy = greedy if greedy is not None else meta.get("act_mode") == "greedy"
+        else:
+            raise CheckpointError(f"checkpoint task {self.task!r} is not navigate or exploit")
+        try:
+            self.model.load_state_dict(checkpoint.weights)
+        except RuntimeError as exc:
+            raise CheckpointError(f"weights do not fit the checkpoint's network: {exc}") from exc
+        self.model.eval()
+        self._world_id: int | None = None
+
+    @classmethod
+    def load(
+        cls, path: str | Path, *, task: str | None = None, greedy: bool | None = None
+    ) -> LearnedSubPolicy:
+        """Load from a checkpoint path (``X.safetensors`` / ``X.json`` / stem)."""
+        return cls(load_checkpoint(path, task=task, num_actions=NUM_ACTIONS), greedy=greedy)
+
+    # ------------------------------------------------------------------ state
+    def _bind(self, world: World) -> None:
+        B = world.num_missions
+        self._world_id = id(world)
+        self._batch = B
+        hidden = self.model.initial_state(B)  # type: ignore[operator]
+        self._h, self._c = hidden[0].clone(), hidden[1].clone()
+        self._last_step = np.full(B, -2, dtype=np.int64)
+        self._last_target = np.full(B, -1, dtype=np.int64)
+        self._last_seed = np.zeros(B, dtype=np.int64)
+        world_cfg = world.config
+        want_binary = self.ablation.binary_visits
+        if want_binary != (world_cfg.visit_encoding == "binary"):
+            warnings.warn(
+                f"{self.name} was trained with visit_encoding "
+                f"{'binary' if want_binary else 'graded'} but the world uses "
+                f"{world_cfg.visit_encoding!r}",
+                stacklevel=3,
+            )
+        if world_cfg.state_size - (0 if self.task == "navigate" else 2) != (
+            self.network_config.state_size
+        ):
+            raise CheckpointError(
+                f"{self.name} expects {self.network_config.state_size} state entries; this "
+                f"world's camera gives {world_cfg.state_size} (navigation layout)"
+            )
+
+    def reset(self, missions: IntArray | BoolArray | None = None) -> None:
+        """Forget the recurrent state of some (default all) missions: they start a new leg."""
+        if self._world_id is None:
+            return
+        idx = np.arange(self._batch) if missions is None else np.asarray(missions)
+        self._last_step[idx] = -2
+
+    # ------------------------------------------------------------------ acting
+    def __call__(self, world: World, mask: BoolArray) -> IntArray:
+        """(B,) actions; only the entries under ``mask`` are computed (others hover)."""
+        if self._world_id != id(world) or self._batch != world.num_missions:
+            self._bind(world)
+        mask = np.asarray(mask, dtype=np.bool_)
+        actions = np.full(world.num_missions, 4, dtype=np.int64)
+        idx = np.flatnonzero(mask)
+        if idx.size == 0:
+            return actions
+        navigate = self.task == "navigate"
+        state, ego = observe_fresh(world, self.ablation, with_offset=navigate, show_target=navigate)
+        steps = world.steps[idx]
+        new = (
+            (self._last_step[idx] != steps - 1)
+            | (self._last_target[idx] != world.target_region[idx])
+            | (self._last_seed[idx] != world.seeds[idx])
+        )
+        tidx = torch.from_numpy(idx)
+        with torch.inference_mode():
+            hidden = (self._h[:, tidx], self._c[:, tidx])
+            out = self.model(
+                torch.from_numpy(state[idx])[:, None],
+                torch.from_numpy(ego[idx])[:, None],
+                hidden,
+                torch.from_numpy(new)[:, None],
+            )
+            head, (h, c) = out[0], out[-1]
+            self._h[:, tidx] = h
+            self._c[:, tidx] = c
+            logits = head[:, 0]
+            greedy = self.greedy
+            chosen = logits.argmax(-1).numpy() if greedy else self._sample(logits, world, idx)
+        actions[idx] = chosen
+        self._last_step[idx] = steps
+        self._last_target[idx] = world.target_region[idx]
+        self._last_seed[idx] = world.seeds[idx]
+        return actions
+
+    @staticmethod
+    def _sample(logits: torch.Tensor, world: World, idx: IntArray) -> IntArray:
+        """Inverse-CDF draws from per-mission streams (seed, step): batch-independent."""
+        probs = torch.softmax(logits.double(), -1).numpy()
+        cdf = np.cumsum(probs, axis=-1)
+        ints = mission_random_ints(world.seeds[idx], world.steps[idx], _SAMPLE_STREAM, _RESOLUTION)
+        u = (ints.astype(np.float64) + 0.5) / _RESOLUTION * cdf[:, -1]
+        return np.minimum((u[:, None] > cdf).sum(-1), probs.shape[1] - 1).astype(np.int64)
+
+
+def _load_default(task: str, path: str | Path | None, **kwargs: Any) -> LearnedSubPolicy:
+    stem = Path(path) if path is not None else weights_dir() / task
+    try:
+        checkpoint = load_checkpoint(stem, task=task, num_actions=NUM_ACTIONS)
+    except CheckpointError as exc:
+        raise CheckpointError(
+            f"{exc}\nThe shipped weights live in {weights_dir()} (set ${WEIGHTS_ENV} to use "
+            f"another folder), or train new ones with `aoisearch train {task} --out DIR`."
+        ) from exc
+    return LearnedSubPolicy(checkpoint, **kwargs)
+
+
+def load_default_navigator(path: str | Path | None = None) -> LearnedSubPolicy:
+    """pi_n from ``weights/navigate.safetensors`` + ``.json`` (or ``path``)."""
+    return _load_default("navigate", path)
+
+
+def load_default_exploiter(
+    path: str | Path | None = None, *, greedy: bool | None = None
+) -> LearnedSubPolicy:
+    """pi_r from ``weights/exploit.safetensors`` + ``.json`` (or ``path``)."""
+    return _load_default("exploit", path, greedy=greedy)

@@ -1,0 +1,242 @@
+"""The training driver shared by both sub-policies: rounds, logs, evaluation, checkpoints, resume.
+
+Training runs in *rounds* of ``RunConfig.round_steps`` environment steps. A round starts every
+mission afresh from a seed derived from the run's seed and the round's index, and ends with an
+evaluation on held-out maps and a checkpoint (``OUT/last.*``, with the full training state).
+Because a round boundary holds no environment state, a run killed at any point and resumed with
+``--resume`` restarts from its last checkpoint and gives the same final weights, bit for bit, as
+an uninterrupted run with the same seed (on the same machine and thread count: float results of
+CPU kernels may differ across CPUs). The final weights (no training state) go to
+``OUT/<task>.safetensors`` + ``OUT/<task>.json``; the scalars to ``OUT/tb`` and
+``OUT/scalars.csv``; the training curve to ``OUT/training_curve.png``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+from torch import Tensor
+from tqdm.auto import tqdm
+
+from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint, paths, save_checkpoint
+from aoisearch.agents.collect import Lanes
+from aoisearch.agents.logger import RunLogger
+from aoisearch.config import check_int
+from aoisearch.errors import ConfigError
+from aoisearch.sim.world import MapLike
+
+LAST = "last"
+
+
+@dataclass(frozen=True, kw_only=True)
+class RunConfig:
+    """What to train on, for how long, and how often to evaluate and checkpoint."""
+
+    steps: int = 1_000_000
+    """Environment steps (summed over all missions) to train for."""
+    seed: int = 0
+    """Seed of the network initialisation, exploration and the missions."""
+    maps: str = "paper"
+    """Training maps: a scenario preset name or a folder of .npz maps."""
+    num_maps: int = 35
+    """Maps to generate from a preset (the paper trains on 35); folders: at most this many."""
+    maps_seed: int = 1000
+    """Seed of the generated training maps (the 20 test maps of 'paper' use seed 0)."""
+    eval_maps: str = "paper"
+    """Held-out maps for the periodic evaluation (preset or folder)."""
+    num_eval_maps: int = 5
+    """Held-out maps to generate or load."""
+    eval_maps_seed: int = 2000
+    """Seed of the generated held-out maps (distinct from training and test maps)."""
+    round_steps: int = 100_000
+    """Environment steps per round: evaluation and checkpoint period."""
+    eval_episodes: int = 64
+    """Episodes per periodic evaluation."""
+    log_every: int = 10_000
+    """Environment steps between two logged points of the training scalars."""
+    progress: bool = True
+    """Show a progress bar."""
+
+    def __post_init__(self) -> None:
+        owner = "RunConfig"
+        check_int(owner, "steps", self.steps, 1)
+        check_int(owner, "seed", self.seed, 0, 2**31 - 1)
+        check_int(owner, "num_maps", self.num_maps, 1)
+        check_int(owner, "maps_seed", self.maps_seed, 0)
+        check_int(owner, "num_eval_maps", self.num_eval_maps, 1)
+        check_int(owner, "eval_maps_seed", self.eval_maps_seed, 0)
+        check_int(owner, "round_steps", self.round_steps, 1)
+        check_int(owner, "eval_episodes", self.eval_episodes, 1)
+        check_int(owner, "log_every", self.log_every, 1)
+
+
+class Trainer(Protocol):
+    """What the driver needs from an algorithm's trainer."""
+
+    task: str
+    algorithm: str
+    env_steps: int
+    num_envs: int
+
+    def begin_round(self, seed: int) -> None: ...
+    def step(self) -> dict[str, float]: ...
+    def evaluate(self) -> dict[str, float]: ...
+    def weights(self) -> dict[str, Tensor]: ...
+    def meta(self) -> dict[str, Any]: ...
+    def train_state(self) -> dict[str, Tensor]: ...
+    def load(self, checkpoint: Checkpoint) -> None: ...
+
+    @property
+    def lanes(self) -> Lanes: ...
+
+
+def load_run_maps(run: RunConfig) -> tuple[list[MapLike], list[MapLike]]:
+    """(training maps, held-out maps) of a run."""
+    from aoisearch.scenario import load_maps
+
+    def get(source: str, count: int, seed: int) -> list[MapLike]:
+        if Path(source).is_dir():
+            return list(load_maps(source))[:count]
+        return list(load_maps(source, count=count, seed=seed))
+
+    train = get(run.maps, run.num_maps, run.maps_seed)
+    held_out = get(run.eval_maps, run.num_eval_maps, run.eval_maps_seed)
+    return train, held_out
+
+
+def round_seed(seed: int, index: int) -> int:
+    """The missions' seed of round ``index``."""
+    return int(np.random.SeedSequence([seed, index, 0x51A7]).generate_state(1)[0])
+
+
+class _Running:
+    """Running means of the per-step diagnostics between two log points."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, float] = {}
+        self.counts: dict[str, int] = {}
+
+    def add(self, values: dict[str, float]) -> None:
+        for k, v in values.items():
+            self.sums[k] = self.sums.get(k, 0.0) + v
+            self.counts[k] = self.counts.get(k, 0) + 1
+
+    def drain(self) -> dict[str, float]:
+        out = {k: self.sums[k] / self.counts[k] for k in self.sums}
+        self.__init__()  # type: ignore[misc]
+        return out
+
+
+def run_training(
+    trainer: Trainer,
+    run: RunConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    on_round_end: Callable[[int], None] | None = None,
+) -> dict[str, Any]:
+    """Train ``trainer`` for ``run.steps`` environment steps (see the module docstring).
+
+    Args:
+        trainer: the algorithm's trainer.
+        run: steps, seeds, maps, periods.
+        out: the run's folder.
+        resume: continue from ``OUT/last.*`` if it exists (else start afresh).
+        on_round_end: called with the number of env steps after each checkpoint (tests use it
+            to simulate a kill).
+
+    Returns:
+        A summary: steps, wall time, steps/s, final evaluation, checkpoint paths.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = trainer.meta()
+    start_round, history = 0, []
+    resumed = resume and paths(out / LAST)[2].is_file()
+    if resumed:
+        ckpt = load_checkpoint(
+            out / LAST, task=trainer.task, state_size=meta["state_size"],
+            map_side=meta["map_side"], num_actions=meta["num_actions"],
+            network=None, with_state=True,
+        )  # fmt: skip
+        if ckpt.meta["network"] != meta["network"] or ckpt.meta["config"] != meta["config"]:
+            raise ConfigError(
+                f"cannot resume {str(out)!r}: it was trained with another configuration; "
+                "use the same --preset/--config or another --out"
+            )
+        trainer.load(ckpt)
+        start_round, history = int(ckpt.meta["round"]) + 1, list(ckpt.meta["history"])
+    logger = RunLogger(out, resume_step=trainer.env_steps if resumed else None)
+    running = _Running()
+    bar = tqdm(
+        total=run.steps, initial=trainer.env_steps, unit="step", unit_scale=True,
+        desc=f"train {trainer.task}", disable=not run.progress, dynamic_ncols=True,
+        mininterval=1.0,
+    )  # fmt: skip
+    t0, steps0 = time.perf_counter(), trainer.env_steps
+    next_log = (trainer.env_steps // run.log_every + 1) * run.log_every
+    index = start_round
+    evaluation: dict[str, float] = {}
+    while trainer.env_steps < run.steps:
+        trainer.begin_round(round_seed(run.seed, index))
+        round_end = min((index + 1) * run.round_steps, run.steps)
+        while trainer.env_steps < round_end:
+            running.add(trainer.step())
+            bar.update(trainer.num_envs)
+            if trainer.env_steps >= next_log or trainer.env_steps >= round_end:
+                next_log = (trainer.env_steps // run.log_every + 1) * run.log_every
+                scalars = _train_scalars(running, trainer)
+                logger.log(trainer.env_steps, scalars)
+                elapsed = max(time.perf_counter() - t0, 1e-9)
+                bar.set_postfix(
+                    {k.split("/")[-1]: f"{v:.3g}" for k, v in scalars.items() if "time" not in k}
+                    | {"steps/s": f"{(trainer.env_steps - steps0) / elapsed:.0f}"},
+                    refresh=False,
+                )
+        evaluation = trainer.evaluate()
+        logger.log(trainer.env_steps, {f"eval/{k}": v for k, v in evaluation.items()})
+        history.append({"step": trainer.env_steps, **evaluation})
+        save_checkpoint(
+            out / LAST, trainer.weights(),
+            {**meta, "step": trainer.env_steps, "round": index, "metrics": evaluation,
+             "history": history, "run": run.__dict__},
+            state=trainer.train_state(),
+        )  # fmt: skip
+        logger.flush()
+        index += 1
+        if on_round_end is not None:
+            on_round_end(trainer.env_steps)
+    bar.close()
+    logger.close()
+    wall = time.perf_counter() - t0
+    final = out / trainer.task
+    save_checkpoint(
+        final, trainer.weights(),
+        {**meta, "step": trainer.env_steps, "metrics": evaluation, "history": history,
+         "run": run.__dict__, "train_seconds": wall},
+    )  # fmt: skip
+    try:
+        from aoisearch.agents.plots import plot_training_curves
+
+        plot_training_curves({trainer.algorithm: out}, out / "training_curve.png", trainer.task)
+    except Exception as exc:  # a plot must never lose a finished training
+        print(f"warning: training curve not drawn: {exc}")
+    return {
+        "steps": trainer.env_steps,
+        "seconds": wall,
+        "steps_per_second": (trainer.env_steps - steps0) / max(wall, 1e-9),
+        "evaluation": evaluation,
+        "weights": str(paths(final)[0]),
+        "resumed": resumed,
+    }
+
+
+def _train_scalars(running: _Running, trainer: Trainer) -> dict[str, float]:
+    scalars = {f"train/{k}": v for k, v in running.drain().items()}
+    scalars.update({f"train/{k}": v for k, v in trainer.lanes.stats.drain().items()})
+    return scalars

@@ -1,0 +1,53 @@
+"""Double-DQN targets, loss masking and the epsilon schedules."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNConfig, DDQNLearner, double_dqn_targets
+from aoisearch.errors import ConfigError
+
+
+def test_double_dqn_targets_on_a_hand_made_batch() -> None:
+    # Online picks the action, the target network values it (not the target's own max).
+    q_online = torch.tensor([[1.0, 5.0, 2.0], [3.0, 0.0, 4.0], [0.0, 9.0, 1.0]])
+    q_target = torch.tensor([[10.0, 20.0, 30.0], [7.0, 8.0, 6.0], [1.0, 2.0, 3.0]])
+    reward = torch.tensor([1.0, -2.0, 5.0])
+    terminal = torch.tensor([False, False, True])
+    out = double_dqn_targets(q_online, q_target, reward, terminal, gamma=0.5)
+    # row 0: argmax online = 1 -> 20 -> 1 + 0.5 * 20 = 11
+    # row 1: argmax online = 2 -> 6 -> -2 + 0.5 * 6 = 1
+    # row 2: terminal -> 5
+    torch.testing.assert_close(out, torch.tensor([11.0, 1.0, 5.0]))
+
+
+def test_paper_preset_is_the_paper() -> None:
+    p = DDQN_PRESETS["paper"]
+    assert (p.lr, p.batch_size, p.buffer_size, p.gamma) == (1e-3, 32, 2000, 0.95)
+    assert (p.epsilon_start, p.epsilon_decay, p.epsilon_min) == (0.95, 0.99, 0.01)
+    assert p.seq_len == 5 and p.network.state_size == 31 and p.network.lstm_size == 110
+
+
+def test_multiplicative_epsilon_schedule() -> None:
+    learner = DDQNLearner(DDQN_PRESETS["paper"])
+    assert learner.epsilon(0) == pytest.approx(0.95)
+    learner.num_updates = 10
+    assert learner.epsilon(0) == pytest.approx(0.95 * 0.99**10)
+    learner.num_updates = 10_000
+    assert learner.epsilon(0) == pytest.approx(0.01)
+
+
+def test_linear_epsilon_schedule() -> None:
+    config = DDQNConfig(epsilon_decay_steps=100, epsilon_start=0.9, epsilon_min=0.1)
+    learner = DDQNLearner(config)
+    assert learner.epsilon(50) == pytest.approx(0.5)
+    assert learner.epsilon(1000) == pytest.approx(0.1)
+
+
+def test_bad_values_name_the_field() -> None:
+    with pytest.raises(ConfigError, match="burn_in"):
+        DDQNConfig(seq_len=4, burn_in=4)
+    with pytest.raises(ConfigError, match="gamma"):
+        DDQNConfig(gamma=1.5)
+    assert DDQNConfig.from_dict(DDQNConfig().to_dict()) == DDQNConfig()
