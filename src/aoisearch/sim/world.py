@@ -386,8 +386,8 @@ class World:
         N = self.segmentation.num_regions
         if regs.size and (regs.min() < 0 or regs.max() >= N):
             raise ConfigError(f"target regions must lie in [0, {N}); got {regs}")
-        valid_modes = [int(m) for m in EgoMode]
-        if modes.size and not np.isin(modes, valid_modes).all():
+        valid_modes = [int(m) for m in EgoMode]  # 0, 1, 2: a range check (np.isin costs 70 us)
+        if modes.size and (modes.min() < valid_modes[0] or modes.max() > valid_modes[-1]):
             raise ConfigError(f"ego modes must be one of {valid_modes} (EgoMode); got {modes}")
         c = self.config
         self._run(
