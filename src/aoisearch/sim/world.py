@@ -159,9 +159,12 @@ class World:
             ego=np.zeros((B, E, E), dtype=np.float32),
         )
 
-    def _run(self, kernel: Any, *args: Any) -> None:
-        """Call a kernel, single-threaded for small batches (see PARALLEL_MIN_MISSIONS)."""
-        if self.num_missions >= PARALLEL_MIN_MISSIONS:
+    def _run(self, kernel: Any, *args: Any, work: int | None = None) -> None:
+        """Call a kernel, single-threaded for small batches (see PARALLEL_MIN_MISSIONS).
+
+        ``work`` is the number of missions the call touches when it is not the whole batch.
+        """
+        if (self.num_missions if work is None else work) >= PARALLEL_MIN_MISSIONS:
             kernel(*args)
             return
         previous = numba.get_num_threads()
@@ -394,7 +397,7 @@ class World:
             kernels.retarget_kernel,
             idx, regs, modes, c.camera_half_size, c.ego_half_size, self.segmentation.centroids,
             self.height, self.width, self.pos, self.ego_center, self.local_target,
-            self.target_region, self.ego_mode,
+            self.target_region, self.ego_mode, work=idx.size,
         )  # fmt: skip
 
     # ------------------------------------------------------------------ history
