@@ -133,3 +133,16 @@ def test_config_from_a_mapping() -> None:
     )
     assert env.task.config.handover.navigate_max_steps == 7
     assert env.task.world.config.budget_steps == 50
+
+
+def test_maps_from_a_preset_and_from_a_folder(tmp_path) -> None:
+    scenario = pytest.importorskip("aoisearch.scenario")
+    cfg = MissionEnvConfig(maps=MapSourceConfig(source="paper", count=2, seed=3))
+    env = MissionEnv(cfg)
+    assert env.task.world.num_maps == 2 and env.task.world.height == 180
+    for i, m in enumerate(scenario.load_maps("paper", count=2, seed=3)):
+        scenario.save_map(tmp_path / f"map_{i}.npz", m)
+    from_folder = MissionEnv(cfg, maps=tmp_path)
+    np.testing.assert_array_equal(from_folder.task.world.truth, env.task.world.truth)
+    obs, _ = from_folder.reset(seed=0)
+    assert obs["global"].shape == (3, 18, 18)

@@ -80,3 +80,31 @@ def test_exploit_ego_map_recentres_when_the_drone_leaves_it() -> None:
     for k in range(1, 4):
         obs, *_ = env.step(U)
         assert drone_cell(obs["ego"]) == (12 - k, 12)
+
+
+def test_selector_kernel_equals_the_worlds_numpy_selector() -> None:
+    from aoisearch.envs.core import best_regions
+    from aoisearch.sim import SelectorConfig, World
+    from aoisearch.sim.regions import region_features, region_scores
+
+    from .conftest import blob_maps
+
+    world = World(blob_maps(3, size=60), 16, WorldConfig(region_rows=4, region_cols=3))
+    world.reset(np.arange(16))
+    rng = np.random.default_rng(0)
+    configs = [SelectorConfig(), SelectorConfig(coverage_weight=-10.0, distance_weight=-0.5)]
+    for t in range(300):
+        world.step(rng.integers(0, 5, size=16))
+        if t % 50:
+            continue
+        alpha, beta, zeta = region_features(
+            world.region_flown, world.region_aoi_seen, world.segmentation.num_cells,
+            world.segmentation.centroids, world.pos,
+        )  # fmt: skip
+        for cfg in configs:
+            scores = region_scores(alpha, beta, zeta, world.current_region, cfg)
+            everyone = np.arange(16)
+            assert np.array_equal(best_regions(world, everyone, cfg, False), scores.argmax(1))
+            assert np.array_equal(world.select_regions(cfg), scores.argmax(1))
+            scores[everyone, world.current_region] = -np.inf
+            assert np.array_equal(best_regions(world, everyone, cfg, True), scores.argmax(1))

@@ -200,8 +200,9 @@ class TaskVectorEnv(VectorEnv):
 
     @staticmethod
     def _with_masks(info: dict[str, np.ndarray], present: np.ndarray) -> dict[str, Any]:
+        # Every key is present for the same sub-environments: one mask array serves them all.
         out: dict[str, Any] = {}
         for key, value in info.items():
             out[key] = value
-            out[f"_{key}"] = present.copy()
+            out[f"_{key}"] = present
         return out

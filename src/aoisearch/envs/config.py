@@ -27,10 +27,12 @@ class MapSourceConfig:
 
     source: str = "paper"
     """A scenario preset name (``aoisearch.scenario``) or a directory of ``.npz`` maps."""
-    count: int = 35
-    """Maps to generate from a preset (at most to load from a directory); the paper trains on 35."""
-    seed: int = 0
-    """Seed of the generated map set."""
+    count: int | None = 35
+    """Maps to take; the paper trains on 35. None: every map of a folder, or the preset's own
+    default count."""
+    seed: int = 1
+    """Seed of a generated map set. The evaluation's default is 0 (the test maps), so the
+    environments train on other maps by default."""
 
     def __post_init__(self) -> None:
         owner = "MapSourceConfig"
@@ -38,7 +40,8 @@ class MapSourceConfig:
             raise ConfigError(
                 f"{owner}.source must be a preset name or a directory, got {self.source!r}"
             )
-        check_int(owner, "count", self.count, 1, 1_000_000)
+        if self.count is not None:
+            check_int(owner, "count", self.count, 1, 1_000_000)
         check_int(owner, "seed", self.seed, 0)
 
 

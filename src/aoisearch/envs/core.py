@@ -15,10 +15,10 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.config import from_mapping
+from aoisearch.envs import kernels
 from aoisearch.envs.config import MapSourceConfig, StartConfig
 from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.sim import Action, SelectorConfig, StepInfo, World
-from aoisearch.sim.regions import region_features, region_scores
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
@@ -130,17 +130,14 @@ def best_regions(
     world: World, missions: IntArray, config: SelectorConfig, exclude_current: bool
 ) -> IntArray:
     """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions."""
-    seg = world.segmentation
-    pos = world.pos[missions]
-    alpha, beta, zeta = region_features(
-        world.region_flown[missions], world.region_aoi_seen[missions], seg.num_cells,
-        seg.centroids, pos,
+    seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
+    kernels.best_regions(
+        missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,
+        seg.region_id, world.pos, float(config.coverage_weight), float(config.aoi_weight),
+        float(config.distance_weight), float(config.current_region_weight),
+        bool(exclude_current), out,
     )  # fmt: skip
-    current = seg.region_id[pos[:, 0], pos[:, 1]].astype(np.int64)
-    scores = region_scores(alpha, beta, zeta, current, config)
-    if exclude_current:
-        scores[np.arange(missions.size), current] = -np.inf
-    return np.argmax(scores, axis=1).astype(np.int64)
+    return out
 
 
 def metrics_info(world: World) -> dict[str, np.ndarray]:

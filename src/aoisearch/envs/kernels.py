@@ -8,6 +8,9 @@ just outside each side of the footprint were already imaged; after the step
 :func:`update_view` adds the cells the move brought into the footprint that were not. Only the
 world decides where the drone went (the move is read from its positions); :func:`full_view`
 rebuilds the view of freshly reset missions and is the reference the tests compare with.
+
+These kernels do a few cells of work per mission, so they run on one thread: at any batch size a
+parallel region would cost more than it saves (and far more on shared cores).
 """
 
 from __future__ import annotations
@@ -21,12 +24,12 @@ KNOWN, IMAGED, FLOWN = 0, 1, 2
 NUM_VIEW_CHANNELS = 3
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(**_JIT)
 def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma: no cover - jitted
     """Rebuild the view of the listed missions from the world's arrays."""
     height = seen.shape[1]
     width = seen.shape[2]
-    for i in nb.prange(missions.shape[0]):
+    for i in range(missions.shape[0]):
         b = missions[i]
         view[b] = 0.0
         for r in range(height):
@@ -41,7 +44,7 @@ def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma:
                     view[b, FLOWN, br, bc] += w
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(**_JIT)
 def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
     """out[b, side, j]: cell j of the line just outside side (+row, +col, -row, -col) was imaged.
 
@@ -49,7 +52,7 @@ def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
     """
     height = seen.shape[1]
     width = seen.shape[2]
-    for b in nb.prange(pos.shape[0]):
+    for b in range(pos.shape[0]):
         r = pos[b, 0]
         c = pos[b, 1]
         for j in range(2 * s + 1):
@@ -61,12 +64,12 @@ def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
             out[b, 3, j] = c - s - 1 < 0 or seen[b, rr, c - s - 1]
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(**_JIT)
 def update_view(
     s, block, pos_before, pos, active, prev_visits, known, edges, inv_cells, view
 ):  # pragma: no cover - jitted
     """Add what one step newly imaged and flew to the view (``edges`` from before the step)."""
-    for b in nb.prange(pos.shape[0]):
+    for b in range(pos.shape[0]):
         if not active[b]:
             continue
         r = pos[b, 0]
@@ -103,12 +106,12 @@ def block_inverse_cells(height: int, width: int, block: int) -> np.ndarray:
     return (1.0 / np.outer(rows, cols)).astype(np.float32)
 
 
-@nb.njit(parallel=True, **_JIT)
+@nb.njit(**_JIT)
 def unmark_target(
     ego_half, mark_drone, pos, ego_center, local_target, known, ego
 ):  # pragma: no cover - jitted
     """Replace the T_L mark in m_t by the allocentric value under it (tasks without a target)."""
-    for b in nb.prange(pos.shape[0]):
+    for b in range(pos.shape[0]):
         tr = local_target[b, 0]
         tc = local_target[b, 1]
         if mark_drone and tr == pos[b, 0] and tc == pos[b, 1]:
@@ -117,3 +120,39 @@ def unmark_target(
         j = tc - ego_center[b, 1] + ego_half
         if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
             ego[b, i, j] = known[b, tr, tc]
+
+
+@nb.njit(**_JIT)
+def best_regions(
+    missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
+    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, out,
+):  # fmt: skip  # pragma: no cover - jitted
+    """out[i]: the selector's best region (paper Eq. 5) for mission ``missions[i]``.
+
+    The same scores as :func:`aoisearch.sim.regions.region_scores` over
+    :func:`aoisearch.sim.regions.region_features` (the tests check it against them), in one
+    pass over the few missions that restart each step; ties go to the lowest region index.
+    """
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        r = pos[b, 0]
+        c = pos[b, 1]
+        current = region_id[r, c]
+        best = -np.inf
+        arg = 0
+        for k in range(num_cells.shape[0]):
+            if exclude_current and k == current:
+                continue
+            flown = np.float64(region_flown[b, k])
+            alpha = flown / num_cells[k]
+            beta = region_aoi_seen[b, k] / max(flown, 1.0)
+            dr = r - centroids[k, 0]
+            dc = c - centroids[k, 1]
+            zeta = np.sqrt(dr * dr + dc * dc)
+            score = coverage_weight * alpha + aoi_weight * beta + distance_weight * zeta
+            if k == current:
+                score += current_region_weight
+            if score > best:
+                best = score
+                arg = k
+        out[i] = arg

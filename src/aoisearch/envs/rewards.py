@@ -3,7 +3,9 @@
 Every function takes the batched world's :class:`~aoisearch.sim.StepInfo` (and the per-mission
 cell values the reward is computed from) and returns a ``(B,)`` float64 array, so the Gymnasium
 environments, the adaptive controller and the training code can all score a batched
-:class:`~aoisearch.sim.World` the same way. Missions that did not act this step score 0.
+:class:`~aoisearch.sim.World` the same way. Missions that did not act this step score 0. The
+per-step terms run in one compiled pass over the batch (a dozen NumPy temporaries per step were
+a measurable share of a B = 1024 step).
 
 The revisit penalty is ``-revisit_penalty * V(x)`` as the paper writes it (``revisit_scaling =
 'visits'``, the default), with ``V`` of the revisited cell *before* the step: ``n / (n + 1)``, or 1
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 from aoisearch.config import check_choice, check_range
@@ -80,28 +83,51 @@ def cell_values(world: World, info: StepInfo, source: str) -> FloatArray:
     return world.truth[world.map_index, world.pos[:, 0], world.pos[:, 1]]
 
 
-def _common(
+@nb.njit(cache=True, nogil=True)
+def _leg_reward_kernel(
+    active, moved, prev_visits, p, reached, in_region, aoi_scale, revisit_penalty,
+    flat_revisits, hover_penalty, target_bonus, region_bonus, aoi_threshold, out,
+):  # fmt: skip  # pragma: no cover - jitted
+    """R_n (or R_e with zero bonuses) of every mission, one pass (no temporaries)."""
+    for b in range(active.shape[0]):
+        if not active[b]:
+            out[b] = 0.0
+            continue
+        prev = prev_visits[b]
+        r = 0.0
+        if prev == 0 and p[b] > aoi_threshold:
+            r += aoi_scale * np.float64(p[b])
+        if not moved[b]:
+            r -= hover_penalty
+        elif prev > 0:
+            r -= revisit_penalty * (1.0 if flat_revisits else prev / (prev + 1.0))
+        if reached[b]:
+            r += target_bonus
+        if in_region[b]:
+            r += region_bonus
+        out[b] = r
+
+
+def _leg_reward(
     info: StepInfo,
     p: FloatArray,
     *,
     aoi_scale: float,
     revisit_penalty: float,
-    revisit_scaling: str,
+    flat_revisits: bool,
     hover_penalty: float,
+    target_bonus: float,
+    region_bonus: float,
     aoi_threshold: float,
-    binary_visits: bool,
 ) -> Float64Array:
-    prev = info.prev_visits
-    new_aoi = (prev == 0) & (p > aoi_threshold)
-    reward = np.where(new_aoi, aoi_scale * p.astype(np.float64), 0.0)
-    revisit = info.moved & (prev > 0)
-    if revisit_scaling == "flat" or binary_visits:
-        scale = revisit.astype(np.float64)
-    else:
-        scale = np.where(revisit, prev / (prev + 1.0), 0.0)
-    reward -= revisit_penalty * scale
-    reward -= hover_penalty * ~info.moved
-    return reward
+    out = np.empty(info.active.shape[0], dtype=np.float64)
+    _leg_reward_kernel(
+        info.active, info.moved, info.prev_visits, np.asarray(p, dtype=np.float32),
+        info.reached_target, info.in_target_region, float(aoi_scale), float(revisit_penalty),
+        bool(flat_revisits), float(hover_penalty), float(target_bonus), float(region_bonus),
+        float(aoi_threshold), out,
+    )  # fmt: skip
+    return out
 
 
 def navigate_reward(
@@ -121,19 +147,17 @@ def navigate_reward(
         aoi_threshold: epsilon, a cell holds AoI when p exceeds it (``WorldConfig.aoi_threshold``).
         binary_visits: V is binary (1 on any revisit) rather than graded.
     """
-    reward = _common(
+    return _leg_reward(
         info,
         p,
         aoi_scale=config.aoi_scale,
         revisit_penalty=config.revisit_penalty,
-        revisit_scaling=config.revisit_scaling,
+        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
         hover_penalty=config.hover_penalty,
+        target_bonus=config.local_target_bonus,
+        region_bonus=config.region_bonus,
         aoi_threshold=aoi_threshold,
-        binary_visits=binary_visits,
     )
-    reward += config.local_target_bonus * info.reached_target
-    reward += config.region_bonus * info.in_target_region
-    return np.where(info.active, reward, 0.0)
 
 
 def exploit_reward(
@@ -145,17 +169,17 @@ def exploit_reward(
     binary_visits: bool = False,
 ) -> Float64Array:
     """(B,) R_e of one step, without the end-of-episode bonus (:func:`exploit_end_bonus`)."""
-    reward = _common(
+    return _leg_reward(
         info,
         p,
         aoi_scale=config.aoi_scale,
         revisit_penalty=config.revisit_penalty,
-        revisit_scaling=config.revisit_scaling,
+        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
         hover_penalty=config.hover_penalty,
+        target_bonus=0.0,
+        region_bonus=0.0,
         aoi_threshold=aoi_threshold,
-        binary_visits=binary_visits,
     )
-    return np.where(info.active, reward, 0.0)
 
 
 def region_imaged_fraction(world: World, missions: IntArray, regions: IntArray) -> Float64Array:

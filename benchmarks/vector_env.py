@@ -1,0 +1,151 @@
+"""Env-steps per second of the native vector environments against the raw batched world.
+
+The raw world does ``World.step`` + ``World.observe`` (its observations stay in its buffers); a
+vector environment also computes rewards, ends, autoresets and infos, and hands out fresh
+observation arrays. Both run the same random actions on the same 180 x 180 maps, for
+B = 1, 64, 1024, after a warm-up so Numba compilation is not counted; the measurements are
+interleaved in short chunks and the median chunk rate of each is kept (the machine may be
+shared: the load average is recorded).
+Prints a table and writes ``benchmarks/results/vector_env.json`` stamped with the git revision.
+
+Run: ``.venv/bin/python benchmarks/vector_env.py [--seconds S] [--threads N]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEnvConfig
+from aoisearch.envs.exploit import ExploitVectorEnv
+from aoisearch.envs.mission import MissionVectorEnv
+from aoisearch.envs.navigate import NavigateVectorEnv
+from aoisearch.scenario import load_maps
+from aoisearch.sim import World, WorldConfig
+
+BATCHES = (1, 64, 1024)
+TARGET = 0.8  # the vector env should keep at least 80 % of the raw world's rate at B = 1024
+
+
+def _revision() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _chunk_rate(step: Callable[[np.ndarray], object], actions: np.ndarray) -> float:
+    """Env-steps/s of one pass over ``actions``."""
+    start = time.perf_counter()
+    for row in actions:
+        step(row)
+    return actions.size / (time.perf_counter() - start)
+
+
+def _rates(
+    steppers: dict[str, Callable], actions: np.ndarray, seconds: float
+) -> dict[str, list[float]]:
+    """Chunk rates of every stepper, interleaved chunk by chunk for ``seconds`` in all.
+
+    Interleaving short chunks exposes every stepper to the same load on a shared machine; the
+    median chunk rate is then robust to bursts of other work.
+    """
+    rates: dict[str, list[float]] = {name: [] for name in steppers}
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds or not all(rates.values()):
+        for name, step in steppers.items():
+            rates[name].append(_chunk_rate(step, actions))
+    return rates
+
+
+def _steppers(maps: list, batch: int, world: WorldConfig) -> dict[str, Callable]:
+    raw = World(maps, batch, world)
+    raw.reset(np.arange(batch))
+
+    def raw_step(actions: np.ndarray) -> None:
+        raw.step(actions)
+        raw.observe()
+
+    envs = {
+        "Navigate-v0": NavigateVectorEnv(batch, NavigateEnvConfig(world=world), maps=maps),
+        "Exploit-v0": ExploitVectorEnv(batch, ExploitEnvConfig(world=world), maps=maps),
+        "Mission-v0": MissionVectorEnv(batch, MissionEnvConfig(world=world), maps=maps),
+    }
+    steppers: dict[str, Callable] = {"raw world": raw_step}
+    for name, env in envs.items():
+        env.reset(seed=0)
+        steppers[name] = env.step
+    return steppers
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=3.0, help="time per stepper and B")
+    parser.add_argument("--threads", type=int, default=0, help="Numba threads (0: default)")
+    args = parser.parse_args()
+    if args.threads > 0:
+        numba.set_num_threads(args.threads)
+    maps = load_maps("paper", count=8, seed=0)
+    world = WorldConfig()  # the paper's defaults: 18,000-step budget, history recorded
+    rng = np.random.default_rng(0)
+    rows = []
+    for batch in BATCHES:
+        steppers = _steppers(maps, batch, world)
+        actions = rng.integers(0, 5, size=(max(10, 2_000 // batch), batch))
+        for step in steppers.values():  # warm-up: compile or load the cached kernels
+            for row in actions[:5]:
+                step(row)
+        rates = _rates(steppers, actions, args.seconds * len(steppers))
+        median = {name: float(np.median(r)) for name, r in rates.items()}
+        for name, rate in median.items():
+            rows.append(
+                {
+                    "batch": batch,
+                    "stepper": name,
+                    "rate": rate,
+                    "vs_raw": rate / median["raw world"],
+                    "chunks": len(rates[name]),
+                }
+            )
+        del steppers
+    print(f"{'B':>6} {'stepper':>12} {'env-steps/s':>14} {'vs raw':>8}")
+    for row in rows:
+        print(f"{row['batch']:>6} {row['stepper']:>12} {row['rate']:>14,.0f} {row['vs_raw']:>8.2f}")
+    out = Path(__file__).parent / "results" / "vector_env.json"
+    out.parent.mkdir(exist_ok=True)
+    record = {
+        "revision": _revision(),
+        "machine": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "seconds": args.seconds,
+        "numba_threads": numba.get_num_threads(),
+        "load_average": os.getloadavg(),
+        "target_vs_raw_at_1024": TARGET,
+        "results": rows,
+    }
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(record, indent=2))
+    os.replace(tmp, out)
+    for row in rows:
+        if row["batch"] == 1024 and row["stepper"] != "raw world":
+            verdict = "meets" if row["vs_raw"] >= TARGET else "misses"
+            print(
+                f"B=1024 {row['stepper']}: {row['vs_raw']:.0%} of the raw world "
+                f"({verdict} the {TARGET:.0%} target)"
+            )
+
+
+if __name__ == "__main__":
+    main()
