@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aoisearch.policies import kernels, make_policy
+from aoisearch.policies import greedy_kernels, kernels, make_policy
 from aoisearch.policies.reference import frontier_distance, greedy_cell_values, view_scores
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import check_policy, grid_map, random_map
@@ -26,31 +26,40 @@ def _random_state(seed: int, height: int, width: int, s: int, seen_fraction: flo
 @SETTINGS
 @given(
     st.integers(0, 10_000),
-    st.integers(7, 40),
-    st.integers(7, 40),
+    st.integers(7, 30),
+    st.integers(7, 30),
     st.integers(0, 2),
-    st.floats(0.0, 1.0),
     st.integers(0, 4),
-    st.integers(1, 16),
+    st.integers(0, 60),
 )
-def test_best_view_scores_as_high_as_a_full_numpy_scan(
-    seed, height, width, s, seen_fraction, radius, start_half
+def test_greedy_cached_view_values_equal_a_full_numpy_recompute(
+    seed, height, width, s, radius, steps
 ) -> None:
-    seen, known, pos = _random_state(seed, height, width, s, seen_fraction)
-    prior = np.array([0.2])
-    targets = np.zeros((1, 2), dtype=np.int64)
-    gains = np.zeros(1)
-    kernels.best_views(
-        np.array([0]), pos, seen, known, np.zeros((1, 1, 1), np.float32), np.zeros(1, np.int64),
-        False, s, radius, prior, 4.0, 1e-3, np.array([1.001]), start_half, targets, gains,
-    )  # fmt: skip
-    values = greedy_cell_values(seen[0], known[0], radius, 0.2, 4.0, 1e-3)
-    scores = view_scores(values, tuple(pos[0]), s)
-    best = scores.max()
-    if best <= 0:  # nothing left to image: the drone stays put
-        assert tuple(targets[0]) == tuple(pos[0]) and gains[0] == 0.0
+    config = WorldConfig(camera_half_size=s, budget_steps=100, region_rows=1, region_cols=1)
+    world = World([random_map(height, width, seed)], 1, config)
+    world.reset([seed])
+    policy = make_policy("greedy", smoothing_radius=radius, replan_every=7)
+    policy.reset(world)
+    for _ in range(steps):  # the cache is updated step by step, around the drone
+        world.step(policy.act(world))
+    policy._refresh(world)
+    prior, bonus, count = 0.3, 1e-3, policy.config.prior_count
+    A, C, U = policy.terms[0]
+    cached = A + prior * C + bonus * U
+    values = greedy_cell_values(world.seen[0], world.known[0], radius, prior, count, bonus)
+    expected = view_scores(values, (0, 0), s) * (np.indices(values.shape).sum(axis=0) + 1.0)
+    allowed = np.isfinite(expected)
+    np.testing.assert_allclose(cached[allowed], expected[allowed], rtol=1e-9, atol=1e-9)
+    # and a plan picks a view as good as the best of a full scan
+    targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
+    greedy_kernels.plan_views(
+        np.array([0]), world.pos, policy.terms, np.array([prior]), bonus, s, targets, gains
+    )
+    scores = view_scores(values, tuple(world.pos[0]), s)
+    if scores.max() <= 0:
+        assert tuple(targets[0]) == tuple(world.pos[0]) and gains[0] == 0.0
     else:
-        assert scores[tuple(targets[0])] == pytest.approx(best, rel=1e-9)
+        assert scores[tuple(targets[0])] == pytest.approx(scores.max(), rel=1e-9)
 
 
 @SETTINGS

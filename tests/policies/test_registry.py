@@ -17,11 +17,13 @@ from aoisearch.policies import (
 from aoisearch.policies import base as policy_base
 from aoisearch.sim import Action, World
 
+BASELINES = ("sweep", "lawnmower", "random", "frontier", "greedy", "oracle")
 
-def test_every_builtin_is_registered_and_implements_the_protocol() -> None:
+
+def test_every_builtin_is_registered_and_the_baselines_implement_the_protocol() -> None:
     assert set(BUILTIN_POLICIES) <= set(policy_names())
-    assert policy_names()[:6] == ("sweep", "lawnmower", "random", "frontier", "greedy", "oracle")
-    for name in BUILTIN_POLICIES:
+    assert policy_names()[:6] == BASELINES
+    for name in BASELINES:  # (learned methods need their weights to build)
         policy = make_policy(name)
         assert isinstance(policy, Policy)
         assert policy.name == name

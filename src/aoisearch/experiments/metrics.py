@@ -42,7 +42,7 @@ def steps_to_level(aoi: FloatArray, level: float) -> tuple[np.ndarray, np.ndarra
     T = aoi.shape[1] - 1
     # float32 curves against a float32 level, so 0.9 reached exactly counts as reached
     hit = aoi >= np.float32(level)
-    reached = hit.any(axis=1)
+    reached = np.asarray(hit.any(axis=1), dtype=np.bool_)
     steps = np.where(reached, hit.argmax(axis=1), T).astype(np.int64)
     return steps, reached
 

@@ -27,7 +27,7 @@ SUMMARY_FILE = "summary.json"
 CURVES_FILE = "curves.npz"
 
 
-def atomic_write(path: Path, write: Callable[[IO[bytes]], None]) -> None:
+def atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> None:
     """Write via a temporary sibling and ``os.replace``, so readers never see half a file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -59,7 +59,11 @@ def save_results(result: EvalResult, out_dir: str | Path) -> tuple[Path, Path]:
             arrays[f"{name}__{method}"] = curves[name]
         if method in result.sample_visits:
             arrays[f"sample_visits__{method}"] = result.sample_visits[method]
-    atomic_write(curves_path, lambda f: np.savez_compressed(f, **arrays))
+
+    def write_npz(handle: IO[bytes]) -> None:
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]  # numpy's stub
+
+    atomic_write(curves_path, write_npz)
     text = json.dumps(result.summary, indent=2) + "\n"
     atomic_write(summary_path, lambda f: f.write(text.encode("utf-8")))
     return summary_path, curves_path

@@ -4,8 +4,8 @@ Every allowed cell is a candidate view. Its value is the expected AoI mass of th
 its footprint, estimated from the detector values seen so far (a local mean, shrunk towards an
 uninformed prior: the mean detector value seen so far, or :attr:`GreedyConfig.prior`), plus a
 small bonus per unimaged cell; it is divided by the Manhattan travel + 1. The best view is chosen
-over all candidates with summed-area tables (:func:`aoisearch.policies.kernels.best_views`,
-searching outwards from the drone and stopping once no farther view can be better), the drone
+over all candidates at once; the view values are cached and updated from summed-area tables only
+where the drone images (:mod:`aoisearch.policies.greedy_kernels`), so a plan is one scan. The drone
 flies there, and plans again on arrival or every :attr:`GreedyConfig.replan_every` steps.
 
 It reads ``world.seen``, ``world.known`` and ``world.pos`` only.
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aoisearch.config import check_int, check_range
-from aoisearch.policies import kernels
+from aoisearch.policies import greedy_kernels
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.moves import at_target, step_towards
 from aoisearch.sim import World
@@ -41,9 +41,6 @@ class GreedyConfig:
     """Value per unimaged cell on top of the expected AoI: breaks ties towards new ground."""
     replan_every: int = 10
     """Plan again after this many steps even before arriving."""
-    start_window: int = 8
-    """Half side of the first search window around the drone; it doubles until no view outside
-    can beat the best inside (the result does not depend on it, only the cost does)."""
 
     def __post_init__(self) -> None:
         owner = "GreedyConfig"
@@ -53,11 +50,14 @@ class GreedyConfig:
         check_range(owner, "prior_count", self.prior_count, 0.0, None, low_open=True)
         check_range(owner, "unseen_bonus", self.unseen_bonus, 0.0, None, low_open=True)
         check_int(owner, "replan_every", self.replan_every, 1)
-        check_int(owner, "start_window", self.start_window, 1)
 
 
 class GreedyPolicy:
-    """The greedy next-best-view planner, vectorised over the batch."""
+    """The greedy next-best-view planner, vectorised over the batch.
+
+    ``act`` must be called once per world step (the protocol): the cached view values are updated
+    around the drone after every step, and recomputed in full when a mission moved on otherwise.
+    """
 
     name = "greedy"
     uses_ground_truth = False
@@ -66,32 +66,53 @@ class GreedyPolicy:
         self.config = config if config is not None else GreedyConfig()
 
     def reset(self, world: World) -> None:
-        """Allocate the per-mission plans and plan the first views."""
-        B = world.num_missions
+        """Compute every mission's view values and plan the first views."""
+        B, H, W = world.num_missions, world.height, world.width
         self.targets = world.pos.copy()  # (B, 2) chosen view of each mission
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
+        self.terms = np.zeros((B, 3, H, W), dtype=np.float64)  # (B, 3, H, W) A, C, U per view
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
-        self._bound = np.ones(B, dtype=np.float64)  # (B,) upper bound of a cell's value
-        self._no_values = np.zeros((1, 1, 1), dtype=np.float32)  # greedy never reads a grid
-        self._value_index = np.zeros(B, dtype=np.int64)
-        self._plan(world, np.arange(B))
+        self._steps = world.steps.copy()  # (B,) world step at the last update
+        self._imaged = world.imaged_count.copy()  # (B,) imaged cells at the last update
+        all_missions = np.arange(B)
+        self._update(world, all_missions, np.zeros((B, 2), np.int64), np.full((B, 2), max(H, W)))
+        self._plan(world, all_missions)
+
+    def _update(self, world: World, missions: IntArray, lo: IntArray, hi: IntArray) -> None:
+        c = self.config
+        greedy_kernels.update_terms(
+            missions, lo, hi, world.seen, world.known, world.config.camera_half_size,
+            c.smoothing_radius, c.prior_count, self.terms,
+        )  # fmt: skip
+
+    def _refresh(self, world: World) -> None:
+        """Bring the view values up to date with what the drones imaged since the last call."""
+        changed = world.imaged_count != self._imaged
+        if changed.any():
+            once = changed & (world.steps == self._steps + 1)
+            # one step images only the current footprint: views within 2s + radius change
+            reach = 2 * world.config.camera_half_size + self.config.smoothing_radius
+            lo = np.where(once[:, None], world.pos - reach, 0)
+            hi = np.where(once[:, None], world.pos + reach, max(world.height, world.width))
+            idx = np.flatnonzero(changed)
+            self._update(world, idx, lo[idx], hi[idx])
+        self._steps[:] = world.steps
+        self._imaged[:] = world.imaged_count
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
-            kernels.seen_means(missions, world.seen, world.known, self._prior)
-        # no cell is worth more than a detector value of 1 (or the prior) plus the bonus
-        self._bound[:] = max(1.0, c.prior or 0.0) + c.unseen_bonus
-        kernels.best_views(
-            missions, world.pos, world.seen, world.known, self._no_values, self._value_index,
-            False, world.config.camera_half_size, c.smoothing_radius, self._prior,
-            c.prior_count, c.unseen_bonus, self._bound, c.start_window, self.targets, self.gains,
+            greedy_kernels.seen_means(missions, world.seen, world.known, self._prior)
+        greedy_kernels.plan_views(
+            missions, world.pos, self.terms, self._prior, c.unseen_bonus,
+            world.config.camera_half_size, self.targets, self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:
         """Plan where a mission arrived or its plan is old, then step towards the views."""
+        self._refresh(world)
         due = at_target(world.pos, self.targets) | (self.since_plan >= self.config.replan_every)
         # a mission whose best view gains nothing has imaged the whole map: it hovers for good
         due &= ~world.done & (self.gains > 0)

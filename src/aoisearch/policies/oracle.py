@@ -82,7 +82,6 @@ class OraclePolicy:
         }
         self.targets = world.pos.copy()  # (B, 2) current waypoint of each mission
         self.finished = np.zeros(B, dtype=np.bool_)  # (B,) all AoI imaged: hover
-        self._gains = np.zeros(B, dtype=np.float64)
         self._passes: list[deque[tuple[int, int, int]]] = [deque() for _ in range(B)]
         self._pass_end: list[tuple[int, int] | None] = [None] * B
         for b in range(B):
@@ -159,14 +158,27 @@ class OraclePolicy:
         return True
 
     def _plan_greedy(self, world: World, b: int) -> None:
-        missions = np.array([b], dtype=np.int64)
-        bound = np.full(world.num_missions, float(world.truth.max()), dtype=np.float64)
-        kernels.best_views(
-            missions, world.pos, world.seen, world.known, world.truth, world.map_index, True,
-            world.config.camera_half_size, 0, bound, 1.0, 0.0, bound, 8, self.targets, self._gains,
-        )  # fmt: skip
-        if self._gains[b] <= 0.0:
+        """Fly to the view with the most unimaged truth mass per step of travel (or finish)."""
+        s = world.config.camera_half_size
+        values = np.where(world.seen[b], 0.0, world.truth[world.map_index[b]].astype(np.float64))
+        gain = footprint_sums(values, s)  # (H - 2s, W - 2s): views centred at (s + i, s + j)
+        rows, cols = np.indices(gain.shape)
+        travel = np.abs(rows + s - world.pos[b, 0]) + np.abs(cols + s - world.pos[b, 1])
+        score = np.where(gain > 1e-12, gain / (travel + 1.0), 0.0)
+        best = int(np.argmax(score))
+        if score.flat[best] <= 0.0:
             self.finished[b] = True
+            return
+        self.targets[b] = np.unravel_index(best, gain.shape)
+        self.targets[b] += s
+
+
+def footprint_sums(grid: np.ndarray, s: int) -> np.ndarray:
+    """Sum of ``grid`` over the footprint of every allowed view (summed-area table)."""
+    table = np.zeros((grid.shape[0] + 1, grid.shape[1] + 1), dtype=np.float64)
+    table[1:, 1:] = grid.cumsum(axis=0).cumsum(axis=1)
+    side = 2 * s + 1
+    return table[side:, side:] - table[:-side, side:] - table[side:, :-side] + table[:-side, :-side]
 
 
 def make_oracle(**options: object) -> Policy:
