@@ -48,7 +48,11 @@ def result(maps):
 
 
 def _numbers(summary: dict) -> dict:
-    return summary["methods"]
+    """Every measured number of a summary (not how long the work took)."""
+    return {
+        name: {k: v for k, v in info.items() if k != "unit_time_s"}
+        for name, info in summary["methods"].items()
+    }
 
 
 def test_summary_has_the_documented_schema(result, tmp_path) -> None:
@@ -61,6 +65,7 @@ def test_summary_has_the_documented_schema(result, tmp_path) -> None:
     for name, info in summary["methods"].items():
         assert info["n"] == 6
         assert info["uses_ground_truth"] is (name == "oracle")
+        assert info["unit_time_s"] > 0
         for key in ("aoi_coverage", "flown_coverage", "imaged_area", "aoi_auc"):
             assert set(info[key]) == STAT
             assert 0.0 <= info[key]["mean"] <= 1.0

@@ -11,7 +11,7 @@ as Ray tasks; the results are reassembled by mission number.
 
 ``summary.json`` (written by :func:`aoisearch.experiments.results.save_results`)::
 
-    {"methods": {NAME: {"n": int, "label": str, "uses_ground_truth": bool,
+    {"methods": {NAME: {"n": int, "label": str, "uses_ground_truth": bool, "unit_time_s": float,
                         "aoi_coverage": {"mean": float, "std": float},
                         "flown_coverage": {...}, "imaged_area": {...},
                         "steps_to_aoi": {"50": {...}, "70": {...}, "90": {...}},
@@ -245,7 +245,9 @@ def evaluate(
     curves = {m: {c: np.zeros((n, T + 1), np.float32) for c in CURVE_NAMES} for m in config.methods}
     visits: dict[str, np.ndarray] = {}
     uses_truth: dict[str, bool] = {}
+    unit_seconds = dict.fromkeys(config.methods, 0.0)
     for res in results:
+        unit_seconds[res.method] += res.wall_s
         for c in CURVE_NAMES:
             curves[res.method][c][res.mission_ids] = res.curves[c]
         if res.visits is not None:
@@ -258,6 +260,7 @@ def evaluate(
         methods[m] = {
             "label": label,
             "uses_ground_truth": uses_truth[m],
+            "unit_time_s": round(unit_seconds[m], 3),
             **method_summary(curves[m]),
         }
     summary = {
