@@ -85,7 +85,7 @@ class PpoConfig:
 class CuriosityTrainConfig:
     """Everything ``aoisearch train curiosity`` needs."""
 
-    steps: int = 300_000
+    steps: int = 600_000
     """Environment steps, summed over the missions."""
     seed: int = 0
     """Seed of the networks and the missions."""
@@ -127,8 +127,8 @@ class Sb3MissionVecEnv(VecEnv):
     """
 
     def __init__(self, env: MissionVectorEnv, seed: int) -> None:
+        self.env = env  # before VecEnv.__init__, which reads render_mode through get_attr
         super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
-        self.env = env
         self._first_seed: int | None = int(seed)
         self._actions = np.zeros(env.num_envs, dtype=np.int64)
 
