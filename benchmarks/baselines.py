@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from aoisearch.errors import AoiSearchError
 from aoisearch.policies import BUILTIN_POLICIES, make_policy
 from aoisearch.scenario import generate_maps, get_preset
 from aoisearch.sim import World, WorldConfig
@@ -58,7 +59,11 @@ def main() -> None:
     maps = generate_maps(get_preset("paper"), 8, seed=0)
     rows = []
     for name in args.methods.split(","):
-        _fly(name, maps, 2, 50)  # warm-up: compile or load the cached kernels
+        try:
+            _fly(name, maps, 2, 50)  # warm-up: compile or load the cached kernels
+        except AoiSearchError as exc:  # e.g. a learned method without its weights
+            print(f"skipping {name}: {exc}")
+            continue
         for batch in BATCHES:
             seconds = _fly(name, maps, batch, args.steps)
             rows.append({"method": name, "batch": batch, "rate": batch * args.steps / seconds})

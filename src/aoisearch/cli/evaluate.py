@@ -31,7 +31,8 @@ def evaluate(
         typer.Option("--out", help="Folder for summary.json, curves.npz, report.md and the PNGs."),
     ] = Path("runs/eval"),
     count: Annotated[
-        int | None, typer.Option("--count", help="Number of maps [default: the source's].")
+        int | None,
+        typer.Option("--count", help="Maps to use (default: a whole folder, a preset's count)."),
     ] = None,
     backend: Annotated[
         str, typer.Option("--backend", help="local (processes on this machine) or ray.")
