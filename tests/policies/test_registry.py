@@ -80,8 +80,9 @@ def test_register_a_new_method(monkeypatch) -> None:
     assert isinstance(make_policy("hover"), Policy)
     with pytest.raises(ConfigError, match="already registered"):
         register_policy("hover", lambda **options: _Hover())
-    with pytest.raises(ConfigError, match="identifiers"):
+    with pytest.raises(ConfigError, match="a letter then letters"):
         register_policy("not a name", lambda **options: _Hover())
+    register_policy("hover-v2", lambda **options: _Hover())  # hyphens are allowed
     # a lazy "module:attribute" factory is imported on first use
     register_policy("lazy_sweep", "aoisearch.policies.coverage:make_sweep")
     assert make_policy("lazy_sweep").name == "sweep"

@@ -33,6 +33,11 @@ BUILTIN_POLICIES: dict[str, str] = {
     "oracle": "aoisearch.policies.oracle:make_oracle",
     "curiosity": "aoisearch.policies.curiosity:make_curiosity",
     "rde": "aoisearch.policies.rde:make_rde",
+    "adaptive": "aoisearch.policies.adaptive:make_adaptive",
+    "adaptive-no-V": "aoisearch.policies.adaptive:make_adaptive_no_v",
+    "adaptive-binary-V": "aoisearch.policies.adaptive:make_adaptive_binary_v",
+    "adaptive-no-m": "aoisearch.policies.adaptive:make_adaptive_no_m",
+    "adaptive-no-LSTM": "aoisearch.policies.adaptive:make_adaptive_no_lstm",
 }
 
 for _name, _factory in BUILTIN_POLICIES.items():

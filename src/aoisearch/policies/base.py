@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import re
 from collections.abc import Callable, Mapping
 from typing import Any, Protocol, TypeVar, runtime_checkable
 
@@ -48,6 +49,7 @@ PolicyFactory = Callable[..., Policy]
 """Builds a policy from keyword options (``make_policy(name, **options)``)."""
 
 _REGISTRY: dict[str, PolicyFactory | str] = {}
+_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_-]*")
 
 C = TypeVar("C")
 
@@ -62,10 +64,13 @@ def register_policy(name: str, factory: PolicyFactory | str, *, replace: bool = 
         replace: allow overwriting an existing registration.
 
     Raises:
-        ConfigError: the name is taken (and ``replace`` is False) or not a valid identifier.
+        ConfigError: the name is taken (and ``replace`` is False) or not a valid name.
     """
-    if not isinstance(name, str) or not name.isidentifier():
-        raise ConfigError(f"policy names must be identifiers like 'lawnmower'; got {name!r}")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ConfigError(
+            f"policy names are a letter then letters, digits, '_' or '-' (like 'lawnmower' or "
+            f"'adaptive-no-V'); got {name!r}"
+        )
     if name in _REGISTRY and not replace:
         raise ConfigError(f"policy {name!r} is already registered; pass replace=True to override")
     _REGISTRY[name] = factory

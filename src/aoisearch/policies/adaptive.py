@@ -1,0 +1,86 @@
+"""The paper's adaptive exploration method: selector -> pi_n -> pi_r, with the trained networks.
+
+The :class:`~aoisearch.policies.framework.RegionController` runs the hand-over (paper §IV, the
+rules of :mod:`aoisearch.sim.handover`); its two slots hold the trained recurrent double-DQN
+navigator and the recurrent A2C exploiter (:class:`aoisearch.agents.policy.LearnedSubPolicy`),
+each keeping one recurrent state per mission, batched over the whole world.
+
+Methods registered here:
+
+- ``adaptive`` — the shipped weights ``weights/navigate.*`` and ``weights/exploit.*``;
+- ``adaptive-no-V``, ``adaptive-binary-V``, ``adaptive-no-m``, ``adaptive-no-LSTM`` — the paper's
+  ablations (Table II), each from ``weights/ablations/<variant>/{navigate,exploit}.*``, trained
+  with the same budget as the full model.
+
+Torch is imported only when one of them is built.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from aoisearch.config import check_choice
+from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.framework import RegionController
+from aoisearch.sim import HandoverConfig, SelectorConfig
+
+ABLATIONS = ("full", "no_V", "binary_V", "no_m", "no_LSTM")
+"""The variants of Table II ('full' is the complete model)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class AdaptiveConfig:
+    """Options of the adaptive controller."""
+
+    variant: str = "full"
+    """Which trained model: 'full' or one of the paper's ablations."""
+    weights: str | None = None
+    """Folder holding navigate.* and exploit.* (None: the shipped weights of the variant)."""
+    handover: HandoverConfig = field(default_factory=HandoverConfig)
+    """kappa_1, kappa_2 and the exploitation limits."""
+    selector: SelectorConfig = field(default_factory=SelectorConfig)
+    """Weights of the region selector (paper Eq. 5)."""
+    sample_exploit: bool | None = None
+    """Sample pi_r's actions (True) or take the argmax (False); None: the checkpoint's choice."""
+
+    def __post_init__(self) -> None:
+        check_choice("AdaptiveConfig", "variant", self.variant, ABLATIONS)
+
+
+def variant_weights(variant: str) -> Path:
+    """The folder of a variant's shipped weights."""
+    from aoisearch.agents.policy import weights_dir
+
+    return weights_dir() if variant == "full" else weights_dir() / "ablations" / variant
+
+
+def make_adaptive(**options: object) -> Policy:
+    """The adaptive controller; options: :class:`AdaptiveConfig` fields."""
+    from aoisearch.agents.policy import load_default_exploiter, load_default_navigator
+
+    config = from_options(AdaptiveConfig, options)
+    folder = Path(config.weights) if config.weights is not None else variant_weights(config.variant)
+    navigator = load_default_navigator(folder / "navigate")
+    greedy = None if config.sample_exploit is None else not config.sample_exploit
+    exploiter = load_default_exploiter(folder / "exploit", greedy=greedy)
+    name = (
+        "adaptive" if config.variant == "full" else f"adaptive-{config.variant.replace('_', '-')}"
+    )
+    return RegionController(
+        navigator, exploiter, handover=config.handover, selector=config.selector, name=name
+    )
+
+
+def _variant_factory(variant: str) -> Callable[..., Policy]:
+    def make(**options: object) -> Policy:
+        return make_adaptive(variant=variant, **options)
+
+    return make
+
+
+make_adaptive_no_v = _variant_factory("no_V")
+make_adaptive_binary_v = _variant_factory("binary_V")
+make_adaptive_no_m = _variant_factory("no_m")
+make_adaptive_no_lstm = _variant_factory("no_LSTM")
