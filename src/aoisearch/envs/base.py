@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager, nullcontext
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numba
@@ -51,7 +51,7 @@ def one_numba_thread() -> Iterator[None]:
         numba.set_num_threads(previous)
 
 
-class TaskEnv(gym.Env[dict[str, np.ndarray], np.int64]):
+class TaskEnv(gym.Env[dict[str, Any], Any]):
     """A Gymnasium environment that is a view of a task over a world of one mission.
 
     Args:
@@ -59,7 +59,7 @@ class TaskEnv(gym.Env[dict[str, np.ndarray], np.int64]):
         render_mode: None or 'rgb_array' (the map, the imaged area, the flown cells, the drone).
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 10}
+    metadata: dict[str, Any] = {"render_modes": list(RENDER_MODES), "render_fps": 10}  # noqa: RUF012
 
     def __init__(self, task: Task, render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
@@ -115,7 +115,7 @@ class TaskVectorEnv(VectorEnv):
         task: the task over a world of ``num_envs`` missions.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {
+    metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium declares it an attribute)
         "autoreset_mode": AutoresetMode.NEXT_STEP,
         "render_modes": [],
     }

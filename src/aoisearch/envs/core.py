@@ -63,6 +63,7 @@ class Task(Protocol):
 
 def resolve_maps(maps: MapsArg, source: MapSourceConfig) -> list[MapLike]:
     """The list of maps an environment flies over (preset/directory loaded lazily)."""
+    loaded: list[MapLike]
     if maps is None or isinstance(maps, str | Path):
         name = source.source if maps is None else str(maps)
         from aoisearch.scenario import load_maps  # lazily: only for presets and directories
@@ -193,14 +194,14 @@ class MissionStarter:
         seeds = np.empty(picked.size, dtype=np.int64)
         starts = np.empty((picked.size, 2), dtype=np.int64)
         for j, i in enumerate(picked):
-            rng = rngs[i]
+            rng = rngs[int(i)]
             maps[j] = self._map_index(options, rng)
             seeds[j] = rng.integers(2**62)
             starts[j] = self._start_cell(options, rng, int(maps[j]), int(seeds[j]))
         w.reset(seeds, maps, missions=fresh, starts=starts)
         self.started[fresh] = True
         if self.config.warmup_max_steps > 0:
-            self._warm_up(fresh, [rngs[i] for i in picked])
+            self._warm_up(fresh, [rngs[int(i)] for i in picked])
         return fresh
 
     def _map_index(self, options: Mapping[str, Any], rng: np.random.Generator) -> int:

@@ -45,6 +45,16 @@ def _stacked_space(space: spaces.Space, length: int, keys: Sequence[str]) -> spa
     return spaces.Dict(out)
 
 
+def _shapes(space: spaces.Dict, keys: Sequence[str]) -> dict[str, tuple[int, int]]:
+    """(length, n) of every stacked key."""
+    out = {}
+    for key in keys:
+        shape = space.spaces[key].shape
+        assert shape is not None and len(shape) == 2
+        out[key] = (int(shape[0]), int(shape[1]))
+    return out
+
+
 class HistoryStack(gym.Wrapper):
     """Stack the last ``length`` observations of a single environment.
 
@@ -65,6 +75,7 @@ class HistoryStack(gym.Wrapper):
         self.length = length
         self.keys = tuple(keys)
         self.observation_space = _stacked_space(env.observation_space, length, self.keys)
+        self._shapes = _shapes(self.observation_space, self.keys)
         self._history: dict[str, np.ndarray] = {}
 
     def reset(
@@ -72,9 +83,7 @@ class HistoryStack(gym.Wrapper):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Reset the environment and clear the history."""
         obs, info = self.env.reset(seed=seed, options=options)
-        self._history = {
-            k: np.zeros(self.observation_space[k].shape, dtype=np.float32) for k in self.keys
-        }
+        self._history = {k: np.zeros(shape, dtype=np.float32) for k, shape in self._shapes.items()}
         return self._push(obs), info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], Any, bool, bool, dict[str, Any]]:
@@ -115,9 +124,9 @@ class HistoryStackVector(VectorWrapper):
             env.single_observation_space, length, self.keys
         )
         self.observation_space = batch_space(self.single_observation_space, env.num_envs)
-        self._history = {
-            k: np.zeros(self.observation_space[k].shape, dtype=np.float32) for k in self.keys
-        }
+        n = env.num_envs
+        shapes = _shapes(self.single_observation_space, self.keys)
+        self._history = {k: np.zeros((n, *shape), dtype=np.float32) for k, shape in shapes.items()}
         self._ended = np.zeros(env.num_envs, dtype=np.bool_)
 
     def reset(
@@ -125,7 +134,7 @@ class HistoryStackVector(VectorWrapper):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """Reset (all or ``options['reset_mask']``) and clear those histories."""
         mask = None if options is None else options.get("reset_mask")
-        obs, info = self.env.reset(seed=seed, options=options)
+        obs, info = self.env.reset(seed=seed, options=options)  # type: ignore[arg-type]
         cleared = np.ones(self.num_envs, dtype=np.bool_) if mask is None else np.asarray(mask)
         self._ended[cleared] = False
         return self._push(obs, cleared), info

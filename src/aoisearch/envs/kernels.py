@@ -18,13 +18,11 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-_JIT = {"cache": True, "nogil": True}
-
 KNOWN, IMAGED, FLOWN = 0, 1, 2
 NUM_VIEW_CHANNELS = 3
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma: no cover - jitted
     """Rebuild the view of the listed missions from the world's arrays."""
     height = seen.shape[1]
@@ -44,7 +42,7 @@ def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma:
                     view[b, FLOWN, br, bc] += w
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
     """out[b, side, j]: cell j of the line just outside side (+row, +col, -row, -col) was imaged.
 
@@ -64,7 +62,7 @@ def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
             out[b, 3, j] = c - s - 1 < 0 or seen[b, rr, c - s - 1]
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def update_view(
     s, block, pos_before, pos, active, prev_visits, known, edges, inv_cells, view
 ):  # pragma: no cover - jitted
@@ -106,7 +104,7 @@ def block_inverse_cells(height: int, width: int, block: int) -> np.ndarray:
     return (1.0 / np.outer(rows, cols)).astype(np.float32)
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def unmark_target(
     ego_half, mark_drone, pos, ego_center, local_target, known, ego
 ):  # pragma: no cover - jitted
@@ -122,7 +120,7 @@ def unmark_target(
             ego[b, i, j] = known[b, tr, tc]
 
 
-@nb.njit(**_JIT)
+@nb.njit(cache=True, nogil=True)
 def best_regions(
     missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
     coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, out,
