@@ -4,7 +4,8 @@ The coarse global view of Mission-v0 holds, per block of ``k x k`` cells, three 
 known AoI mass (sum of the allocentric map's values over imaged cells / block cells), the imaged
 cells and the flown cells. Recomputing it every step would read every block near the drone, so it
 is kept up to date incrementally: before a step :func:`snapshot_edges` records whether the cells
-just outside each side of the footprint were already imaged; after the step
+just outside the footprint, on the side each drone is about to move to, were already imaged;
+after the step
 :func:`update_view` adds the cells the move brought into the footprint that were not. Only the
 world decides where the drone went (the move is read from its positions); :func:`full_view`
 rebuilds the view of freshly reset missions and is the reference the tests compare with.
@@ -17,6 +18,8 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from aoisearch.sim.constants import ACTION_DELTAS
 
 KNOWN, IMAGED, FLOWN = 0, 1, 2
 NUM_VIEW_CHANNELS = 3
@@ -43,23 +46,21 @@ def full_view(missions, block, seen, visits, known, inv_cells, view):  # pragma:
 
 
 @nb.njit(cache=True, nogil=True)
-def snapshot_edges(s, pos, seen, out):  # pragma: no cover - jitted
-    """out[b, side, j]: cell j of the line just outside side (+row, +col, -row, -col) was imaged.
-
-    Cells off the map count as imaged (the footprint never reaches them).
-    """
+def snapshot_edges(s, pos, actions, seen, out):  # pragma: no cover - jitted
+    """out[b, j]: cell j of the line the move ``actions[b]`` would bring into the footprint was
+    already imaged (hovers and unknown actions: untouched; cells off the map count as imaged)."""
     height = seen.shape[1]
     width = seen.shape[2]
     for b in range(pos.shape[0]):
-        r = pos[b, 0]
-        c = pos[b, 1]
+        a = actions[b]
+        if a < 0 or a >= 4:
+            continue
+        dr = ACTION_DELTAS[a, 0]
+        dc = ACTION_DELTAS[a, 1]
         for j in range(2 * s + 1):
-            rr = r - s + j
-            cc = c - s + j
-            out[b, 0, j] = r + s + 1 >= height or seen[b, r + s + 1, cc]
-            out[b, 1, j] = c + s + 1 >= width or seen[b, rr, c + s + 1]
-            out[b, 2, j] = r - s - 1 < 0 or seen[b, r - s - 1, cc]
-            out[b, 3, j] = c - s - 1 < 0 or seen[b, rr, c - s - 1]
+            rr = pos[b, 0] + dr * (s + 1) + (j - s) * (dr == 0)
+            cc = pos[b, 1] + dc * (s + 1) + (j - s) * (dc == 0)
+            out[b, j] = rr < 0 or rr >= height or cc < 0 or cc >= width or seen[b, rr, cc]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -77,19 +78,12 @@ def update_view(
         dr = r - pos_before[b, 0]
         dc = c - pos_before[b, 1]
         if dr == 0 and dc == 0:
-            continue
-        side = 0 if dr > 0 else (2 if dr < 0 else (1 if dc > 0 else 3))
+            continue  # a hover or a blocked move images nothing new
         for j in range(2 * s + 1):
-            if edges[b, side, j]:
+            if edges[b, j]:
                 continue
-            if side == 0:
-                rr, cc = r + s, c - s + j
-            elif side == 2:
-                rr, cc = r - s, c - s + j
-            elif side == 1:
-                rr, cc = r - s + j, c + s
-            else:
-                rr, cc = r - s + j, c - s
+            rr = r + dr * s + (j - s) * (dr == 0)
+            cc = c + dc * s + (j - s) * (dc == 0)
             br = rr // block
             bc = cc // block
             w = inv_cells[br, bc]

@@ -48,7 +48,7 @@ class MissionTask:
         # (B, 3, rows, cols) known AoI mass, imaged and flown fractions per block
         self.view = np.zeros((num_missions, kernels.NUM_VIEW_CHANNELS, rows, cols), np.float32)
         s = w.config.camera_half_size
-        self._edges = np.zeros((num_missions, 4, 2 * s + 1), dtype=np.bool_)  # (B, 4, 2s+1)
+        self._edges = np.zeros((num_missions, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1)
         self._aoi_total = np.zeros(num_missions, dtype=np.float64)  # (B,) truth mass of the map
         self.observation_space = spaces.Dict(
             {
@@ -83,7 +83,9 @@ class MissionTask:
         w = self.world
         s = w.config.camera_half_size
         pos_before = w.pos.copy()
-        kernels.snapshot_edges(s, pos_before, w.seen, self._edges)
+        moves = np.asarray(actions)
+        if moves.shape == (w.num_missions,) and moves.dtype.kind in "iuf":  # world.step validates
+            kernels.snapshot_edges(s, pos_before, moves.astype(np.int64), w.seen, self._edges)
         info = step_world(w, actions, hold)
         kernels.update_view(
             s, self.config.global_block, pos_before, w.pos, info.active, info.prev_visits,
