@@ -10,7 +10,8 @@ Quick run (small maps, about a minute on a laptop)::
     .venv/bin/python examples/train_sb3_mission.py --map-size 40 --budget 500 --timesteps 20000
 
 The paper's setting (180 x 180 maps, 18,000-step budget) is the default and needs millions of
-steps; ``--recurrent`` trains sb3-contrib's RecurrentPPO (an LSTM policy) instead of PPO, and
+steps; ``--recurrent`` trains sb3-contrib's RecurrentPPO (an LSTM policy) instead of PPO (about
+ten times slower per step on a CPU: it back-propagates through whole sequences), and
 ``--history 5`` stacks the last 5 states and egocentric maps as the paper's networks do.
 
 Outputs in ``--out``: ``policy.pt`` (the policy's state dict; load it with

@@ -188,11 +188,15 @@ def region_imaged_fraction(world: World, missions: IntArray, regions: IntArray) 
     return world.region_imaged[missions, regions] / cells.astype(np.float64)
 
 
-def exploit_end_bonus(
-    fraction: Float64Array, ended: np.ndarray, config: ExploitRewardConfig
-) -> Float64Array:
-    """(B,) ``coverage_bonus * fraction`` where the episode ended this step, else 0."""
-    return np.where(ended, config.coverage_bonus * fraction, 0.0)
+def exploit_end_bonus(fraction: Float64Array, config: ExploitRewardConfig) -> Float64Array:
+    """The bonus of the missions whose episode ends: ``coverage_bonus * fraction``.
+
+    Args:
+        fraction: (M,) fraction of the exploited region imaged, for the M ending missions
+            (:func:`region_imaged_fraction`).
+        config: the reward constants.
+    """
+    return config.coverage_bonus * fraction
 
 
 def mission_reward(info: StepInfo, aoi_total: Float64Array, scale: float = 1.0) -> Float64Array:
