@@ -5,7 +5,13 @@ from __future__ import annotations
 import pytest
 import torch
 
-from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNConfig, DDQNLearner, double_dqn_targets
+from aoisearch.agents.ddqn import (
+    DDQN_PRESETS,
+    DDQNConfig,
+    DDQNLearner,
+    double_dqn_targets,
+    n_step_double_dqn_targets,
+)
 from aoisearch.errors import ConfigError
 
 
@@ -51,3 +57,20 @@ def test_bad_values_name_the_field() -> None:
     with pytest.raises(ConfigError, match="gamma"):
         DDQNConfig(gamma=1.5)
     assert DDQNConfig.from_dict(DDQNConfig().to_dict()) == DDQNConfig()
+
+
+def test_n_step_targets_on_a_hand_made_window() -> None:
+    # One window of 4 transitions, 5 observations, 2 actions; gamma 0.5, n = 2.
+    q_online = torch.tensor([[[0.0, 1.0], [1.0, 0.0], [0.0, 1.0], [1.0, 0.0], [0.0, 1.0]]])
+    q_target = torch.tensor([[[9.0, 9.0], [4.0, 8.0], [2.0, 6.0], [10.0, 20.0], [3.0, 5.0]]])
+    reward = torch.tensor([[1.0, 2.0, 3.0, 4.0]])
+    terminal = torch.tensor([[False, False, True, False]])
+    truncated = torch.zeros(1, 4, dtype=torch.bool)
+    out = n_step_double_dqn_targets(q_online, q_target, reward, terminal, truncated, 0.5, 2)
+    # j=0: 1 + 0.5*2 + 0.25 * Q_t(o2, argmax Q_o(o2) = 1) = 2 + 0.25*6 = 3.5
+    # j=1: 2 + 0.5*3, then the episode terminated at 2: no bootstrap = 3.5
+    # j=2: 3 (terminal) ; j=3: 4 + 0.5 * Q_t(o4, 1) = 4 + 2.5 = 6.5 (window end: one step)
+    torch.testing.assert_close(out, torch.tensor([[3.5, 3.5, 3.0, 6.5]]))
+    truncated[0, 0] = True  # cut after j=0: bootstrap from o1 (argmax online 0 -> 4)
+    out = n_step_double_dqn_targets(q_online, q_target, reward, terminal, truncated, 0.5, 2)
+    assert float(out[0, 0]) == 1.0 + 0.5 * 4.0

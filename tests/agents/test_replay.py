@@ -57,10 +57,11 @@ def test_windows_never_cross_an_episode_boundary_unmasked(length: int, burn_in: 
         unmasked = batch.mask > 0
         # Every trained transition goes from an observation to the next one of its own episode.
         assert bool(same[unmasked].all())
-        # Wherever the episode changes inside a window, the new observation is flagged first, so
-        # the LSTM is reset there and no Q-value sees another episode.
-        changes = ~same
-        assert bool(batch.first[:, 1:][changes].all())
+        # ... and to the episode the window starts in: the LSTM, unrolled from the window's first
+        # observation, never carries another episode's steps into a trained Q-value.
+        assert bool((ep[:, :-1] == ep[:, :1])[unmasked].all())
+        # Wherever the episode changes inside a window, the new observation is flagged first.
+        assert bool(batch.first[:, 1:][~same].all())
         # Windows are contiguous in time (state[:, 0] holds the step) and the burn-in is masked.
         assert bool((batch.state[:, 1:, 0] - batch.state[:, :-1, 0] == 1).all())
         assert float(batch.mask[:, :burn_in].sum()) == 0

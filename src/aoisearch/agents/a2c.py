@@ -31,13 +31,15 @@ EXPLOIT_NETWORK = NetworkConfig(state_size=29, offset_features=0)
 class A2CConfig:
     """Hyper-parameters of the recurrent A2C; defaults are the ``fast`` preset."""
 
-    network: NetworkConfig = field(default_factory=lambda: EXPLOIT_NETWORK)
+    network: NetworkConfig = field(
+        default_factory=lambda: dataclasses.replace(EXPLOIT_NETWORK, center_on_drone=True)
+    )
     """Shape of the actor and the critic (state_size 29 for Exploit-v0)."""
     shared_trunk: bool = True
     """One trunk with a policy and a value head (False: the paper's separate networks)."""
-    num_envs: int = 64
+    num_envs: int = 16
     """Missions collected at once."""
-    rollout_steps: int = 32
+    rollout_steps: int = 8
     """Steps per mission between two updates (the truncated-BPTT length)."""
     lr: float = 7e-4
     """Adam learning rate."""
@@ -51,10 +53,15 @@ class A2CConfig:
     """Weight of the critic's loss."""
     grad_clip: float = 0.5
     """Max global gradient norm (0 disables)."""
-    reward_scale: float = 0.01
+    reward_scale: float = 0.005
     """Rewards are multiplied by this before learning."""
-    normalize_advantages: bool = False
+    normalize_advantages: bool = True
     """Normalize the advantages of each rollout to zero mean and unit variance."""
+    imaged_reward: float = 200.0
+    """Adds this times the detector mass a step newly images to R_e (0: the paper's R_e; see
+    :mod:`aoisearch.agents.shaping`)."""
+    imaged_cell_reward: float = 10.0
+    """Adds this per cell a step newly images to R_e (0: the paper's R_e)."""
 
     def __post_init__(self) -> None:
         owner = "A2CConfig"
@@ -67,6 +74,8 @@ class A2CConfig:
         check_range(owner, "value_coef", self.value_coef, 0.0)
         check_range(owner, "grad_clip", self.grad_clip, 0.0)
         check_range(owner, "reward_scale", self.reward_scale, 0.0, None, low_open=True)
+        check_range(owner, "imaged_reward", self.imaged_reward, 0.0)
+        check_range(owner, "imaged_cell_reward", self.imaged_cell_reward, 0.0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready field values."""
@@ -91,6 +100,7 @@ A2C_PRESETS: dict[str, A2CConfig] = {
     # mission, one 5-step window per update). Not stated: gamma (the DDQN's 0.95 is used), the
     # return (plain n-step, lambda = 1), the entropy weight.
     "paper": A2CConfig(
+        network=EXPLOIT_NETWORK,
         shared_trunk=False,
         num_envs=1,
         rollout_steps=5,
@@ -101,6 +111,9 @@ A2C_PRESETS: dict[str, A2CConfig] = {
         value_coef=1.0,
         grad_clip=0.0,
         reward_scale=1.0,
+        normalize_advantages=False,
+        imaged_reward=0.0,
+        imaged_cell_reward=0.0,
     ),
     "fast": A2CConfig(),
 }

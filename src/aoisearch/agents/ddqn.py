@@ -32,39 +32,41 @@ EPSILON_SCHEDULES = ("multiplicative", "linear")
 class DDQNConfig:
     """Hyper-parameters of the recurrent double DQN; defaults are the ``fast`` preset."""
 
-    network: NetworkConfig = field(default_factory=NetworkConfig)
+    network: NetworkConfig = field(default_factory=lambda: NetworkConfig(center_on_drone=True))
     """Shape of the Q-network (state_size 31 for Navigate-v0)."""
     num_envs: int = 64
     """Missions collected at once (the native vector env's batch)."""
     lr: float = 5e-4
     """Adam learning rate."""
-    batch_size: int = 64
+    batch_size: int = 32
     """Windows per update."""
     buffer_size: int = 64_000
     """Transitions kept in the replay (split over the missions)."""
-    seq_len: int = 16
+    seq_len: int = 10
     """Transitions per window (the paper's 5-step history), burn-in included."""
-    burn_in: int = 4
+    burn_in: int = 2
     """Leading transitions of a window that only warm up the LSTM (not trained on)."""
-    gamma: float = 0.95
+    gamma: float = 0.97
     """Discount factor."""
+    n_step: int = 5
+    """Rewards summed before bootstrapping (1: the paper's one-step targets)."""
     epsilon_schedule: str = "linear"
     """'multiplicative' (the paper: epsilon *= decay per update) or 'linear' over decay steps."""
     epsilon_start: float = 0.95
     """Exploration rate at the start."""
     epsilon_decay: float = 0.99
     """Per-update factor of the multiplicative schedule."""
-    epsilon_decay_steps: int = 250_000
+    epsilon_decay_steps: int = 300_000
     """Environment steps (all missions) of the linear schedule from start to min."""
     epsilon_min: float = 0.02
     """Floor of the exploration rate."""
     learning_starts: int = 5_000
     """Environment steps collected before the first update."""
-    train_every: int = 4
+    train_every: int = 1
     """Vector-env steps between two rounds of updates."""
     updates_per_train: int = 1
     """Gradient updates per round."""
-    target_update_every: int = 250
+    target_update_every: int = 100
     """Updates between two hard copies of the online network into the target network."""
     grad_clip: float = 10.0
     """Max global gradient norm (0 disables clipping)."""
@@ -72,6 +74,12 @@ class DDQNConfig:
     """Rewards are multiplied by this before learning (the task's rewards are in the hundreds)."""
     huber: bool = True
     """Huber (smooth L1) loss rather than squared error."""
+    progress_reward: float = 30.0
+    """Potential-based shaping per cell of progress towards the target region (0: the paper's
+    R_n only; see :mod:`aoisearch.agents.shaping`)."""
+    random_target_fraction: float = 0.5
+    """Share of training legs whose target region is drawn at random instead of by the
+    selector (see :mod:`aoisearch.agents.targets`); 0 for the paper."""
 
     def __post_init__(self) -> None:
         owner = "DDQNConfig"
@@ -82,6 +90,7 @@ class DDQNConfig:
         check_int(owner, "burn_in", self.burn_in, 0, self.seq_len - 1)
         check_int(owner, "buffer_size", self.buffer_size, self.num_envs * (self.seq_len + 1))
         check_range(owner, "gamma", self.gamma, 0.0, 1.0)
+        check_int(owner, "n_step", self.n_step, 1, self.seq_len)
         check_choice(owner, "epsilon_schedule", self.epsilon_schedule, EPSILON_SCHEDULES)
         check_range(owner, "epsilon_start", self.epsilon_start, 0.0, 1.0)
         check_range(owner, "epsilon_decay", self.epsilon_decay, 0.0, 1.0)
@@ -93,6 +102,8 @@ class DDQNConfig:
         check_int(owner, "target_update_every", self.target_update_every, 1)
         check_range(owner, "grad_clip", self.grad_clip, 0.0)
         check_range(owner, "reward_scale", self.reward_scale, 0.0, None, low_open=True)
+        check_range(owner, "progress_reward", self.progress_reward, 0.0)
+        check_range(owner, "random_target_fraction", self.random_target_fraction, 0.0, 1.0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready field values."""
@@ -118,6 +129,7 @@ DDQN_PRESETS: dict[str, DDQNConfig] = {
     # window trained on its last step), Adam 1e-3, batch 32, buffer 2,000, epsilon 0.95 x 0.99 per
     # update down to 0.01, gamma 0.95. Not stated by the paper: the target copy period, the loss.
     "paper": DDQNConfig(
+        network=NetworkConfig(),
         num_envs=1,
         lr=1e-3,
         batch_size=32,
@@ -125,6 +137,7 @@ DDQN_PRESETS: dict[str, DDQNConfig] = {
         seq_len=5,
         burn_in=4,
         gamma=0.95,
+        n_step=1,
         epsilon_schedule="multiplicative",
         epsilon_start=0.95,
         epsilon_decay=0.99,
@@ -135,6 +148,8 @@ DDQN_PRESETS: dict[str, DDQNConfig] = {
         grad_clip=0.0,
         reward_scale=1.0,
         huber=False,
+        progress_reward=0.0,
+        random_target_fraction=0.0,
     ),
     "fast": DDQNConfig(),
 }
@@ -159,6 +174,54 @@ def double_dqn_targets(
     best = q_next_online.argmax(dim=-1, keepdim=True)
     value = q_next_target.gather(-1, best).squeeze(-1)
     return reward + gamma * (~terminal.bool()).to(value.dtype) * value
+
+
+def n_step_double_dqn_targets(
+    q_online: Tensor,
+    q_target: Tensor,
+    reward: Tensor,
+    terminal: Tensor,
+    truncated: Tensor,
+    gamma: float,
+    n: int,
+) -> Tensor:
+    """n-step double-DQN targets of every transition of a batch of windows.
+
+    For transition j the sum runs over ``m = min(n, L - j, steps to the episode's end)``
+    rewards, then bootstraps from observation j + m (none after a termination):
+    ``sum_i gamma^i r_{j+i} + gamma^m (1 - terminal) Q_target(o_{j+m}, argmax Q_online(o_{j+m}))``.
+
+    Args:
+        q_online: (N, L + 1, A) online Q-values of the window's observations.
+        q_target: (N, L + 1, A) target-network Q-values of the same observations.
+        reward, terminal, truncated: (N, L) per transition.
+        gamma: discount factor.
+        n: the most rewards summed.
+
+    Returns:
+        (N, L) targets.
+    """
+    N, L = reward.shape
+    ended = (terminal | truncated).bool()
+    pos = torch.arange(L)
+    total = torch.zeros_like(reward)
+    count = torch.zeros(N, L, dtype=torch.long)
+    alive = torch.ones(N, L, dtype=torch.bool)
+    for i in range(n):
+        t = pos + i
+        inside = (t < L).expand(N, L)
+        tc = t.clamp(max=L - 1)
+        step = alive & inside
+        total = total + step.to(reward.dtype) * gamma**i * reward[:, tc]
+        count = count + step.long()
+        alive = step & ~ended[:, tc]
+    boot = pos[None, :] + count  # (N, L) index of the bootstrap observation
+    last = (boot - 1).clamp(min=0)
+    no_boot = terminal.bool().gather(1, last)
+    best = q_online.argmax(-1, keepdim=True)  # (N, L+1, 1) double DQN: online picks
+    value = q_target.gather(2, best).squeeze(-1).gather(1, boot)  # target values, (N, L)
+    discount = torch.pow(torch.full_like(total, gamma), count.to(total.dtype))
+    return total + discount * (~no_boot).to(total.dtype) * value
 
 
 class DDQNLearner:
@@ -207,15 +270,17 @@ class DDQNLearner:
     def loss(self, batch: SequenceBatch) -> tuple[Tensor, dict[str, float]]:
         """Masked double-DQN loss on a batch of windows, and diagnostics."""
         c = self.config
-        q_all, _ = self.online(batch.state, batch.ego, None, batch.first)
+        q_all, _ = self.online(batch.state, batch.ego)
         with torch.no_grad():
-            q_tgt_all, _ = self.target(batch.state, batch.ego, None, batch.first)
-            targets = double_dqn_targets(
-                q_all[:, 1:].detach(),
-                q_tgt_all[:, 1:],
+            q_tgt_all, _ = self.target(batch.state, batch.ego)
+            targets = n_step_double_dqn_targets(
+                q_all.detach(),
+                q_tgt_all,
                 batch.reward * c.reward_scale,
                 batch.terminal,
+                batch.truncated,
                 c.gamma,
+                c.n_step,
             )
         q_taken = q_all[:, :-1].gather(-1, batch.action.unsqueeze(-1)).squeeze(-1)
         if c.huber:

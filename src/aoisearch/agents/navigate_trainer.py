@@ -15,6 +15,8 @@ from aoisearch.agents.collect import Lanes
 from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
 from aoisearch.agents.evaluate import run_episodes
 from aoisearch.agents.replay import SequenceReplay
+from aoisearch.agents.shaping import ShapedVectorEnv
+from aoisearch.agents.targets import RandomTargetVectorEnv
 from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.errors import ConfigError
@@ -56,8 +58,8 @@ class NavigateTrainer:
         torch.manual_seed(seed)
         self.learner = DDQNLearner(config)
         self.rng = np.random.default_rng(seed)
-        self.lanes = Lanes(NavigateVectorEnv(config.num_envs, env_config, maps=list(maps)))
-        self.eval_env = NavigateVectorEnv(min(eval_episodes, 64), env_config, maps=list(eval_maps))
+        self.lanes = Lanes(self._env(config.num_envs, maps, config.random_target_fraction))
+        self.eval_env = self._env(min(eval_episodes, 64), eval_maps, 0.0)
         self.eval_episodes = eval_episodes
         net = config.network
         self.replay = SequenceReplay(
@@ -66,6 +68,15 @@ class NavigateTrainer:
         self.env_steps = 0
         self.vector_steps = 0
         self.hidden = self.learner.online.initial_state(config.num_envs)
+
+    def _env(self, num_envs: int, maps: Sequence[MapLike], random_targets: float) -> Any:
+        env: Any = NavigateVectorEnv(num_envs, self.env_config, maps=list(maps))
+        c = self.config
+        if random_targets > 0:
+            env = RandomTargetVectorEnv(env, random_targets)
+        if c.progress_reward > 0:
+            return ShapedVectorEnv(env, "progress", c.progress_reward, c.gamma)
+        return env
 
     @property
     def num_envs(self) -> int:

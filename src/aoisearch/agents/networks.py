@@ -20,6 +20,7 @@ from torch import Tensor, nn
 
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
+from aoisearch.sim.constants import DRONE_VALUE, UNSEEN_VALUE
 
 RecurrentState = tuple[Tensor, Tensor]
 """(h, c) of the LSTM, each (1, B, lstm_size); (1, B, 0) tensors for the no-LSTM variant."""
@@ -45,6 +46,11 @@ class NetworkConfig:
     """Trailing state entries that are cell offsets (d_row, d_col to T_L); 0 for pi_r."""
     offset_scale: float = 1.0 / 12.0
     """Offsets are multiplied by this before the network (cells -> about [-2, 2])."""
+    center_on_drone: bool = False
+    """Shift m_t so the drone's cell (marked DRONE_VALUE) is at its centre before the map stream
+    (cells shifted in from outside the window read UNSEEN_VALUE). m_t is re-centred only on
+    reaching T_L or leaving the window, so without this the same surroundings reach the
+    fully-connected map stream at a different place every step. The paper: False."""
 
     def __post_init__(self) -> None:
         owner = "NetworkConfig"
@@ -145,6 +151,10 @@ class TwoStreamTrunk(nn.Module):
             features (B, T, lstm_size) and the recurrent state after the last step.
         """
         B, T = state.shape[0], state.shape[1]
+        side = self.config.map_side
+        ego = ego.reshape(B, T, side, side)
+        if self.config.center_on_drone:
+            ego = center_on_drone(ego)
         x = torch.cat(
             [self.state_stream(state * self.state_scale), self.map_stream(ego.reshape(B, T, -1))],
             dim=-1,
@@ -200,6 +210,31 @@ class TwoStreamNet(nn.Module):
         """Head outputs (B, T, num_outputs) and the recurrent state (see TwoStreamTrunk)."""
         features, hidden = self.trunk(state, ego, hidden, starts)
         return self.head(features), hidden
+
+
+def center_on_drone(ego: Tensor) -> Tensor:
+    """Shift each egocentric map (..., S, S) so its DRONE_VALUE cell is at the centre.
+
+    Cells shifted in from beyond the window read UNSEEN_VALUE; a map without a drone mark is
+    returned unchanged.
+    """
+    shape = ego.shape
+    side = shape[-1]
+    half = side // 2
+    flat = ego.reshape(-1, side * side)
+    is_drone = flat == DRONE_VALUE
+    has = is_drone.any(-1)
+    where = is_drone.to(torch.uint8).argmax(-1)
+    d_row = torch.where(has, where // side - half, 0)
+    d_col = torch.where(has, where % side - half, 0)
+    padded = torch.nn.functional.pad(
+        flat.reshape(-1, side, side), (half, half, half, half), value=UNSEEN_VALUE
+    )
+    offs = torch.arange(side, device=ego.device)
+    rows = (offs[None, :] + d_row[:, None] + half)[:, :, None]
+    cols = (offs[None, :] + d_col[:, None] + half)[:, None, :]
+    lanes = torch.arange(flat.shape[0], device=ego.device)[:, None, None]
+    return padded[lanes, rows, cols].reshape(shape)
 
 
 def reset_state(hidden: RecurrentState, starts: Tensor) -> RecurrentState:

@@ -8,12 +8,11 @@ transitions holds ``L + 1`` observations.
 With Gymnasium's next-step autoreset the step after an episode's last one only resets the lane:
 it is stored with ``valid = False`` and its next observation is the new episode's first, flagged
 ``first``. A sampled window may therefore span an episode boundary; it never crosses one unmasked:
-
-- the transition that links two episodes is the reset step, always masked out;
-- the network's recurrent state is zeroed at every ``first`` observation (``starts``), so a
-  Q-value never depends on a step of another episode;
-- a transition's target uses the next observation of the same episode (the final observation of a
-  truncated episode is stored, so its value can be bootstrapped).
+a transition is trained on only if it is valid, lies past the burn-in and belongs to the episode
+the window starts in. The network then unrolls the whole window from a zero state in one call
+(no reset inside is needed: every trained Q-value sees only steps of its own episode), and a
+transition's target uses the next observation of the same episode (the final observation of a
+truncated episode is stored, so its value can be bootstrapped).
 
 Observations are stored as float32 states and egocentric maps quantised to uint8 in steps of
 1/50 over [-1, 4] (exact for the map's sentinels -1, -0.5, 2 and 3; detector values to within
@@ -51,6 +50,7 @@ class SequenceBatch:
     action: Tensor  # (N, L) int64
     reward: Tensor  # (N, L) float32
     terminal: Tensor  # (N, L) bool: the episode ended by termination (no bootstrap)
+    truncated: Tensor  # (N, L) bool: the episode was cut (bootstrap from the next obs)
     mask: Tensor  # (N, L) float32: 1 for transitions that are trained on
     episode: Tensor  # (N, L+1) int64: episode id of each observation (for checks)
 
@@ -134,8 +134,9 @@ class SequenceReplay:
     ) -> SequenceBatch:
         """Draw ``batch_size`` windows of ``length`` transitions, uniformly over lanes and starts.
 
-        The first ``burn_in`` transitions of each window only warm up the recurrent state; they
-        and every invalid (reset) transition are masked out.
+        The first ``burn_in`` transitions of each window only warm up the recurrent state; they,
+        every invalid (reset) transition and every transition of a later episode than the
+        window's first observation are masked out.
         """
         if burn_in >= length:
             raise ConfigError(f"burn_in ({burn_in}) must be smaller than the window ({length})")
@@ -151,7 +152,9 @@ class SequenceReplay:
         t_obs = (starts[:, None] + np.arange(length + 1)[None, :]) % self.lane_capacity
         t_tr = t_obs[:, :-1]
         lane_obs = lanes[:, None]
-        mask = self.valid[t_tr, lane_obs].astype(np.float32)
+        episode = self.episode[t_obs, lane_obs]
+        same = episode[:, :-1] == episode[:, :1]
+        mask = (self.valid[t_tr, lane_obs] & same).astype(np.float32)
         mask[:, :burn_in] = 0.0
         return SequenceBatch(
             state=torch.from_numpy(self.state[t_obs, lane_obs]),
@@ -160,8 +163,9 @@ class SequenceReplay:
             action=torch.from_numpy(self.action[t_tr, lane_obs]),
             reward=torch.from_numpy(self.reward[t_tr, lane_obs]),
             terminal=torch.from_numpy(self.terminal[t_tr, lane_obs]),
+            truncated=torch.from_numpy(self.truncated[t_tr, lane_obs]),
             mask=torch.from_numpy(mask),
-            episode=torch.from_numpy(self.episode[t_obs, lane_obs]),
+            episode=torch.from_numpy(episode),
         )
 
     def state_dict(self) -> dict[str, Tensor]:

@@ -25,6 +25,7 @@ _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
     ("aoisearch.cli.demo", None),
     ("aoisearch.cli.evaluate", None),
     ("aoisearch.cli.field", None),
+    ("aoisearch.cli.train", "train"),
 )
 
 

@@ -1,0 +1,132 @@
+"""Reward shaping of the tuned presets, as a wrapper of the native vector envs.
+
+- pi_r (``A2CConfig.imaged_reward``): the paper's R_e rewards flying *over* new AoI cells; what
+  pi_r is judged by is the AoI it *images*, so ``fast`` adds a reward per unit of detector mass
+  (sum of detector values) of the cells a step images for the first time.
+- pi_n (``DDQNConfig.progress_reward``): a potential-based term for getting closer to the target
+  region, which speeds up learning without changing the optimal policy.
+
+Both are computed from what the drone knows (its position, target region, ``world.seen`` before
+the step and ``world.known`` after it), never from the ground truth.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import VectorEnv, VectorWrapper
+
+from aoisearch.sim import World
+from aoisearch.types import BoolArray, Float64Array
+
+
+class ImagedMass:
+    """Call :meth:`before` just before stepping the world and :meth:`after` just after."""
+
+    def before(self, world: World) -> None:
+        """Record the seen flags around every drone (a step moves at most one cell)."""
+        s = world.config.camera_half_size
+        k = s + 1
+        offs = np.arange(-k, k + 1)
+        rows = world.pos[:, 0, None] + offs[None, :]  # (B, 2k+1)
+        cols = world.pos[:, 1, None] + offs[None, :]
+        rr = np.clip(rows, 0, world.height - 1)[:, :, None]
+        cc = np.clip(cols, 0, world.width - 1)[:, None, :]
+        b = np.arange(world.num_missions)[:, None, None]
+        inside = ((rows >= 0) & (rows < world.height))[:, :, None] & (
+            (cols >= 0) & (cols < world.width)
+        )[:, None, :]
+        self._seen = world.seen[b, rr, cc] | ~inside  # (B, 2k+1, 2k+1)
+        self._pos = world.pos.copy()
+        self._k = k
+
+    def after(self, world: World, valid: BoolArray) -> tuple[Float64Array, Float64Array]:
+        """(B,) detector mass and number of the cells the step imaged for the first time.
+
+        Both are 0 where ``valid`` is False (held or autoreset lanes).
+        """
+        s, k = world.config.camera_half_size, self._k
+        delta = np.clip(world.pos - self._pos, -1, 1)  # (B, 2); held/reset lanes are masked
+        offs = np.arange(-s, s + 1)
+        wi = (delta[:, 0, None] + offs[None, :] + k)[:, :, None]  # (B, 2s+1, 1)
+        wj = (delta[:, 1, None] + offs[None, :] + k)[:, None, :]
+        b = np.arange(world.num_missions)[:, None, None]
+        new = ~self._seen[b, wi, wj]
+        rr = np.clip(world.pos[:, 0, None] + offs[None, :], 0, world.height - 1)[:, :, None]
+        cc = np.clip(world.pos[:, 1, None] + offs[None, :], 0, world.width - 1)[:, None, :]
+        values = world.known[b, rr, cc].astype(np.float64)
+        mass = (values * new).sum(axis=(1, 2))
+        count = new.sum(axis=(1, 2)).astype(np.float64)
+        return np.where(valid, mass, 0.0), np.where(valid, count, 0.0)
+
+
+def region_distance(world: World) -> Float64Array:
+    """(B,) Manhattan distance, in cells, from each drone to its target region's nearest cell."""
+    seg = world.segmentation
+    cols = seg.col_edges.shape[0] - 1
+    i, j = np.divmod(world.target_region, cols)
+    r0, r1 = seg.row_edges[i], seg.row_edges[i + 1] - 1
+    c0, c1 = seg.col_edges[j], seg.col_edges[j + 1] - 1
+    r, c = world.pos[:, 0], world.pos[:, 1]
+    d_row = np.maximum(np.maximum(r0 - r, r - r1), 0)
+    d_col = np.maximum(np.maximum(c0 - c, c - c1), 0)
+    return (d_row + d_col).astype(np.float64)
+
+
+class ShapedVectorEnv(VectorWrapper):
+    """Adds a shaping term to a native vector env's reward (next-step autoreset aware).
+
+    Args:
+        env: ``NavigateVectorEnv`` or ``ExploitVectorEnv`` (anything with a ``world``).
+        kind: ``'imaged'`` (``weight`` x detector mass plus ``cell_weight`` x number of the cells
+            newly imaged, for pi_r) or ``'progress'`` (potential-based: ``weight`` x (d_before -
+            gamma d_after) with d the distance to the target region, for pi_n; it leaves the
+            optimal policy unchanged, Ng et al. 1999).
+        weight: reward per unit of mass, or per cell of progress.
+        gamma: the learner's discount (for the potential-based term).
+        cell_weight: reward per newly imaged cell (``'imaged'`` only).
+    """
+
+    def __init__(
+        self,
+        env: VectorEnv,
+        kind: str,
+        weight: float,
+        gamma: float = 1.0,
+        cell_weight: float = 0.0,
+    ) -> None:
+        super().__init__(env)
+        if kind not in ("imaged", "progress"):
+            raise ValueError(f"unknown shaping {kind!r}")
+        self.kind, self.weight, self.gamma = kind, float(weight), float(gamma)
+        self.cell_weight = float(cell_weight)
+        self._mass = ImagedMass()
+        self._pending = np.zeros(env.num_envs, dtype=np.bool_)
+
+    @property
+    def world(self) -> World:
+        """The wrapped env's batched world."""
+        return self.env.world  # type: ignore[attr-defined, no-any-return]
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        """Reset the env (and the autoreset bookkeeping)."""
+        self._pending[:] = False
+        return self.env.reset(**kwargs)
+
+    def step(self, actions: Any) -> tuple[Any, Any, Any, Any, dict[str, Any]]:
+        """Step the env and add the shaping term to every real transition's reward."""
+        world = self.world
+        valid = ~self._pending
+        if self.kind == "imaged":
+            self._mass.before(world)
+        else:
+            before = region_distance(world)
+        obs, reward, terminated, truncated, info = self.env.step(actions)
+        if self.kind == "imaged":
+            mass, cells = self._mass.after(world, valid)
+            bonus = self.weight * mass + self.cell_weight * cells
+        else:
+            bonus = self.weight * np.where(valid, before - self.gamma * region_distance(world), 0)
+        self._pending = np.asarray(terminated) | np.asarray(truncated)
+        return obs, np.asarray(reward) + bonus, terminated, truncated, info

@@ -1,0 +1,157 @@
+"""``aoisearch train``: train the sub-policies (``navigate`` = pi_n, ``exploit`` = pi_r).
+
+Each command takes a preset (``fast``, the default, or ``paper``; or ``--config FILE``), the maps,
+the number of environment steps, a seed and an output folder; ``--resume`` continues a killed run
+from its last checkpoint (same final weights as an uninterrupted run). More commands (``mission``,
+``curiosity``) are added to this app by the modules that own them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import typer
+
+app = typer.Typer(
+    help="Train the learned sub-policies (recurrent DDQN for pi_n, recurrent A2C for pi_r).",
+    no_args_is_help=True,
+)
+
+_PRESET = typer.Option("fast", "--preset", help="Built-in preset: fast (default) or paper.")
+_CONFIG = typer.Option(None, "--config", help="A preset TOML file (see configs/agents/).")
+_MAPS = typer.Option(None, "--maps", help="Training maps: a scenario preset or a folder of .npz.")
+_NUM_MAPS = typer.Option(None, "--num-maps", help="Maps to generate or load (default 35).")
+_STEPS = typer.Option(None, "--steps", help="Environment steps (default: the preset's).")
+_SEED = typer.Option(0, "--seed", help="Seed of initialisation, exploration and missions.")
+_OUT = typer.Option(..., "--out", help="Run folder: checkpoints, logs, curves, final weights.")
+_RESUME = typer.Option(False, "--resume", help="Continue from OUT/last.* if it exists.")
+_THREADS = typer.Option(1, "--threads", help="CPU threads for torch and numba (1 is best shared).")
+_ROUND = typer.Option(None, "--round-steps", help="Steps between checkpoints/evaluations.")
+_PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar.")
+
+
+def _train(
+    task: str,
+    preset: str,
+    config: Path | None,
+    maps: str | None,
+    num_maps: int | None,
+    steps: int | None,
+    seed: int,
+    out: Path,
+    resume: bool,
+    threads: int,
+    round_steps: int | None,
+    progress: bool,
+) -> None:
+    import numba
+    import torch
+
+    from aoisearch.agents import presets
+    from aoisearch.agents.train import load_run_maps, run_training
+
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    chosen = presets.load_preset_file(task, config) if config else presets.get_preset(task, preset)
+    changes: dict[str, object] = {"seed": seed, "progress": progress}
+    for key, value in (
+        ("maps", maps),
+        ("num_maps", num_maps),
+        ("steps", steps),
+        ("round_steps", round_steps),
+    ):
+        if value is not None:
+            changes[key] = value
+    run = dataclasses.replace(chosen.run, **changes)  # type: ignore[arg-type]
+    train_maps, eval_maps = load_run_maps(run)
+    if task == "navigate":
+        from aoisearch.agents.navigate_trainer import NavigateTrainer
+
+        assert isinstance(chosen, presets.NavigatePreset)
+        trainer = NavigateTrainer(
+            chosen.ddqn, chosen.env, train_maps, eval_maps, run.seed, run.eval_episodes
+        )
+    else:
+        from aoisearch.agents.exploit_trainer import ExploitTrainer
+
+        assert isinstance(chosen, presets.ExploitPreset)
+        trainer = ExploitTrainer(
+            chosen.a2c, chosen.env, train_maps, eval_maps, run.seed, run.eval_episodes
+        )
+    summary = run_training(trainer, run, out, resume=resume)  # type: ignore[arg-type]
+    typer.echo(json.dumps(summary, indent=2, default=str))
+
+
+@app.command()
+def navigate(
+    preset: str = _PRESET,
+    config: Path | None = _CONFIG,
+    maps: str | None = _MAPS,
+    num_maps: int | None = _NUM_MAPS,
+    steps: int | None = _STEPS,
+    seed: int = _SEED,
+    out: Path = _OUT,
+    resume: bool = _RESUME,
+    threads: int = _THREADS,
+    round_steps: int | None = _ROUND,
+    progress: bool = _PROGRESS,
+) -> None:
+    """Train pi_n (target-directed navigation) with recurrent double DQN on Navigate-v0."""
+    _train(
+        "navigate", preset, config, maps, num_maps, steps, seed, out, resume, threads,
+        round_steps, progress,
+    )  # fmt: skip
+
+
+@app.command()
+def exploit(
+    preset: str = _PRESET,
+    config: Path | None = _CONFIG,
+    maps: str | None = _MAPS,
+    num_maps: int | None = _NUM_MAPS,
+    steps: int | None = _STEPS,
+    seed: int = _SEED,
+    out: Path = _OUT,
+    resume: bool = _RESUME,
+    threads: int = _THREADS,
+    round_steps: int | None = _ROUND,
+    progress: bool = _PROGRESS,
+) -> None:
+    """Train pi_r (AoI exploitation) with recurrent A2C on Exploit-v0."""
+    _train(
+        "exploit", preset, config, maps, num_maps, steps, seed, out, resume, threads,
+        round_steps, progress,
+    )  # fmt: skip
+
+
+@app.command()
+def curiosity(
+    steps: int = typer.Option(600_000, "--steps", help="Environment steps, over all missions."),
+    seed: int = _SEED,
+    out: Path = _OUT,
+    maps: str | None = _MAPS,
+    num_maps: int | None = _NUM_MAPS,
+    extrinsic_coef: float = typer.Option(
+        0.0, "--extrinsic-coef", help="Weight of the AoI reward beside RND (0: pure curiosity)."
+    ),
+    budget: int = typer.Option(18_000, "--budget", help="Budget T of every training mission."),
+    threads: int = _THREADS,
+) -> None:
+    """Train the curiosity baseline: SB3 PPO on Mission-v0 rewarded by the RND bonus."""
+    try:
+        from aoisearch.agents.curiosity_train import CuriosityTrainConfig, train_curiosity
+        from aoisearch.agents.rnd import RndConfig
+    except ModuleNotFoundError as exc:
+        typer.echo(f"error: {exc}; install the RL extra: pip install 'aoisearch[rl]'", err=True)
+        raise typer.Exit(2) from exc
+    changes: dict[str, object] = {} if maps is None else {"maps": maps}
+    if num_maps is not None:
+        changes["num_maps"] = num_maps
+    config = CuriosityTrainConfig(
+        steps=steps, seed=seed, budget_steps=budget, threads=threads,
+        rnd=RndConfig(extrinsic_coef=extrinsic_coef), **changes,  # type: ignore[arg-type]
+    )  # fmt: skip
+    stem = train_curiosity(config, out)
+    typer.echo(f"wrote {stem}.safetensors, {stem}.json and {out / 'progress.csv'}")
