@@ -6,6 +6,8 @@ tests. Arrays are passed in (nothing is allocated here) so the world can reuse i
 
 from __future__ import annotations
 
+import os
+
 import numba as nb
 import numpy as np
 
@@ -31,6 +33,12 @@ _BLOCKED_V = np.float32(BLOCKED_NEIGHBOUR_V)
 _MAX_VISITS = 65535
 
 _JIT = {"cache": True, "nogil": True}
+
+# Numba's own thread pool, not OpenMP: the world changes its thread count per batch size, and with
+# the OpenMP layer that also changed the thread count torch uses (SB3 training ran 4x slower).
+# An explicit NUMBA_THREADING_LAYER still wins.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    nb.config.THREADING_LAYER = "workqueue"
 
 
 @nb.njit(**_JIT)
