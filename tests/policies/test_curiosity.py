@@ -36,7 +36,10 @@ def test_observer_builds_the_environment_observation() -> None:
         mine = observer.observe(env.world)
         for key in obs:
             np.testing.assert_allclose(mine[key], obs[key], atol=1e-6, err_msg=f"{key} at {t}")
-        obs, *_ = env.step(rng.integers(5, size=3))
+        actions = rng.integers(5, size=3)
+        if t % 7:  # announced moves are updated incrementally; the others are rebuilt
+            observer.before_step(env.world, actions)
+        obs, *_ = env.step(actions)
 
 
 def test_shipped_weights_obey_the_world_rules(paper_maps) -> None:

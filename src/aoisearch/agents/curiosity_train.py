@@ -162,7 +162,7 @@ class Sb3MissionVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
         """The attribute of the batched environment, once per (selected) mission."""
-        return [getattr(self.env, attr_name)] * len(self._get_indices(indices))
+        return [getattr(self.env, attr_name)] * len(list(self._get_indices(indices)))
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
         """Set an attribute of the batched environment."""
@@ -174,14 +174,14 @@ class Sb3MissionVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         """No Gymnasium wrappers are used."""
-        return [False] * len(self._get_indices(indices))
+        return [False] * len(list(self._get_indices(indices)))
 
 
 def export_policy(model: PPO) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """(state dict, network description) of a trained PPO policy, for safetensors + JSON."""
-    spaces = model.observation_space.spaces  # type: ignore[union-attr]
-    arch = model.policy.net_arch  # type: ignore[attr-defined]
-    network = {
+    spaces = model.observation_space.spaces  # type: ignore[attr-defined]
+    arch: dict[str, list[int]] = model.policy.net_arch  # type: ignore[assignment]
+    network: dict[str, Any] = {
         "obs_keys": list(spaces),
         "obs_shapes": {k: list(v.shape) for k, v in spaces.items()},
         "pi": list(arch["pi"]),
@@ -203,7 +203,7 @@ def train_curiosity(config: CuriosityTrainConfig, out: str | Path) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(config.threads)
-    numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(min(config.threads, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     if Path(config.maps).is_dir():
         maps = list(load_maps(config.maps))[: config.num_maps]
     else:

@@ -199,14 +199,14 @@ class RndRewardWrapper(VecEnvWrapper):
 
     def __init__(self, venv: VecEnv, config: RndConfig, seed: int = 0) -> None:
         super().__init__(venv)
-        spaces = getattr(venv.observation_space, "spaces", None)
-        missing = [k for k in config.input_keys if spaces is None or k not in spaces]
+        spaces: dict[str, Any] = dict(getattr(venv.observation_space, "spaces", None) or {})
+        missing = [k for k in config.input_keys if k not in spaces]
         if missing:
             raise ConfigError(
                 f"RndConfig.input_keys names {missing}, which the environment does not observe; "
                 f"choose among {sorted(spaces) if spaces else '(no Dict observation)'}"
             )
-        dim = sum(int(np.prod(spaces[k].shape)) for k in config.input_keys)
+        dim = int(sum(int(np.prod(spaces[k].shape)) for k in config.input_keys))
         self.config = config
         self.rnd = RandomNetworkDistillation(dim, venv.num_envs, config, seed)
         self._buffer: list[FloatArray] = []
@@ -219,6 +219,7 @@ class RndRewardWrapper(VecEnvWrapper):
     def step_wait(self) -> tuple[Any, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         """Step, then swap in the bonus."""
         obs, ext, dones, infos = self.venv.step_wait()
+        assert isinstance(obs, dict)  # checked at construction: a Dict observation space
         reached = {k: np.array(obs[k], copy=True) for k in self.config.input_keys}
         for i in np.flatnonzero(dones):
             terminal = infos[i].get("terminal_observation")
@@ -231,9 +232,9 @@ class RndRewardWrapper(VecEnvWrapper):
         self._buffer.append(x)
         c = self.config
         reward = c.intrinsic_coef * r_int + c.extrinsic_coef * np.asarray(ext, np.float64)
-        for i, info in enumerate(infos):
-            info["intrinsic_reward"] = float(r_int[i])
-            info["extrinsic_reward"] = float(ext[i])
+        for j, info in enumerate(infos):
+            info["intrinsic_reward"] = float(r_int[j])
+            info["extrinsic_reward"] = float(ext[j])
         return obs, reward.astype(np.float32), dones, infos
 
     def train_predictor(self) -> dict[str, float]:

@@ -38,6 +38,7 @@ from aoisearch.errors import CheckpointError
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
+from aoisearch.sim.constants import ACTION_DELTAS
 from aoisearch.sim.world import PARALLEL_MIN_MISSIONS
 from aoisearch.types import IntArray
 
@@ -74,9 +75,11 @@ class MissionObserver:
 
     ``state`` and ``ego`` come from :func:`~aoisearch.envs.observations.observe_fresh` as in the
     environment; ``global`` is rebuilt with :func:`aoisearch.envs.kernels.full_view` for new
-    missions and updated with :func:`aoisearch.envs.kernels.update_view` after each step (the
-    move is read from the world's positions and step counters, so it must be called once per
-    world step, as :meth:`CuriosityPolicy.act` is; a mission whose counter jumped is rebuilt).
+    missions and kept up to date as the environment keeps it: :meth:`before_step` records, for
+    the actions about to be taken, the line of cells each move brings into view
+    (:func:`~aoisearch.envs.kernels.snapshot_edges`), and the next :meth:`observe` adds what the
+    step imaged and flew (:func:`~aoisearch.envs.kernels.update_view`). A mission that moved
+    other than announced, or whose step counter jumped (several steps, a reset), is rebuilt.
 
     Args:
         block: side of one block of the global view (``MissionEnvConfig.global_block``).
@@ -91,26 +94,31 @@ class MissionObserver:
         self.inv_cells = env_kernels.block_inverse_cells(world.height, world.width, self.block)
         rows, cols = self.inv_cells.shape
         self.view = np.zeros((B, env_kernels.NUM_VIEW_CHANNELS, rows, cols), np.float32)
-        self._edges = np.zeros((B, 4, 2 * s + 1), dtype=np.bool_)  # (B, 4, 2s+1)
-        self._rebuild(world, np.arange(B, dtype=np.int64))
-
-    def _rebuild(self, world: World, missions: IntArray) -> None:
+        self._edges = np.zeros((B, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1) snapshot line
+        self._moves = np.full((B, 2), 0, dtype=np.int64)  # (B, 2) announced (d_row, d_col)
+        self._pos = world.pos.copy()  # (B, 2) cells when last synchronised
+        self._steps = world.steps.copy()  # (B,) step counters when last synchronised
         env_kernels.full_view(
-            missions, self.block, world.seen, world.visits, world.known, self.inv_cells, self.view
-        )
-        self._snapshot(world)
+            np.arange(B, dtype=np.int64), self.block, world.seen, world.visits, world.known,
+            self.inv_cells, self.view,
+        )  # fmt: skip
 
-    def _snapshot(self, world: World) -> None:
-        self._pos = world.pos.copy()  # (B, 2) cells at the last observation
-        self._steps = world.steps.copy()  # (B,) step counters at the last observation
+    def before_step(self, world: World, actions: IntArray) -> None:
+        """Record what the moves ``actions`` (B,) would bring into view, before the world steps."""
+        self._pos = world.pos.copy()
+        self._steps = world.steps.copy()
+        self._moves = ACTION_DELTAS[actions]
         env_kernels.snapshot_edges(
-            world.config.camera_half_size, self._pos, world.seen, self._edges
-        )
+            world.config.camera_half_size, self._pos, actions.astype(np.int64), world.seen,
+            self._edges,
+        )  # fmt: skip
 
     def observe(self, world: World) -> dict[str, np.ndarray]:
         """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1)."""
-        stepped = world.steps == self._steps + 1
-        jumped = ~stepped & (world.steps != self._steps)
+        moved = world.pos - self._pos
+        as_announced = np.all(moved == self._moves, axis=1) | np.all(moved == 0, axis=1)
+        stepped = (world.steps == self._steps + 1) & as_announced
+        stale = ~stepped & (world.steps != self._steps)
         if stepped.any():
             r, c = world.pos[:, 0], world.pos[:, 1]
             prev_visits = world.visits[np.arange(world.num_missions), r, c].astype(np.int64) - 1
@@ -118,12 +126,13 @@ class MissionObserver:
                 world.config.camera_half_size, self.block, self._pos, world.pos, stepped,
                 prev_visits, world.known, self._edges, self.inv_cells, self.view,
             )  # fmt: skip
-        if jumped.any():
+        if stale.any():
             env_kernels.full_view(
-                np.flatnonzero(jumped), self.block, world.seen, world.visits, world.known,
+                np.flatnonzero(stale), self.block, world.seen, world.visits, world.known,
                 self.inv_cells, self.view,
             )  # fmt: skip
-        self._snapshot(world)
+        self._pos, self._steps = world.pos.copy(), world.steps.copy()
+        self._moves[:] = 0
         state, ego = observe_fresh(world, AblationConfig(), with_offset=False, show_target=False)
         budget = 1.0 - world.steps.astype(np.float32) / np.float32(world.config.budget_steps)
         return {"state": state, "ego": ego, "global": self.view.copy(), "budget": budget[:, None]}
@@ -231,13 +240,15 @@ class CuriosityPolicy:
             obs = self.observer.observe(world)
             logits = self.actor({k: torch.from_numpy(v) for k, v in obs.items()}).numpy()
         if self.config.deterministic:
-            return logits.argmax(axis=1).astype(np.int64)
-        z = np.exp(logits.astype(np.float64) - logits.max(axis=1, keepdims=True))
-        cdf = np.cumsum(z, axis=1) / z.sum(axis=1, keepdims=True)
-        draw = mission_random_ints(world.seeds + self.config.seed, world.steps, _STREAM, _UNIT)
-        u = (draw.astype(np.float64) + 0.5) / _UNIT
-        actions = (u[:, None] > cdf[:, :-1]).sum(axis=1)
-        return actions.astype(np.int64)
+            actions = logits.argmax(axis=1).astype(np.int64)
+        else:
+            z = np.exp(logits.astype(np.float64) - logits.max(axis=1, keepdims=True))
+            cdf = np.cumsum(z, axis=1) / z.sum(axis=1, keepdims=True)
+            seeds = world.seeds + self.config.seed
+            u = (mission_random_ints(seeds, world.steps, _STREAM, _UNIT) + 0.5) / _UNIT
+            actions = (u[:, None] > cdf[:, :-1]).sum(axis=1).astype(np.int64)
+        self.observer.before_step(world, actions)
+        return actions
 
 
 def make_curiosity(**options: object) -> Policy:
