@@ -38,7 +38,7 @@ def nav_trainer(maps: list, eval_maps: list, **changes: object) -> NavigateTrain
 
 
 def exp_trainer(maps: list, eval_maps: list, **changes: object) -> ExploitTrainer:
-    config = A2CConfig(num_envs=8, rollout_steps=8)
+    config = A2CConfig(num_envs=8, rollout_steps=8, imitation_steps=600, lr=1e-3)
     return ExploitTrainer(
         dataclasses.replace(config, **changes), EXP_ENV, maps, eval_maps, seed=1, eval_episodes=16
     )
@@ -108,7 +108,7 @@ def test_navigation_learns_to_beat_random(
 def test_exploitation_learns_to_beat_random(
     tiny_maps: list, tiny_eval_maps: list, tmp_path: Path
 ) -> None:
-    trainer = exp_trainer(tiny_maps, tiny_eval_maps)
+    trainer = exp_trainer(tiny_maps, tiny_eval_maps, imitation_steps=20_000)
     run = RunConfig(steps=30_000, round_steps=30_000, progress=False, eval_episodes=32)
     run_training(trainer, run, tmp_path)
     learned = run_episodes(trainer.eval_env, trainer.policy_fn(), 32, seed=5)

@@ -41,11 +41,11 @@ class A2CConfig:
     """Missions collected at once."""
     rollout_steps: int = 8
     """Steps per mission between two updates (the truncated-BPTT length)."""
-    lr: float = 7e-4
+    lr: float = 2.5e-4
     """Adam learning rate."""
-    gamma: float = 0.97
+    gamma: float = 0.95
     """Discount factor."""
-    gae_lambda: float = 0.95
+    gae_lambda: float = 0.9
     """GAE lambda (1.0 gives plain n-step returns)."""
     entropy_coef: float = 0.01
     """Weight of the entropy bonus."""
@@ -53,7 +53,7 @@ class A2CConfig:
     """Weight of the critic's loss."""
     grad_clip: float = 0.5
     """Max global gradient norm (0 disables)."""
-    reward_scale: float = 0.005
+    reward_scale: float = 0.0005
     """Rewards are multiplied by this before learning."""
     normalize_advantages: bool = True
     """Normalize the advantages of each rollout to zero mean and unit variance."""
@@ -61,7 +61,11 @@ class A2CConfig:
     """Adds this times the detector mass a step newly images to R_e (0: the paper's R_e; see
     :mod:`aoisearch.agents.shaping`)."""
     imaged_cell_reward: float = 10.0
-    """Adds this per cell a step newly images to R_e (0: the paper's R_e)."""
+    """Adds this per cell of the exploited region a step newly images to R_e (0: the paper's)."""
+    imitation_steps: int = 400_000
+    """Environment steps at the start during which the edge-follower heuristic
+    (:func:`aoisearch.agents.baselines.edge_follower_actions`) flies and the actor learns to
+    imitate it (cross-entropy) while the critic learns its values; A2C goes on from there."""
 
     def __post_init__(self) -> None:
         owner = "A2CConfig"
@@ -76,6 +80,7 @@ class A2CConfig:
         check_range(owner, "reward_scale", self.reward_scale, 0.0, None, low_open=True)
         check_range(owner, "imaged_reward", self.imaged_reward, 0.0)
         check_range(owner, "imaged_cell_reward", self.imaged_cell_reward, 0.0)
+        check_int(owner, "imitation_steps", self.imitation_steps, 0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready field values."""
@@ -114,6 +119,7 @@ A2C_PRESETS: dict[str, A2CConfig] = {
         normalize_advantages=False,
         imaged_reward=0.0,
         imaged_cell_reward=0.0,
+        imitation_steps=0,
     ),
     "fast": A2CConfig(),
 }
@@ -237,8 +243,12 @@ class A2CLearner:
         logits, _, hidden = self.model(state[:, None], ego[:, None], hidden, starts[:, None])
         return sample_actions(logits[:, 0], rng, greedy), hidden
 
-    def update(self, rollout: Rollout) -> dict[str, float]:
-        """One A2C gradient step on a rollout; returns diagnostics."""
+    def update(self, rollout: Rollout, imitation: bool = False) -> dict[str, float]:
+        """One A2C gradient step on a rollout; returns diagnostics.
+
+        With ``imitation`` the rollout's actions are a teacher's: the policy loss is their
+        cross-entropy (no entropy bonus) and the critic learns the teacher's values.
+        """
         c = self.config
         logits, values, _ = self.model(rollout.state, rollout.ego, rollout.hidden, rollout.first)
         with torch.no_grad():
@@ -261,10 +271,12 @@ class A2CLearner:
         logp_all = torch.log_softmax(logits[:, :-1], dim=-1)
         logp = logp_all.gather(-1, rollout.action.unsqueeze(-1)).squeeze(-1)
         entropy = -(logp_all.exp() * logp_all).sum(-1)
-        policy_loss = -(logp * adv * mask).sum() / count
+        weight = torch.ones_like(adv) if imitation else adv
+        policy_loss = -(logp * weight * mask).sum() / count
         value_loss = 0.5 * (((ret - values[:, :-1]) ** 2) * mask).sum() / count
         entropy_mean = (entropy * mask).sum() / count
-        loss = policy_loss + c.value_coef * value_loss - c.entropy_coef * entropy_mean
+        bonus = 0.0 if imitation else c.entropy_coef
+        loss = policy_loss + c.value_coef * value_loss - bonus * entropy_mean
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if c.grad_clip > 0:

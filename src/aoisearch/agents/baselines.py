@@ -7,6 +7,9 @@
   spaced by the camera footprint (2s + 1 cells) so that the footprints tile the region, starting at
   the region's corner nearest the drone; after the last pass it hovers.
 - :func:`random_actions` — uniform actions from per-mission streams.
+- :func:`edge_follower_actions` — a one-step-lookahead heuristic on what the drone knows: the
+  move whose new footprint images the most unseen cells next to seen AoI (plus a small weight
+  per unseen cell); the ``fast`` preset's teacher for pi_r's imitation warm start.
 
 Each is an act function of :func:`aoisearch.agents.evaluate.run_episodes` (``world`` is read
 from the env, never the ground truth).
@@ -21,6 +24,7 @@ from torch import Tensor
 
 from aoisearch.policies.moves import mission_random_ints, step_towards
 from aoisearch.sim import NUM_ACTIONS, Action, World
+from aoisearch.sim.constants import ACTION_DELTAS
 from aoisearch.types import IntArray
 
 _FORWARD, _RIGHT, _BACK, _LEFT, _HOVER = (int(a) for a in Action)
@@ -43,6 +47,48 @@ def straight_line_actions(world: World) -> IntArray:
 def random_actions(world: World, stream: int = 0x5EED) -> IntArray:
     """(B,) uniform actions drawn from each mission's (seed, step)."""
     return mission_random_ints(world.seeds, world.steps, stream, NUM_ACTIONS)
+
+
+def edge_follower_actions(
+    world: World, unseen_weight: float = 0.05, stream: int = 0xED6E
+) -> IntArray:
+    """(B,) the move imaging the most AoI-adjacent unseen cells (see the module docstring).
+
+    Each move is scored over the row (or column) of cells its new footprint brings into view:
+    an unseen cell counts ``unseen_weight`` plus the detector value the drone knows at the
+    footprint edge next to it (AoI tends to continue). Moves off the allowed area are excluded;
+    when no move images anything new, a random move is drawn from the mission's stream.
+    """
+    s = world.config.camera_half_size
+    B = world.num_missions
+    lanes = np.arange(B)[:, None]
+    offs = np.arange(-s, s + 1)[None, :]
+    r, c = world.pos[:, 0, None], world.pos[:, 1, None]
+    scores = np.full((B, 4), -np.inf)
+    for a in range(4):
+        dr, dc = int(ACTION_DELTAS[a, 0]), int(ACTION_DELTAS[a, 1])
+        if dr:
+            new_r, new_c = r + dr * (s + 1) + 0 * offs, c + offs
+            edge_r, edge_c = r + dr * s + 0 * offs, new_c
+        else:
+            new_r, new_c = r + offs, c + dc * (s + 1) + 0 * offs
+            edge_r, edge_c = new_r, c + dc * s + 0 * offs
+        allowed = (
+            (r[:, 0] + dr >= s)
+            & (r[:, 0] + dr <= world.height - 1 - s)
+            & (c[:, 0] + dc >= s)
+            & (c[:, 0] + dc <= world.width - 1 - s)
+        )
+        new_r = np.clip(new_r, 0, world.height - 1)
+        new_c = np.clip(new_c, 0, world.width - 1)
+        unseen = ~world.seen[lanes, new_r, new_c]
+        edge = np.clip(world.known[lanes, edge_r, edge_c], 0.0, 1.0)
+        score = (unseen * (edge + unseen_weight)).sum(axis=1)
+        scores[:, a] = np.where(allowed, score, -np.inf)
+    best = scores.argmax(axis=1)
+    stuck = ~(scores.max(axis=1) > 0)
+    fallback = mission_random_ints(world.seeds, world.steps, stream, 4)
+    return np.where(stuck, fallback, best).astype(np.int64)
 
 
 class RegionSweep:

@@ -56,7 +56,7 @@ class DDQNConfig:
     """Exploration rate at the start."""
     epsilon_decay: float = 0.99
     """Per-update factor of the multiplicative schedule."""
-    epsilon_decay_steps: int = 300_000
+    epsilon_decay_steps: int = 250_000
     """Environment steps (all missions) of the linear schedule from start to min."""
     epsilon_min: float = 0.02
     """Floor of the exploration rate."""
@@ -75,8 +75,8 @@ class DDQNConfig:
     huber: bool = True
     """Huber (smooth L1) loss rather than squared error."""
     progress_reward: float = 30.0
-    """Potential-based shaping per cell of progress towards the target region (0: the paper's
-    R_n only; see :mod:`aoisearch.agents.shaping`)."""
+    """Reward per cell of progress towards the local target T_L (0: the paper's R_n only; see
+    :mod:`aoisearch.agents.shaping`)."""
     random_target_fraction: float = 0.5
     """Share of training legs whose target region is drawn at random instead of by the
     selector (see :mod:`aoisearch.agents.targets`); 0 for the paper."""

@@ -75,7 +75,7 @@ class NavigateTrainer:
         if random_targets > 0:
             env = RandomTargetVectorEnv(env, random_targets)
         if c.progress_reward > 0:
-            return ShapedVectorEnv(env, "progress", c.progress_reward, c.gamma)
+            return ShapedVectorEnv(env, "progress", c.progress_reward)
         return env
 
     @property

@@ -1,10 +1,16 @@
 """Reward shaping of the tuned presets, as a wrapper of the native vector envs.
 
-- pi_r (``A2CConfig.imaged_reward``): the paper's R_e rewards flying *over* new AoI cells; what
-  pi_r is judged by is the AoI it *images*, so ``fast`` adds a reward per unit of detector mass
-  (sum of detector values) of the cells a step images for the first time.
-- pi_n (``DDQNConfig.progress_reward``): a potential-based term for getting closer to the target
-  region, which speeds up learning without changing the optimal policy.
+- pi_r (``A2CConfig.imaged_reward``, ``imaged_cell_reward``): the paper's R_e rewards flying
+  *over* new AoI cells; what pi_r is judged by is the AoI it *images*, so ``fast`` adds a reward
+  per unit of detector mass (sum of detector values) of the cells a step images for the first
+  time, and a small one per newly imaged cell of the exploited region (so that it covers its
+  region rather than flying straight out of it).
+- pi_n (``DDQNConfig.progress_reward``): a reward per cell of progress towards the local target
+  T_L (Manhattan distance to the cells from which T_L is inside the footprint, measured against
+  the T_L of before the step). T_L is what the policy observes (its offset is in the state and it
+  is marked in m_t), and following it always leads to the region; going away and back nets zero.
+  A shaping towards the region itself would fight a T_L the drone has passed by (T_L is only
+  re-centred when reached), which the policy cannot see past.
 
 Both are computed from what the drone knows (its position, target region, ``world.seen`` before
 the step and ``world.known`` after it), never from the ground truth.
@@ -41,10 +47,13 @@ class ImagedMass:
         self._pos = world.pos.copy()
         self._k = k
 
-    def after(self, world: World, valid: BoolArray) -> tuple[Float64Array, Float64Array]:
-        """(B,) detector mass and number of the cells the step imaged for the first time.
+    def after(
+        self, world: World, valid: BoolArray
+    ) -> tuple[Float64Array, Float64Array, Float64Array]:
+        """(B,) detector mass and number of the cells the step imaged for the first time, and
+        how many of those lie in the mission's target region.
 
-        Both are 0 where ``valid`` is False (held or autoreset lanes).
+        All are 0 where ``valid`` is False (held or autoreset lanes).
         """
         s, k = world.config.camera_half_size, self._k
         delta = np.clip(world.pos - self._pos, -1, 1)  # (B, 2); held/reset lanes are masked
@@ -58,7 +67,15 @@ class ImagedMass:
         values = world.known[b, rr, cc].astype(np.float64)
         mass = (values * new).sum(axis=(1, 2))
         count = new.sum(axis=(1, 2)).astype(np.float64)
-        return np.where(valid, mass, 0.0), np.where(valid, count, 0.0)
+        region = world.segmentation.region_id[rr, cc] == world.target_region[:, None, None]
+        inside = (new & region).sum(axis=(1, 2)).astype(np.float64)
+        return np.where(valid, mass, 0.0), np.where(valid, count, 0.0), np.where(valid, inside, 0)
+
+
+def target_distance(pos: np.ndarray, target: np.ndarray, s: int) -> Float64Array:
+    """(B,) Manhattan distance from ``pos`` to the cells whose footprint holds ``target``."""
+    d = np.maximum(np.abs(target - pos) - s, 0)
+    return d.sum(axis=1).astype(np.float64)
 
 
 def region_distance(world: World) -> Float64Array:
@@ -79,13 +96,12 @@ class ShapedVectorEnv(VectorWrapper):
 
     Args:
         env: ``NavigateVectorEnv`` or ``ExploitVectorEnv`` (anything with a ``world``).
-        kind: ``'imaged'`` (``weight`` x detector mass plus ``cell_weight`` x number of the cells
-            newly imaged, for pi_r) or ``'progress'`` (potential-based: ``weight`` x (d_before -
-            gamma d_after) with d the distance to the target region, for pi_n; it leaves the
-            optimal policy unchanged, Ng et al. 1999).
+        kind: ``'imaged'`` (``weight`` x detector mass of the cells newly imaged plus
+            ``cell_weight`` x the number of those inside the exploited region, for pi_r) or
+            ``'progress'`` (``weight`` x the decrease of the distance to the T_L of before the
+            step, for pi_n; see the module docstring).
         weight: reward per unit of mass, or per cell of progress.
-        gamma: the learner's discount (for the potential-based term).
-        cell_weight: reward per newly imaged cell (``'imaged'`` only).
+        cell_weight: reward per newly imaged cell of the region (``'imaged'`` only).
     """
 
     def __init__(
@@ -93,13 +109,12 @@ class ShapedVectorEnv(VectorWrapper):
         env: VectorEnv,
         kind: str,
         weight: float,
-        gamma: float = 1.0,
         cell_weight: float = 0.0,
     ) -> None:
         super().__init__(env)
         if kind not in ("imaged", "progress"):
             raise ValueError(f"unknown shaping {kind!r}")
-        self.kind, self.weight, self.gamma = kind, float(weight), float(gamma)
+        self.kind, self.weight = kind, float(weight)
         self.cell_weight = float(cell_weight)
         self._mass = ImagedMass()
         self._pending = np.zeros(env.num_envs, dtype=np.bool_)
@@ -121,12 +136,15 @@ class ShapedVectorEnv(VectorWrapper):
         if self.kind == "imaged":
             self._mass.before(world)
         else:
-            before = region_distance(world)
+            s = world.config.camera_half_size
+            target = world.local_target.copy()
+            before = target_distance(world.pos, target, s)
         obs, reward, terminated, truncated, info = self.env.step(actions)
         if self.kind == "imaged":
-            mass, cells = self._mass.after(world, valid)
-            bonus = self.weight * mass + self.cell_weight * cells
+            mass, _, inside = self._mass.after(world, valid)
+            bonus = self.weight * mass + self.cell_weight * inside
         else:
-            bonus = self.weight * np.where(valid, before - self.gamma * region_distance(world), 0)
+            after = target_distance(world.pos, target, s)
+            bonus = self.weight * np.where(valid, before - after, 0.0)
         self._pending = np.asarray(terminated) | np.asarray(truncated)
         return obs, np.asarray(reward) + bonus, terminated, truncated, info

@@ -23,6 +23,8 @@ _PRESET = typer.Option("fast", "--preset", help="Built-in preset: fast (default)
 _CONFIG = typer.Option(None, "--config", help="A preset TOML file (see configs/agents/).")
 _MAPS = typer.Option(None, "--maps", help="Training maps: a scenario preset or a folder of .npz.")
 _NUM_MAPS = typer.Option(None, "--num-maps", help="Maps to generate or load (default 35).")
+_EVAL_MAPS = typer.Option(None, "--eval-maps", help="Held-out maps (preset or folder).")
+_NUM_EVAL = typer.Option(None, "--num-eval-maps", help="Held-out maps to use (default 5).")
 _STEPS = typer.Option(None, "--steps", help="Environment steps (default: the preset's).")
 _SEED = typer.Option(0, "--seed", help="Seed of initialisation, exploration and missions.")
 _OUT = typer.Option(..., "--out", help="Run folder: checkpoints, logs, curves, final weights.")
@@ -30,6 +32,9 @@ _RESUME = typer.Option(False, "--resume", help="Continue from OUT/last.* if it e
 _THREADS = typer.Option(1, "--threads", help="CPU threads for torch and numba (1 is best shared).")
 _ROUND = typer.Option(None, "--round-steps", help="Steps between checkpoints/evaluations.")
 _PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar.")
+_NO_LSTM = typer.Option(
+    False, "--no-lstm", help="The ablation: a fully-connected layer for the LSTM."
+)
 
 
 def _train(
@@ -38,6 +43,8 @@ def _train(
     config: Path | None,
     maps: str | None,
     num_maps: int | None,
+    eval_maps: str | None,
+    num_eval_maps: int | None,
     steps: int | None,
     seed: int,
     out: Path,
@@ -45,6 +52,7 @@ def _train(
     threads: int,
     round_steps: int | None,
     progress: bool,
+    no_lstm: bool,
 ) -> None:
     import numba
     import torch
@@ -59,29 +67,41 @@ def _train(
     for key, value in (
         ("maps", maps),
         ("num_maps", num_maps),
+        ("eval_maps", eval_maps),
+        ("num_eval_maps", num_eval_maps),
         ("steps", steps),
         ("round_steps", round_steps),
     ):
         if value is not None:
             changes[key] = value
     run = dataclasses.replace(chosen.run, **changes)  # type: ignore[arg-type]
-    train_maps, eval_maps = load_run_maps(run)
+    if no_lstm:
+        chosen = _without_lstm(chosen)
+    train_maps, held_out = load_run_maps(run)
     if task == "navigate":
         from aoisearch.agents.navigate_trainer import NavigateTrainer
 
         assert isinstance(chosen, presets.NavigatePreset)
         trainer = NavigateTrainer(
-            chosen.ddqn, chosen.env, train_maps, eval_maps, run.seed, run.eval_episodes
+            chosen.ddqn, chosen.env, train_maps, held_out, run.seed, run.eval_episodes
         )
     else:
         from aoisearch.agents.exploit_trainer import ExploitTrainer
 
         assert isinstance(chosen, presets.ExploitPreset)
         trainer = ExploitTrainer(
-            chosen.a2c, chosen.env, train_maps, eval_maps, run.seed, run.eval_episodes
+            chosen.a2c, chosen.env, train_maps, held_out, run.seed, run.eval_episodes
         )
     summary = run_training(trainer, run, out, resume=resume)  # type: ignore[arg-type]
     typer.echo(json.dumps(summary, indent=2, default=str))
+
+
+def _without_lstm(chosen: object) -> object:
+    """The preset with the recurrent layer replaced by a fully-connected one (the ablation)."""
+    field = "ddqn" if hasattr(chosen, "ddqn") else "a2c"
+    algo = getattr(chosen, field)
+    network = dataclasses.replace(algo.network, recurrent=False)
+    return dataclasses.replace(chosen, **{field: dataclasses.replace(algo, network=network)})  # type: ignore[call-overload]
 
 
 @app.command()
@@ -90,6 +110,8 @@ def navigate(
     config: Path | None = _CONFIG,
     maps: str | None = _MAPS,
     num_maps: int | None = _NUM_MAPS,
+    eval_maps: str | None = _EVAL_MAPS,
+    num_eval_maps: int | None = _NUM_EVAL,
     steps: int | None = _STEPS,
     seed: int = _SEED,
     out: Path = _OUT,
@@ -97,11 +119,12 @@ def navigate(
     threads: int = _THREADS,
     round_steps: int | None = _ROUND,
     progress: bool = _PROGRESS,
+    no_lstm: bool = _NO_LSTM,
 ) -> None:
     """Train pi_n (target-directed navigation) with recurrent double DQN on Navigate-v0."""
     _train(
-        "navigate", preset, config, maps, num_maps, steps, seed, out, resume, threads,
-        round_steps, progress,
+        "navigate", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
+        resume, threads, round_steps, progress, no_lstm,
     )  # fmt: skip
 
 
@@ -111,6 +134,8 @@ def exploit(
     config: Path | None = _CONFIG,
     maps: str | None = _MAPS,
     num_maps: int | None = _NUM_MAPS,
+    eval_maps: str | None = _EVAL_MAPS,
+    num_eval_maps: int | None = _NUM_EVAL,
     steps: int | None = _STEPS,
     seed: int = _SEED,
     out: Path = _OUT,
@@ -118,11 +143,12 @@ def exploit(
     threads: int = _THREADS,
     round_steps: int | None = _ROUND,
     progress: bool = _PROGRESS,
+    no_lstm: bool = _NO_LSTM,
 ) -> None:
     """Train pi_r (AoI exploitation) with recurrent A2C on Exploit-v0."""
     _train(
-        "exploit", preset, config, maps, num_maps, steps, seed, out, resume, threads,
-        round_steps, progress,
+        "exploit", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
+        resume, threads, round_steps, progress, no_lstm,
     )  # fmt: skip
 
 

@@ -1,0 +1,89 @@
+"""Act-time wrappers: masks, per-mission recurrent state, batched equals single."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from aoisearch.agents.a2c import A2C_PRESETS, ActorCritic
+from aoisearch.agents.checkpoint import load_checkpoint, save_checkpoint
+from aoisearch.agents.ddqn import DDQN_PRESETS
+from aoisearch.agents.networks import TwoStreamNet
+from aoisearch.agents.policy import LearnedSubPolicy, load_default_exploiter
+from aoisearch.errors import CheckpointError
+from aoisearch.sim import EgoMode, World
+
+ABLATION = {"no_visits": False, "binary_visits": False, "no_ego_map": False}
+
+
+def make_checkpoint(tmp_path: Path, task: str) -> Path:
+    torch.manual_seed(11)
+    if task == "navigate":
+        net = DDQN_PRESETS["fast"].network
+        model: torch.nn.Module = TwoStreamNet(net, 5)
+        extra: dict = {}
+    else:
+        net = A2C_PRESETS["fast"].network
+        model = ActorCritic(net, 5, shared=True)
+        extra = {"shared_trunk": True, "act_mode": "sample"}
+    meta = {
+        "task": task, "step": 1, "network": net.to_dict(), "state_size": net.state_size,
+        "map_side": net.map_side, "num_actions": 5, "env": {"ablation": ABLATION}, **extra,
+    }  # fmt: skip
+    save_checkpoint(tmp_path / task, model.state_dict(), meta)
+    return tmp_path / task
+
+
+def fly(policy: LearnedSubPolicy, maps: list, seeds: list[int], steps: int, mode: EgoMode) -> list:
+    world = World(maps, len(seeds))
+    world.reset(seeds)
+    world.set_targets(np.full(len(seeds), 8), mode)
+    out = []
+    for _ in range(steps):
+        actions = policy(world, np.ones(len(seeds), dtype=bool))
+        out.append(actions.copy())
+        world.step(actions)
+    return np.stack(out, axis=1)
+
+
+@pytest.mark.parametrize(
+    ("task", "mode"), [("navigate", EgoMode.NAVIGATE), ("exploit", EgoMode.EXPLOIT)]
+)
+def test_batched_equals_single(task: str, mode: EgoMode, tmp_path: Path, tiny_maps: list) -> None:
+    stem = make_checkpoint(tmp_path, task)
+    seeds = [3, 4, 5, 6]
+    batched = fly(LearnedSubPolicy.load(stem), tiny_maps, seeds, 25, mode)
+    for i, seed in enumerate(seeds):
+        # a batch of one over the same map (mission i flies map i % num_maps)
+        single = fly(LearnedSubPolicy.load(stem), [tiny_maps[i % len(tiny_maps)]], [seed], 25, mode)
+        np.testing.assert_array_equal(batched[i], single[0])
+
+
+def test_mask_and_leg_restarts(tmp_path: Path, tiny_maps: list) -> None:
+    policy = LearnedSubPolicy.load(make_checkpoint(tmp_path, "navigate"))
+    world = World(tiny_maps, 3)
+    world.reset([1, 2, 3])
+    world.set_targets(np.full(3, 8), EgoMode.NAVIGATE)
+    mask = np.array([True, False, True])
+    actions = policy(world, mask)
+    assert actions[1] == 4  # masked missions hover
+    world.step(actions)
+    # mission 0 goes on (its state is carried); a fresh wrapper restarting everything must
+    # still agree on mission 2 after a forced reset of it
+    h_before = policy._h[:, 0].clone()
+    policy(world, mask)
+    assert not torch.equal(policy._h[:, 0], h_before)
+    policy.reset([2])
+    assert policy._last_step[2] == -2
+
+
+def test_exploit_checkpoint_refused_as_navigator(tmp_path: Path) -> None:
+    stem = make_checkpoint(tmp_path, "exploit")
+    with pytest.raises(CheckpointError, match="task"):
+        LearnedSubPolicy.load(stem, task="navigate")
+    with pytest.raises(CheckpointError, match="shipped weights"):
+        load_default_exploiter(tmp_path / "missing")
+    assert load_checkpoint(stem).meta["act_mode"] == "sample"
