@@ -6,6 +6,7 @@ unit carries its maps as plain arrays, so it pickles small and runs anywhere.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -62,6 +63,8 @@ def run_unit(unit: WorkUnit) -> UnitResult:
     world = World(list(unit.maps), len(unit.mission_ids), unit.world)
     world.reset(unit.seeds, unit.local_map)
     policy = make_policy(unit.method, **unit.options)
+    if "torch" in sys.modules:  # a learned method: its batches are small, threads cost more
+        sys.modules["torch"].set_num_threads(1)
     policy.reset(world)
     while not world.done.all():
         world.step(policy.act(world))
