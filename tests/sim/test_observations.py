@@ -102,3 +102,31 @@ def test_region_features_are_fractions_and_distances() -> None:
     assert alpha[0, 0] == pytest.approx(1 / 900)
     assert zeta[1, 4] == pytest.approx(np.hypot(45 - 44.5, 45 - 44.5))
     assert np.all(beta >= 0)
+
+
+def test_imaged_and_remaining_measures_turn_away_from_exhausted_regions() -> None:
+    truth = np.zeros((90, 90), dtype=np.float32)
+    world = World([grid_map(truth)], 1, WorldConfig())
+    world.reset([0], starts=[[45, 45]])
+    # region 0: fully imaged, lots of AoI seen, little flown (a footprint-spaced sweep of it)
+    world.region_imaged[0, 0] = 900
+    world.region_flown[0, 0] = 180
+    world.region_aoi_seen[0, 0] = 300
+    # region 8: a tenth imaged, AoI seen at the same density
+    world.region_imaged[0, 8] = 90
+    world.region_flown[0, 8] = 18
+    world.region_aoi_seen[0, 8] = 30
+    paper = SelectorConfig()
+    tuned = SelectorConfig(coverage_measure="imaged", aoi_measure="remaining")
+    # the authors' beta counts AoI per flown cell: the exhausted region scores as high as ever
+    alpha, beta, _ = world.region_features()
+    assert beta[0, 0] == pytest.approx(beta[0, 8])
+    # imaged alpha and remaining beta send the drone to the region with AoI left to find
+    assert world.select_regions(tuned)[0] == 8
+    from aoisearch.sim.regions import measured_features
+
+    a, b = measured_features(
+        tuned, alpha, beta, world.region_imaged, world.region_aoi_seen, world.segmentation.num_cells
+    )
+    assert a[0, 0] == pytest.approx(1.0) and b[0, 0] == pytest.approx(0.0)
+    assert b[0, 8] == pytest.approx(30 / 90 * 0.9)

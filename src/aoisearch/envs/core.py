@@ -131,6 +131,11 @@ def best_regions(
     world: World, missions: IntArray, config: SelectorConfig, exclude_current: bool
 ) -> IntArray:
     """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions."""
+    if not config.is_paper:  # the compiled pass knows the authors' measures only
+        scores = world.selector_scores(config)[missions]
+        if exclude_current:
+            scores[np.arange(missions.size), world.current_region[missions]] = -np.inf
+        return np.argmax(scores, axis=1).astype(np.int64)
     seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
     kernels.best_regions(
         missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,

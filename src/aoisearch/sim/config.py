@@ -7,6 +7,8 @@ from dataclasses import dataclass
 from aoisearch.config import check_choice, check_int, check_range
 
 VISIT_ENCODINGS = ("graded", "binary")
+COVERAGE_MEASURES = ("flown", "imaged")
+AOI_MEASURES = ("per_flown", "remaining")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,9 +90,22 @@ class SelectorConfig:
     """omega_3 (a cost, <= 0) per cell of Euclidean distance to the region's centroid."""
     current_region_weight: float = -100.0
     """Added to the score of the region the drone is already in."""
+    coverage_measure: str = "flown"
+    """alpha_i: 'flown' (the authors' code: fraction of the region stood on) or 'imaged'
+    (fraction of the region ever inside the footprint)."""
+    aoi_measure: str = "per_flown"
+    """beta_i: 'per_flown' (the authors' code: AoI cells seen per flown cell) or 'remaining'
+    (AoI density seen in the region times its unimaged fraction: the AoI still to be found)."""
+
+    @property
+    def is_paper(self) -> bool:
+        """True when alpha and beta are measured as in the authors' code."""
+        return self.coverage_measure == "flown" and self.aoi_measure == "per_flown"
 
     def __post_init__(self) -> None:
         owner = "SelectorConfig"
+        check_choice(owner, "coverage_measure", self.coverage_measure, COVERAGE_MEASURES)
+        check_choice(owner, "aoi_measure", self.aoi_measure, AOI_MEASURES)
         check_range(owner, "coverage_weight", self.coverage_weight, None, 0.0)
         check_range(owner, "aoi_weight", self.aoi_weight, 0.0, None)
         check_range(owner, "distance_weight", self.distance_weight, None, 0.0)

@@ -94,6 +94,29 @@ def region_features(
     return alpha, beta, zeta
 
 
+def measured_features(
+    config: SelectorConfig,
+    alpha: Float64Array,
+    beta: Float64Array,
+    region_imaged: IntArray,
+    region_aoi_seen: IntArray,
+    num_cells: IntArray,
+) -> tuple[Float64Array, Float64Array]:
+    """alpha and beta as ``config`` measures them (the paper's pass through unchanged).
+
+    'imaged' alpha is the fraction of the region ever inside the footprint; 'remaining' beta is
+    the AoI density seen in the region (AoI cells per imaged cell) times the unimaged fraction:
+    how much AoI the region may still hide, as far as the drone can tell.
+    """
+    imaged = region_imaged / num_cells[None, :].astype(np.float64)
+    if config.coverage_measure == "imaged":
+        alpha = imaged
+    if config.aoi_measure == "remaining":
+        density = region_aoi_seen / np.maximum(region_imaged, 1).astype(np.float64)
+        beta = density * (1.0 - imaged)
+    return alpha, beta
+
+
 def region_scores(
     alpha: Float64Array,
     beta: Float64Array,

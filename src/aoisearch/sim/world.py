@@ -18,7 +18,7 @@ from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.sim import kernels
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, EgoMode
-from aoisearch.sim.regions import region_features, region_scores, segment
+from aoisearch.sim.regions import measured_features, region_features, region_scores, segment
 from aoisearch.types import BoolArray, Float64Array, FloatArray, IntArray
 
 
@@ -360,17 +360,20 @@ class World:
             self.region_flown, self.region_aoi_seen, seg.num_cells, seg.centroids, self.pos
         )
 
+    def selector_scores(self, config: SelectorConfig | None = None) -> Float64Array:
+        """(B, N) the selector's score of every region (paper Eq. 5, measures of ``config``)."""
+        config = config if config is not None else SelectorConfig()
+        alpha, beta, zeta = self.region_features()
+        if not config.is_paper:
+            alpha, beta = measured_features(
+                config, alpha, beta, self.region_imaged, self.region_aoi_seen,
+                self.segmentation.num_cells,
+            )  # fmt: skip
+        return region_scores(alpha, beta, zeta, self.current_region, config)
+
     def select_regions(self, config: SelectorConfig | None = None) -> IntArray:
         """(B,) the best region of each mission by the selector of paper Eq. 5."""
-        alpha, beta, zeta = self.region_features()
-        scores = region_scores(
-            alpha,
-            beta,
-            zeta,
-            self.current_region,
-            config if config is not None else SelectorConfig(),
-        )
-        return np.argmax(scores, axis=1).astype(np.int64)
+        return np.argmax(self.selector_scores(config), axis=1).astype(np.int64)
 
     def set_targets(
         self,
