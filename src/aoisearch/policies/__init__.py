@@ -34,6 +34,7 @@ BUILTIN_POLICIES: dict[str, str] = {
     "curiosity": "aoisearch.policies.curiosity:make_curiosity",
     "rde": "aoisearch.policies.rde:make_rde",
     "adaptive": "aoisearch.policies.adaptive:make_adaptive",
+    "adaptive-paper": "aoisearch.policies.adaptive:make_adaptive_paper",
     "adaptive-no-V": "aoisearch.policies.adaptive:make_adaptive_no_v",
     "adaptive-binary-V": "aoisearch.policies.adaptive:make_adaptive_binary_v",
     "adaptive-no-m": "aoisearch.policies.adaptive:make_adaptive_no_m",

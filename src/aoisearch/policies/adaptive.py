@@ -7,7 +7,12 @@ each keeping one recurrent state per mission, batched over the whole world.
 
 Methods registered here:
 
-- ``adaptive`` — the shipped weights ``weights/navigate.*`` and ``weights/exploit.*``;
+- ``adaptive`` — the shipped weights ``weights/navigate.*`` and ``weights/exploit.*``, with the
+  region selector measuring a region's coverage alpha_i as its *imaged* fraction (our change: the
+  authors' flown fraction saturates at about 0.2 for a region imaged completely by footprint-spaced
+  flight, so their selector keeps returning to exhausted regions);
+- ``adaptive-paper`` — the same networks with the authors' selector exactly (alpha_i = flown
+  fraction, beta_i = AoI cells seen per flown cell);
 - ``adaptive-no-V``, ``adaptive-binary-V``, ``adaptive-no-m``, ``adaptive-no-LSTM`` — the paper's
   ablations (Table II), each from ``weights/ablations/<variant>/{navigate,exploit}.*``, trained
   with the same budget as the full model.
@@ -27,6 +32,8 @@ from aoisearch.policies.framework import RegionController
 from aoisearch.sim import HandoverConfig, SelectorConfig
 
 ABLATIONS = ("full", "no_V", "binary_V", "no_m", "no_LSTM")
+TUNED_SELECTOR = SelectorConfig(coverage_measure="imaged")
+"""The authors' weights with alpha_i measured as the imaged fraction of the region."""
 """The variants of Table II ('full' is the complete model)."""
 
 
@@ -40,8 +47,8 @@ class AdaptiveConfig:
     """Folder holding navigate.* and exploit.* (None: the shipped weights of the variant)."""
     handover: HandoverConfig = field(default_factory=HandoverConfig)
     """kappa_1, kappa_2 and the exploitation limits."""
-    selector: SelectorConfig = field(default_factory=SelectorConfig)
-    """Weights of the region selector (paper Eq. 5)."""
+    selector: SelectorConfig = field(default_factory=lambda: TUNED_SELECTOR)
+    """Weights and measures of the region selector (paper Eq. 5); default :data:`TUNED_SELECTOR`."""
     sample_exploit: bool | None = None
     """Sample pi_r's actions (True) or take the argmax (False); None: the checkpoint's choice."""
 
@@ -78,6 +85,14 @@ def _variant_factory(variant: str) -> Callable[..., Policy]:
         return make_adaptive(variant=variant, **options)
 
     return make
+
+
+def make_adaptive_paper(**options: object) -> Policy:
+    """The adaptive controller with the authors' selector exactly (alpha_i = flown fraction)."""
+    options = {"selector": SelectorConfig(), **options}
+    policy = make_adaptive(**options)
+    policy.name = "adaptive-paper"
+    return policy
 
 
 make_adaptive_no_v = _variant_factory("no_V")
