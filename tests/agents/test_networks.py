@@ -94,3 +94,17 @@ def test_bad_config_is_refused() -> None:
     with pytest.raises(ConfigError, match="lstm_size"):
         NetworkConfig(lstm_size=0)
     assert NetworkConfig.from_dict(NAV.to_dict()) == NAV
+
+
+def test_center_on_drone_shifts_the_mark_to_the_centre() -> None:
+    from aoisearch.agents.networks import center_on_drone
+
+    ego = torch.zeros(3, 5, 5)
+    ego[0, 0, 4] = 3.0  # drone in the top-right corner
+    ego[0, 1, 4] = 0.7  # the cell below it
+    ego[1, 2, 2] = 3.0  # already centred
+    ego[2, 1, 1] = 2.0  # no drone mark (a T_L mark only)
+    out = center_on_drone(ego)
+    assert float(out[0, 2, 2]) == 3.0 and float(out[0, 3, 2]) == pytest.approx(0.7)
+    assert float(out[0, 0, 0]) == -0.5  # shifted in from beyond the window: unseen
+    assert torch.equal(out[1], ego[1]) and torch.equal(out[2], ego[2])

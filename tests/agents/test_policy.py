@@ -87,3 +87,24 @@ def test_exploit_checkpoint_refused_as_navigator(tmp_path: Path) -> None:
     with pytest.raises(CheckpointError, match="shipped weights"):
         load_default_exploiter(tmp_path / "missing")
     assert load_checkpoint(stem).meta["act_mode"] == "sample"
+
+
+def test_comparisons_run_on_tiny_maps(tmp_path: Path, tiny_maps: list) -> None:
+    from aoisearch.agents.compare import compare_exploitation, compare_navigation
+
+    nav = compare_navigation(
+        LearnedSubPolicy.load(make_checkpoint(tmp_path, "navigate")), tiny_maps,
+        episodes=4, num_envs=4, warmup_max_steps=20,
+    )  # fmt: skip
+    assert nav["straight_line"]["success_rate"] == 1.0
+    assert nav["learned"]["episodes"] == 4.0
+    exp = compare_exploitation(
+        LearnedSubPolicy.load(make_checkpoint(tmp_path, "exploit")), tiny_maps,
+        episodes=4, num_envs=4,
+    )  # fmt: skip
+    assert exp["sweep"]["aoi_mass_mean"] > 0 and exp["random"]["aoi_mass_mean"] > 0
+    assert set(exp["paired_vs_sweep"]) == {
+        "mean_difference",
+        "standard_error",
+        "learned_more_fraction",
+    }

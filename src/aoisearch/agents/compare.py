@@ -92,8 +92,12 @@ def compare_navigation(
         out[name] = _summary(result)
         per[name] = result["per_episode"]
     gain = per["learned"]["aoi_mass"] - per["straight_line"]["aoi_mass"]
-    out["paired_aoi_gain_mean"] = float(np.mean(gain))
-    out["paired_aoi_more_fraction"] = float(np.mean(gain > 0))
+    out["paired_vs_straight_line"] = {
+        "mean_difference": float(np.mean(gain)),
+        "standard_error": float(gain.std(ddof=1) / np.sqrt(gain.size)),
+        "learned_more_fraction": float(np.mean(gain > 0)),
+        "learned_less_fraction": float(np.mean(gain < 0)),
+    }
     out["kappa_1"] = config.handover.navigate_max_steps
     return out
 
@@ -109,6 +113,7 @@ def compare_exploitation(
     """pi_r vs random vs the region sweep over the full step limit (see the module docstring)."""
     config = ExploitEnvConfig(handover=HandoverConfig(check_every=10**9))
     out: dict[str, Any] = {"step_limit": config.handover.exploit_max_steps}
+    masses: dict[str, np.ndarray] = {}
     for name in ("learned", "random", "sweep"):
         env = ExploitVectorEnv(num_envs, config, maps=maps)
         world = env.world
@@ -118,7 +123,16 @@ def compare_exploitation(
             act = world_act_fn(world, random_actions)
         else:
             act = sweep_act_fn(world)
-        out[name] = _summary(run_episodes(env, act, episodes, seed=seed, per_episode=True))
+        result = run_episodes(env, act, episodes, seed=seed, per_episode=True)
+        out[name] = _summary(result)
+        masses[name] = result["per_episode"]["aoi_mass"]
+    for name in ("random", "sweep"):
+        diff = masses["learned"] - masses[name]
+        out[f"paired_vs_{name}"] = {
+            "mean_difference": float(diff.mean()),
+            "standard_error": float(diff.std(ddof=1) / np.sqrt(diff.size)),
+            "learned_more_fraction": float(np.mean(diff > 0)),
+        }
     return out
 
 

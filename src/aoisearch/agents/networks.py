@@ -221,20 +221,20 @@ def center_on_drone(ego: Tensor) -> Tensor:
     shape = ego.shape
     side = shape[-1]
     half = side // 2
+    padded_side = side + 2 * half
     flat = ego.reshape(-1, side * side)
-    is_drone = flat == DRONE_VALUE
-    has = is_drone.any(-1)
-    where = is_drone.to(torch.uint8).argmax(-1)
+    # DRONE_VALUE is the largest value m_t holds, so the maximum finds the mark
+    top, where = flat.max(dim=-1)
+    has = top == DRONE_VALUE
     d_row = torch.where(has, where // side - half, 0)
     d_col = torch.where(has, where % side - half, 0)
     padded = torch.nn.functional.pad(
         flat.reshape(-1, side, side), (half, half, half, half), value=UNSEEN_VALUE
-    )
-    offs = torch.arange(side, device=ego.device)
-    rows = (offs[None, :] + d_row[:, None] + half)[:, :, None]
-    cols = (offs[None, :] + d_col[:, None] + half)[:, None, :]
-    lanes = torch.arange(flat.shape[0], device=ego.device)[:, None, None]
-    return padded[lanes, rows, cols].reshape(shape)
+    ).reshape(-1, padded_side * padded_side)
+    offs = torch.arange(side, device=ego.device) + half
+    base = (offs[:, None] * padded_side + offs[None, :]).reshape(1, -1)  # the unshifted window
+    index = base + (d_row * padded_side + d_col)[:, None]
+    return padded.gather(1, index).reshape(shape)
 
 
 def reset_state(hidden: RecurrentState, starts: Tensor) -> RecurrentState:

@@ -1,8 +1,8 @@
-"""Training curves as PNG (the paper's Fig. 5): evaluation return against environment steps."""
+"""Training curves as PNG (the paper's Fig. 5): held-out evaluation metrics against env steps."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from aoisearch.agents.logger import read_scalars
@@ -11,41 +11,47 @@ _TITLES = {
     "navigate": "Target-directed navigation (pi_n)",
     "exploit": "AoI exploitation (pi_r)",
 }
+_LABELS = {
+    "eval/episode_return": "episode return (held-out maps)",
+    "eval/success_rate": "region reached within kappa_1",
+    "eval/episode_aoi_mass": "AoI mass imaged per episode",
+    "train/episode_return": "episode return (training)",
+}
+DEFAULT_TAGS: dict[str, tuple[str, ...]] = {
+    "navigate": ("eval/success_rate", "eval/episode_aoi_mass", "eval/episode_return"),
+    "exploit": ("eval/episode_aoi_mass", "eval/episode_return"),
+}
 
 
 def plot_training_curves(
     runs: Mapping[str, str | Path],
     out: str | Path,
     task: str,
-    tags: tuple[str, ...] = ("eval/episode_return", "train/episode_return"),
+    tags: Sequence[str] | None = None,
 ) -> Path:
-    """Draw one line per run (label -> run folder) of the first tag each run has logged.
+    """One panel per tag, one line per run (label -> run folder with ``scalars.csv``).
 
-    Evaluation returns (held-out maps, greedy or sampled policy) are drawn solid; the training
-    episodes' running return, when drawn, dashed and lighter.
+    Returns are comparable only between runs of the same reward (the ``fast`` presets add
+    shaping terms); success rate and AoI mass are comparable across presets.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    for i, (label, folder) in enumerate(runs.items()):
-        series = read_scalars(folder)
-        colour = f"C{i}"
-        for tag in tags:
-            if tag not in series:
-                continue
-            steps, values = series[tag]
-            style = "-" if tag.startswith("eval/") else "--"
-            alpha = 1.0 if tag.startswith("eval/") else 0.45
-            name = f"{label} ({tag.split('/')[0]})"
-            ax.plot(steps, values, style, color=colour, alpha=alpha, label=name)
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("episode return")
-    ax.set_title(_TITLES.get(task, task))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    tags = tuple(tags) if tags is not None else DEFAULT_TAGS.get(task, ("eval/episode_return",))
+    series = {label: read_scalars(folder) for label, folder in runs.items()}
+    fig, axes = plt.subplots(1, len(tags), figsize=(4.2 * len(tags), 3.4), dpi=110, squeeze=False)
+    for ax, tag in zip(axes[0], tags, strict=True):
+        for i, (label, data) in enumerate(series.items()):
+            if tag in data:
+                steps, values = data[tag]
+                ax.plot(steps, values, "-o", ms=3, color=f"C{i}", label=label)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(_LABELS.get(tag, tag))
+        ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle(_TITLES.get(task, task))
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
