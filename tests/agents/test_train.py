@@ -116,3 +116,51 @@ def test_exploitation_learns_to_beat_random(
     baseline = run_episodes(trainer.eval_env, world_act_fn(world, random_actions), 32, seed=5)
     assert learned["episode_return"] > baseline["episode_return"] + 300
     assert learned["episode_aoi_mass"] > 1.2 * baseline["episode_aoi_mass"]
+
+
+@pytest.mark.slow
+def test_cli_resume_after_sigkill_equals_uninterrupted(tmp_path: Path, tiny_maps: list) -> None:
+    """A real ``kill -9`` of ``aoisearch train navigate`` mid-run, then ``--resume``."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from aoisearch.agents.presets import get_preset, preset_to_toml
+    from aoisearch.scenario.io import save_map
+
+    folder = tmp_path / "maps"
+    folder.mkdir()
+    for i, m in enumerate(tiny_maps):
+        save_map(folder / f"m{i}.npz", m)
+    preset = get_preset("navigate", "fast")
+    small = dataclasses.replace(
+        preset,
+        ddqn=nav_trainer(tiny_maps, tiny_maps).config,
+        env=NAV_ENV,
+        run=dataclasses.replace(preset.run, eval_episodes=8, log_every=200),
+    )
+    config = tmp_path / "tiny.toml"
+    config.write_text(preset_to_toml(small))
+    base = [
+        str(Path(sys.executable).parent / "aoisearch"), "train", "navigate",
+        "--config", str(config), "--maps", str(folder), "--eval-maps", str(folder),
+        "--num-eval-maps", "2", "--steps", "2400", "--round-steps", "600", "--no-progress",
+    ]  # fmt: skip
+    env = {**os.environ, "PYTHONHASHSEED": "0"}
+    subprocess.run([*base, "--out", str(tmp_path / "full")], check=True, env=env)
+    cut = tmp_path / "cut"
+    proc = subprocess.Popen([*base, "--out", str(cut)], env=env)
+    deadline = time.time() + 300
+    while not (cut / "last.json").is_file() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)  # let it run into the next round
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (cut / "navigate.safetensors").exists(), "the run finished before the kill"
+    subprocess.run([*base, "--out", str(cut), "--resume"], check=True, env=env)
+    a = load_file(tmp_path / "full" / "navigate.safetensors")
+    b = load_file(cut / "navigate.safetensors")
+    for key in a:
+        assert torch.equal(a[key], b[key]), key

@@ -1,10 +1,9 @@
 """Recurrent advantage actor-critic for the AoI exploitation policy pi_r (paper §V-A).
 
-:class:`A2CConfig` holds the hyper-parameters (presets ``paper`` and ``fast``); :class:`ActorCritic`
-is the paper's pair of two-stream networks (separate actor and critic, or one shared trunk with two
-heads); :func:`gae` computes advantages and returns on a rollout; :class:`A2CLearner` acts on a
-batch of missions and updates from a :class:`Rollout`.
-"""
+:class:`A2CConfig` holds the hyper-parameters (presets ``paper`` and ``fast``);
+:class:`ActorCritic` is the paper's pair of two-stream networks (separate actor and critic, or one
+shared trunk with two heads); :func:`aoisearch.agents.td.gae` computes advantages and returns;
+:class:`A2CLearner` acts on a batch of missions and updates from a :class:`Rollout`."""
 
 from __future__ import annotations
 
@@ -18,6 +17,7 @@ from torch import Tensor, nn
 
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet, TwoStreamTrunk
+from aoisearch.agents.td import gae
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.sim.constants import NUM_ACTIONS
@@ -123,38 +123,6 @@ A2C_PRESETS: dict[str, A2CConfig] = {
     ),
     "fast": A2CConfig(),
 }
-
-
-def gae(
-    reward: Tensor,
-    value: Tensor,
-    terminal: Tensor,
-    truncated: Tensor,
-    valid: Tensor,
-    gamma: float,
-    lam: float,
-) -> tuple[Tensor, Tensor]:
-    """Generalised advantage estimates and returns of a (T, B) rollout.
-
-    ``value`` is (T + 1, B): the value of every observation, the last one the bootstrap. A
-    terminated step does not bootstrap; a truncated one bootstraps from its final observation's
-    value (stored as the next observation). Invalid steps (autoreset) get zero advantage and cut
-    the recursion, as do episode ends.
-
-    Returns:
-        advantages (T, B) and returns = advantages + values (T, B).
-    """
-    T = reward.shape[0]
-    not_terminal = (~terminal.bool()).to(value.dtype)
-    cont = (~(terminal.bool() | truncated.bool())).to(value.dtype)
-    valid_f = valid.to(value.dtype)
-    adv = torch.zeros_like(reward, dtype=value.dtype)
-    running = torch.zeros_like(value[0])
-    for t in range(T - 1, -1, -1):
-        delta = reward[t] + gamma * not_terminal[t] * value[t + 1] - value[t]
-        running = (delta + gamma * lam * cont[t] * running) * valid_f[t]
-        adv[t] = running
-    return adv, adv + value[:-1] * valid_f
 
 
 class ActorCritic(nn.Module):
