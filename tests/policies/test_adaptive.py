@@ -1,0 +1,51 @@
+"""The adaptive method with the shipped weights: world rules, truth-blind, batched = single."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from aoisearch.policies import make_policy
+from aoisearch.scenario import load_maps
+from aoisearch.sim import World, WorldConfig
+from aoisearch.testing import check_policy
+
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
+
+
+@pytest.fixture(scope="module")
+def maps():
+    import torch
+
+    torch.set_num_threads(1)  # tiny batches: threads only cost on shared cores
+    return load_maps("paper", count=2, seed=7)
+
+
+@pytest.mark.parametrize("name", ["adaptive", "adaptive-paper"])
+def test_adaptive_obeys_the_world_and_never_reads_truth(maps, name) -> None:
+    report = check_policy(make_policy(name), maps, num_missions=2, steps=300)
+    assert report.steps == 300
+    assert np.all(report.imaged_area > 0.01)  # it flies: 300 steps image new ground
+
+
+def test_batched_adaptive_missions_equal_single_ones(maps) -> None:
+    config = WorldConfig(budget_steps=400)
+    seeds = np.array([3, 4, 5])
+    batch = World(maps, 3, config)
+    batch.reset(seeds, [0, 1, 0])
+    policy = make_policy("adaptive")
+    policy.reset(batch)
+    paths = []
+    for _ in range(400):
+        batch.step(policy.act(batch))
+        paths.append(batch.pos.copy())
+    for b in range(3):
+        single = World(maps, 1, config)
+        single.reset(seeds[b : b + 1], [[0, 1, 0][b]])
+        one = make_policy("adaptive")
+        one.reset(single)
+        for t in range(400):
+            single.step(one.act(single))
+            np.testing.assert_array_equal(
+                single.pos[0], paths[t][b], err_msg=f"mission {b} step {t}"
+            )
