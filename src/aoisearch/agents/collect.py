@@ -10,7 +10,6 @@ episodes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import torch
@@ -133,10 +132,3 @@ class Lanes:
         self.pending = ended
         self.state, self.ego, self.first = obs["state"], obs["ego"], new_first
         return out
-
-
-def info_value(info: dict[str, Any], key: str) -> np.ndarray:
-    """An info entry as an array (raises a clear error if the env does not provide it)."""
-    if key not in info:
-        raise ConfigError(f"the environment's info lacks {key!r}; keys: {', '.join(info)}")
-    return np.asarray(info[key])

@@ -157,6 +157,7 @@ def run_training(
     out.mkdir(parents=True, exist_ok=True)
     meta = trainer.meta()
     start_round, history = 0, []
+    evaluation: dict[str, float] = {}
     resumed = resume and paths(out / LAST)[2].is_file()
     if resumed:
         ckpt = load_checkpoint(
@@ -171,6 +172,7 @@ def run_training(
             )
         trainer.load(ckpt)
         start_round, history = int(ckpt.meta["round"]) + 1, list(ckpt.meta["history"])
+        evaluation = dict(ckpt.meta.get("metrics", {}))
     logger = RunLogger(out, resume_step=trainer.env_steps if resumed else None)
     running = _Running()
     bar = tqdm(
@@ -181,10 +183,10 @@ def run_training(
     t0, steps0 = time.perf_counter(), trainer.env_steps
     next_log = (trainer.env_steps // run.log_every + 1) * run.log_every
     index = start_round
-    evaluation: dict[str, float] = {}
     while trainer.env_steps < run.steps:
         trainer.begin_round(round_seed(run.seed, index))
-        round_end = min((index + 1) * run.round_steps, run.steps)
+        # absolute boundaries (a resumed run meets the same ones); always at least one step
+        round_end = max(min((index + 1) * run.round_steps, run.steps), trainer.env_steps + 1)
         while trainer.env_steps < round_end:
             running.add(trainer.step())
             bar.update(trainer.num_envs)
