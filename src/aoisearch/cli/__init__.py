@@ -26,6 +26,7 @@ _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
     ("aoisearch.cli.evaluate", None),
     ("aoisearch.cli.field", None),
     ("aoisearch.cli.train", "train"),
+    ("aoisearch.cli.reproduce", None),
 )
 
 
