@@ -116,7 +116,6 @@ def test_imaged_and_remaining_measures_turn_away_from_exhausted_regions() -> Non
     world.region_imaged[0, 8] = 90
     world.region_flown[0, 8] = 18
     world.region_aoi_seen[0, 8] = 30
-    paper = SelectorConfig()
     tuned = SelectorConfig(coverage_measure="imaged", aoi_measure="remaining")
     # the authors' beta counts AoI per flown cell: the exhausted region scores as high as ever
     alpha, beta, _ = world.region_features()
