@@ -76,6 +76,22 @@ def _ablation_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def available_methods(methods: Sequence[str], log: Callable[[str], None]) -> tuple[str, ...]:
+    """The methods that can be built here; a learned one without its weights is skipped, loudly."""
+    from aoisearch.errors import CheckpointError
+    from aoisearch.policies import make_policy
+
+    kept = []
+    for name in methods:
+        try:
+            make_policy(name)
+        except CheckpointError as exc:
+            log(f"skipped {name}: {str(exc).splitlines()[0]}")
+            continue
+        kept.append(name)
+    return tuple(kept)
+
+
 def reproduce(
     out: str | Path,
     *,
@@ -103,9 +119,10 @@ def reproduce(
     sections = []
     for part in parts:
         seeds = max(1, round(part.num_seeds * scale))
-        log(f"{part.title}: {', '.join(part.methods)} on {part.maps} ({part.num_maps} x {seeds})")
+        methods = available_methods(part.methods, log)
+        log(f"{part.title}: {', '.join(methods)} on {part.maps} ({part.num_maps} x {seeds})")
         config = EvalConfig(
-            methods=part.methods,
+            methods=methods,
             maps=part.maps,
             num_maps=part.num_maps,
             num_seeds=seeds,
