@@ -11,28 +11,16 @@ Run: ``.venv/bin/python benchmarks/adaptive_missions.py [--missions 100] [--step
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from _common import revision, write_json
 from aoisearch.policies import make_policy
 from aoisearch.scenario import load_maps
 from aoisearch.sim import World, WorldConfig
-
-
-def _revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def fly(policy, world: World, seeds: np.ndarray) -> float:
@@ -60,7 +48,7 @@ def main() -> None:
     seconds = fly(policy, world, seeds)
     rate = args.missions * args.steps / seconds
     record = {
-        "revision": _revision(),
+        "revision": revision(),
         "method": args.method,
         "missions": args.missions,
         "steps": args.steps,
@@ -71,9 +59,7 @@ def main() -> None:
     }
     out = Path(__file__).parent / "results" / "adaptive_missions.json"
     out.parent.mkdir(exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, out)
+    write_json(out, record)
     print(
         f"{args.missions} {args.method} missions x {args.steps} steps: {seconds:.1f} s "
         f"({rate:,.0f} env-steps/s); AoI {record['aoi_coverage']:.3f}, "

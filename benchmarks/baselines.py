@@ -12,31 +12,20 @@ Run: ``.venv/bin/python benchmarks/baselines.py [--steps 2000] [--methods sweep,
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from _common import revision, write_json
 from aoisearch.errors import AoiSearchError
 from aoisearch.policies import BUILTIN_POLICIES, make_policy
 from aoisearch.scenario import generate_maps, get_preset
 from aoisearch.sim import World, WorldConfig
 
 BATCHES = (1, 16, 64)
-
-
-def _revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _fly(name: str, maps: list, batch: int, steps: int) -> float:
@@ -73,15 +62,13 @@ def main() -> None:
     out = Path(__file__).parent / "results" / "baselines.json"
     out.parent.mkdir(exist_ok=True)
     record = {
-        "revision": _revision(),
+        "revision": revision(),
         "machine": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
         "steps": args.steps,
         "results": rows,
     }
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, out)
+    write_json(out, record)
 
 
 if __name__ == "__main__":

@@ -14,22 +14,12 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
-
-def _revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+from _common import revision, write_json
 
 
 def main() -> None:
@@ -83,7 +73,7 @@ def main() -> None:
         )
     print(f"total: {total:.0f} s ({total / 60:.1f} min)")
     result = {
-        "revision": _revision(),
+        "revision": revision(),
         "machine": platform.platform(),
         "cpus": os.cpu_count(),
         "threads": args.threads,
@@ -95,7 +85,7 @@ def main() -> None:
     }
     out = Path(__file__).resolve().parent / "results" / "train_time.json"
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2, default=str) + "\n")
+    write_json(out, result)
     print(f"wrote {out}")
 
 

@@ -14,10 +14,8 @@ Run: ``.venv/bin/python benchmarks/vector_env.py [--seconds S] [--threads N]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -25,6 +23,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from _common import revision, write_json
 from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEnvConfig
 from aoisearch.envs.exploit import ExploitVectorEnv
 from aoisearch.envs.mission import MissionVectorEnv
@@ -34,16 +33,6 @@ from aoisearch.sim import World, WorldConfig
 
 BATCHES = (1, 64, 1024)
 TARGET = 0.8  # the vector env should keep at least 80 % of the raw world's rate at B = 1024
-
-
-def _revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _chunk_rate(step: Callable[[np.ndarray], object], actions: np.ndarray) -> float:
@@ -126,7 +115,7 @@ def main() -> None:
     out = Path(__file__).parent / "results" / "vector_env.json"
     out.parent.mkdir(exist_ok=True)
     record = {
-        "revision": _revision(),
+        "revision": revision(),
         "machine": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
         "seconds": args.seconds,
@@ -135,9 +124,7 @@ def main() -> None:
         "target_vs_raw_at_1024": TARGET,
         "results": rows,
     }
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, out)
+    write_json(out, record)
     for row in rows:
         if row["batch"] == 1024 and row["stepper"] != "raw world":
             verdict = "meets" if row["vs_raw"] >= TARGET else "misses"

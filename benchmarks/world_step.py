@@ -11,29 +11,18 @@ Run: ``.venv/bin/python benchmarks/world_step.py [--seconds S]``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
-import subprocess
 import time
 from pathlib import Path
 
 import numpy as np
 
+from _common import revision, write_json
 from aoisearch.scenario import generate_maps, get_preset
 from aoisearch.sim import World, WorldConfig
 
 BATCHES = (1, 64, 1024)
-
-
-def _revision() -> str:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True
-        )
-        return out.stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
 
 
 def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> float:
@@ -83,14 +72,12 @@ def main() -> None:
     out = Path(__file__).parent / "results" / "world_step.json"
     out.parent.mkdir(exist_ok=True)
     record = {
-        "revision": _revision(),
+        "revision": revision(),
         "machine": platform.processor() or platform.machine(),
         "cpus": os.cpu_count(),
         "results": rows,
     }
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, out)
+    write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
     print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
 
