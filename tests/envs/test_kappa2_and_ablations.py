@@ -89,3 +89,28 @@ def test_no_ego_map_zeroes_m(env_id: str) -> None:
     assert all(np.any(o["ego"] != 0.0) for o in plain)
     assert all(np.all(o["ego"] == 0.0) for o in none)
     assert all(np.array_equal(o["state"], p["state"]) for o, p in zip(none, plain, strict=True))
+
+
+def test_binary_visits_over_a_graded_world_equal_a_binary_world() -> None:
+    """A binary-V policy flown in the common (graded) world sees what its training world showed."""
+    from aoisearch.envs.observations import observe_fresh
+    from aoisearch.sim import World
+
+    rng = np.random.default_rng(5)
+    actions = rng.integers(0, 5, size=(60, 3))
+    states = {}
+    for encoding in ("graded", "binary"):
+        world = World(blob_maps(), 3, WorldConfig(budget_steps=100, visit_encoding=encoding))
+        world.reset([1, 2, 3])
+        rows = []
+        for a in actions:
+            world.step(a)
+            rows.append(
+                observe_fresh(
+                    world, AblationConfig(binary_visits=True), with_offset=True, show_target=True
+                )[0]
+            )
+        states[encoding] = np.stack(rows)
+    visits = states["binary"][:, :, 25:29]
+    assert np.any(visits == 0.0) and np.any(visits == 1.0)
+    np.testing.assert_array_equal(states["graded"], states["binary"])

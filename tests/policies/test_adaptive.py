@@ -49,3 +49,31 @@ def test_batched_adaptive_missions_equal_single_ones(maps) -> None:
             np.testing.assert_array_equal(
                 single.pos[0], paths[t][b], err_msg=f"mission {b} step {t}"
             )
+
+
+@pytest.mark.parametrize(
+    ("name", "options", "regions"),
+    [
+        ("adaptive", {}, 25),  # our 5 x 5 grid over the world's 3 x 3
+        ("adaptive", {"region_rows": 4, "region_cols": 2}, 8),
+        ("adaptive-paper", {}, 9),  # the authors' grid: the world's
+    ],
+)
+def test_adaptive_flies_its_own_region_grid(maps, name, options, regions) -> None:
+    world = World(maps, 2, WorldConfig(budget_steps=50))
+    world.reset([0, 1])
+    policy = make_policy(name, **options)
+    policy.reset(world)
+    assert world.segmentation.num_regions == regions
+    assert world.region_imaged.shape == (2, regions)
+    for _ in range(50):
+        world.step(policy.act(world))
+    assert np.all(world.target_region < regions)
+    np.testing.assert_array_equal(world.region_imaged.sum(axis=1), world.imaged_count)
+
+
+def test_adaptive_refuses_half_a_region_grid() -> None:
+    from aoisearch.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="region_rows and region_cols"):
+        make_policy("adaptive", region_rows=None)  # columns stay 5

@@ -186,3 +186,46 @@ def test_bad_actions_are_refused() -> None:
         WorldConfig(visit_encoding="counts")
     with pytest.raises(ConfigError, match="budget_steps"):
         WorldConfig(budget_steps=0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    st.integers(0, 1000), st.integers(1, 4), st.integers(1, 6), st.integers(1, 6),
+    st.integers(0, 60),
+)  # fmt: skip
+def test_resegmenting_equals_flying_under_the_new_grid_from_the_start(
+    seed, num_missions, rows, cols, num_steps
+):
+    maps = [random_map(18, 20, seed + k) for k in range(2)]
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(0, 5, size=(num_steps, num_missions))
+    seeds = rng.integers(0, 2**31, size=num_missions)
+    worlds = []
+    for grid in ((3, 3), (rows, cols)):
+        config = WorldConfig(budget_steps=100, region_rows=grid[0], region_cols=grid[1])
+        world = World(maps, num_missions, config)
+        world.reset(seeds)
+        for t in range(num_steps):
+            world.step(actions[t])
+        worlds.append(world)
+    coarse, fine = worlds
+    coarse.resegment(rows, cols)
+    assert (coarse.config.region_rows, coarse.config.region_cols) == (rows, cols)
+    np.testing.assert_array_equal(coarse.segmentation.region_id, fine.segmentation.region_id)
+    np.testing.assert_array_equal(coarse.region_flown, fine.region_flown)
+    np.testing.assert_array_equal(coarse.region_imaged, fine.region_imaged)
+    np.testing.assert_array_equal(coarse.region_aoi_seen, fine.region_aoi_seen)
+    if (rows, cols) != (3, 3):  # the same grid is left as it is
+        np.testing.assert_array_equal(coarse.target_region, coarse.current_region)
+    np.testing.assert_array_equal(coarse.select_regions(), fine.select_regions())
+    for action in rng.integers(0, 5, size=(5, num_missions)):  # counting goes on on the new grid
+        coarse.step(action)
+        fine.step(action)
+    np.testing.assert_array_equal(coarse.region_imaged, fine.region_imaged)
+
+
+def test_resegmenting_refuses_a_grid_finer_than_the_map() -> None:
+    world = _world(height=9, width=9)
+    world.reset([0])
+    with pytest.raises(ConfigError, match="does not fit"):
+        world.resegment(10, 2)

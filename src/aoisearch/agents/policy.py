@@ -101,12 +101,9 @@ class LearnedSubPolicy:
         self._last_target = np.full(B, -1, dtype=np.int64)
         self._last_seed = np.zeros(B, dtype=np.int64)
         world_cfg = world.config
-        want_binary = self.ablation.binary_visits
-        if want_binary != (world_cfg.visit_encoding == "binary"):
+        if world_cfg.visit_encoding == "binary" and not self.ablation.binary_visits:
             warnings.warn(
-                f"{self.name} was trained with visit_encoding "
-                f"{'binary' if want_binary else 'graded'} but the world uses "
-                f"{world_cfg.visit_encoding!r}",
+                f"{self.name} was trained with graded visit counts but the world uses binary ones",
                 stacklevel=3,
             )
         if world_cfg.state_size - (0 if self.task == "navigate" else 2) != (

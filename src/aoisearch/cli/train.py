@@ -35,6 +35,12 @@ _PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress
 _NO_LSTM = typer.Option(
     False, "--no-lstm", help="The ablation: a fully-connected layer for the LSTM."
 )
+_ABLATION = typer.Option(
+    None,
+    "--ablation",
+    help="A Table II ablation: no_V (no visit counts), binary_V, no_m (no ego map) or no_LSTM.",
+)
+ABLATION_VARIANTS = ("no_V", "binary_V", "no_m", "no_LSTM")
 
 
 def _train(
@@ -53,6 +59,7 @@ def _train(
     round_steps: int | None,
     progress: bool,
     no_lstm: bool,
+    ablation: str | None = None,
 ) -> None:
     import numba
     import torch
@@ -76,7 +83,9 @@ def _train(
             changes[key] = value
     run = dataclasses.replace(chosen.run, **changes)  # type: ignore[arg-type]
     if no_lstm:
-        chosen = _without_lstm(chosen)
+        chosen = _with_ablation(chosen, "no_LSTM")
+    if ablation is not None:
+        chosen = _with_ablation(chosen, ablation)
     train_maps, held_out = load_run_maps(run)
     if task == "navigate":
         from aoisearch.agents.navigate_trainer import NavigateTrainer
@@ -96,12 +105,24 @@ def _train(
     typer.echo(json.dumps(summary, indent=2, default=str))
 
 
-def _without_lstm(chosen: object) -> object:
-    """The preset with the recurrent layer replaced by a fully-connected one (the ablation)."""
-    field = "ddqn" if hasattr(chosen, "ddqn") else "a2c"
-    algo = getattr(chosen, field)
-    network = dataclasses.replace(algo.network, recurrent=False)
-    return dataclasses.replace(chosen, **{field: dataclasses.replace(algo, network=network)})  # type: ignore[call-overload]
+def _with_ablation(chosen: object, variant: str) -> object:
+    """The preset with one of the paper's ablations (Table II) switched on.
+
+    ``no_LSTM`` replaces the recurrent layer by a fully-connected one; ``no_V``, ``binary_V`` and
+    ``no_m`` set the environment's :class:`~aoisearch.envs.config.AblationConfig`.
+    """
+    from aoisearch.config import check_choice
+
+    check_choice("train", "ablation", variant, ABLATION_VARIANTS)
+    if variant == "no_LSTM":
+        field = "ddqn" if hasattr(chosen, "ddqn") else "a2c"
+        algo = getattr(chosen, field)
+        network = dataclasses.replace(algo.network, recurrent=False)
+        return dataclasses.replace(chosen, **{field: dataclasses.replace(algo, network=network)})  # type: ignore[call-overload]
+    switch = {"no_V": "no_visits", "binary_V": "binary_visits", "no_m": "no_ego_map"}[variant]
+    env = chosen.env  # type: ignore[attr-defined]
+    ablation = dataclasses.replace(env.ablation, **{switch: True})
+    return dataclasses.replace(chosen, env=dataclasses.replace(env, ablation=ablation))  # type: ignore[call-overload]
 
 
 @app.command()
@@ -120,11 +141,12 @@ def navigate(
     round_steps: int | None = _ROUND,
     progress: bool = _PROGRESS,
     no_lstm: bool = _NO_LSTM,
+    ablation: str | None = _ABLATION,
 ) -> None:
     """Train pi_n (target-directed navigation) with recurrent double DQN on Navigate-v0."""
     _train(
         "navigate", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
-        resume, threads, round_steps, progress, no_lstm,
+        resume, threads, round_steps, progress, no_lstm, ablation,
     )  # fmt: skip
 
 
@@ -144,11 +166,12 @@ def exploit(
     round_steps: int | None = _ROUND,
     progress: bool = _PROGRESS,
     no_lstm: bool = _NO_LSTM,
+    ablation: str | None = _ABLATION,
 ) -> None:
     """Train pi_r (AoI exploitation) with recurrent A2C on Exploit-v0."""
     _train(
         "exploit", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
-        resume, threads, round_steps, progress, no_lstm,
+        resume, threads, round_steps, progress, no_lstm, ablation,
     )  # fmt: skip
 
 
@@ -181,3 +204,95 @@ def curiosity(
     )  # fmt: skip
     stem = train_curiosity(config, out)
     typer.echo(f"wrote {stem}.safetensors, {stem}.json and {out / 'progress.csv'}")
+
+
+_WEIGHTS = typer.Option(
+    None, "--weights", help="Folder of navigate.* and exploit.* to start from (default: shipped)."
+)
+
+
+@app.command()
+def mission(
+    weights: Path | None = _WEIGHTS,
+    episodes: int = typer.Option(100, "--episodes", help="Full missions to train in (paper: 100)."),
+    budget: int = typer.Option(
+        18_000, "--budget", help="Budget T of every mission (and of the held-out evaluation)."
+    ),
+    num_missions: int = typer.Option(16, "--num-missions", help="Missions flown at once."),
+    lr_scale: float = typer.Option(
+        0.3, "--lr-scale", help="Learning rates = the checkpoints' times this."
+    ),
+    epsilon: float | None = typer.Option(
+        None, "--epsilon", help="pi_n's exploration rate (default: its epsilon_min)."
+    ),
+    no_shaping: bool = typer.Option(
+        False, "--no-shaping", help="Bare R_n / R_e, without the checkpoints' shaping terms."
+    ),
+    maps: str = typer.Option("paper", "--maps", help="Training maps: a preset or a folder."),
+    num_maps: int = typer.Option(35, "--num-maps", help="Training maps to generate or load."),
+    maps_seed: int = typer.Option(1000, "--maps-seed", help="Seed of generated training maps."),
+    eval_maps: str = typer.Option(
+        "paper", "--eval-maps", help="Held-out maps (default: the harness's 20 test maps)."
+    ),
+    num_eval_maps: int = typer.Option(20, "--num-eval-maps", help="Held-out maps to use."),
+    eval_seeds: int = typer.Option(5, "--eval-seeds", help="Missions per held-out map."),
+    seed: int = _SEED,
+    out: Path = _OUT,
+    resume: bool = _RESUME,
+    threads: int = _THREADS,
+    progress: bool = _PROGRESS,
+) -> None:
+    """Fine-tune pi_n and pi_r jointly inside full adaptive missions, then evaluate on held-out
+    maps before and after (OUT/navigate.*, OUT/exploit.*, OUT/mission_report.json)."""
+    import numba
+    import torch
+
+    from aoisearch.agents.mission_trainer import (
+        MissionTrainConfig,
+        check_weights,
+        finetune_missions,
+    )
+    from aoisearch.agents.policy import weights_dir
+    from aoisearch.config import check_int
+    from aoisearch.errors import ConfigError
+    from aoisearch.policies.adaptive import AdaptiveConfig
+    from aoisearch.scenario import load_maps
+
+    owner = "train mission"
+    for name, value, low in (("episodes", episodes, 1), ("num_maps", num_maps, 1),
+                             ("num_eval_maps", num_eval_maps, 1), ("eval_seeds", eval_seeds, 1),
+                             ("threads", threads, 1), ("seed", seed, 0)):  # fmt: skip
+        check_int(owner, name, value, low)
+    folder = weights if weights is not None else weights_dir()
+    check_weights(folder)
+    config = MissionTrainConfig(
+        budget_steps=budget, num_missions=num_missions, lr_scale=lr_scale, epsilon=epsilon,
+        shaping=not no_shaping, adaptive=AdaptiveConfig(weights=str(folder.resolve())),
+    )  # fmt: skip
+    eval_seed = 0  # the evaluation harness's map seed: these are its test maps
+    if Path(maps).resolve() == Path(eval_maps).resolve() and (
+        Path(maps).is_dir() or maps_seed == eval_seed
+    ):
+        raise ConfigError(
+            f"the training maps ({maps!r}, seed {maps_seed}) are the held-out evaluation maps; "
+            "train on other maps (e.g. --maps-seed 1000) so the evaluation stays honest"
+        )
+    torch.set_num_threads(threads)
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+    def get(source: str, count: int, map_seed: int) -> list:
+        if Path(source).is_dir():
+            return list(load_maps(source))[:count]
+        return list(load_maps(source, count=count, seed=map_seed))
+
+    report = finetune_missions(
+        config, get(maps, num_maps, maps_seed), get(eval_maps, num_eval_maps, eval_seed), out,
+        episodes=episodes, seed=seed, resume=resume, eval_seeds=eval_seeds, progress=progress,
+    )  # fmt: skip
+    held_out = report["held_out"]
+    lines = {
+        when: {k: held_out[when][k] for k in ("missions", "aoi_coverage", "flown_coverage")}
+        for when in ("before", "after")
+    }
+    typer.echo(json.dumps({"held_out": lines, "train_seconds": report["train_seconds"],
+                           "out": str(out)}, indent=2))  # fmt: skip

@@ -49,7 +49,9 @@ def observe_fresh(
 
     Args:
         world: the batched world.
-        ablation: ``no_visits`` zeroes the neighbours' V, ``no_ego_map`` zeroes m_t.
+        ablation: ``no_visits`` zeroes the neighbours' V, ``no_ego_map`` zeroes m_t;
+            ``binary_visits`` over a graded world turns every visited neighbour's n / (n + 1) into
+            1 (what a binary world gives), so a binary-V policy can fly in the common world.
         with_offset: keep the offset to T_L at the end of the state.
         show_target: keep the T_L mark in m_t (else the map's value under it is restored).
     """
@@ -65,6 +67,9 @@ def observe_fresh(
         state = np.ascontiguousarray(state[:, : f + 4])
     if ablation.no_visits:
         state[:, f : f + 4] = 0.0
+    elif ablation.binary_visits and c.visit_encoding != "binary":
+        visits = state[:, f : f + 4]
+        visits[visits > 0.0] = 1.0  # graded V is 0 unvisited, >= 0.5 visited, 1 blocked
     if ablation.no_ego_map:
         ego[...] = 0.0
     elif not show_target:

@@ -26,15 +26,18 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from aoisearch.config import check_choice
+from aoisearch.config import check_choice, check_int
+from aoisearch.errors import ConfigError
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.framework import RegionController
 from aoisearch.sim import HandoverConfig, SelectorConfig
 
 ABLATIONS = ("full", "no_V", "binary_V", "no_m", "no_LSTM")
+"""The variants of Table II ('full' is the complete model)."""
 TUNED_SELECTOR = SelectorConfig(coverage_measure="imaged")
 """The authors' weights with alpha_i measured as the imaged fraction of the region."""
-"""The variants of Table II ('full' is the complete model)."""
+TUNED_REGIONS = (5, 5)
+"""Our region grid: 5 x 5 regions of 36 x 36 cells instead of the authors' 3 x 3 of 60 x 60."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,9 +54,29 @@ class AdaptiveConfig:
     """Weights and measures of the region selector (paper Eq. 5); default :data:`TUNED_SELECTOR`."""
     sample_exploit: bool | None = None
     """Sample pi_r's actions (True) or take the argmax (False); None: the checkpoint's choice."""
+    region_rows: int | None = TUNED_REGIONS[0]
+    """Rows of the controller's region grid (None: the world's, 3 by default)."""
+    region_cols: int | None = TUNED_REGIONS[1]
+    """Columns of the controller's region grid (None: the world's)."""
 
     def __post_init__(self) -> None:
         check_choice("AdaptiveConfig", "variant", self.variant, ABLATIONS)
+        if (self.region_rows is None) != (self.region_cols is None):
+            raise ConfigError(
+                "AdaptiveConfig.region_rows and region_cols must both be set or both be None; "
+                f"got {self.region_rows} and {self.region_cols}"
+            )
+        for name in ("region_rows", "region_cols"):
+            value = getattr(self, name)
+            if value is not None:
+                check_int("AdaptiveConfig", name, value, 1, 1000)
+
+    @property
+    def regions(self) -> tuple[int, int] | None:
+        """(rows, cols) of the region grid, or None for the world's."""
+        if self.region_rows is None or self.region_cols is None:
+            return None
+        return (self.region_rows, self.region_cols)
 
 
 def variant_weights(variant: str) -> Path:
@@ -76,8 +99,9 @@ def make_adaptive(**options: object) -> Policy:
         "adaptive" if config.variant == "full" else f"adaptive-{config.variant.replace('_', '-')}"
     )
     return RegionController(
-        navigator, exploiter, handover=config.handover, selector=config.selector, name=name
-    )
+        navigator, exploiter, handover=config.handover, selector=config.selector, name=name,
+        regions=config.regions,
+    )  # fmt: skip
 
 
 def _variant_factory(variant: str) -> Callable[..., Policy]:
@@ -89,7 +113,7 @@ def _variant_factory(variant: str) -> Callable[..., Policy]:
 
 def make_adaptive_paper(**options: object) -> Policy:
     """The adaptive controller with the authors' selector exactly (alpha_i = flown fraction)."""
-    options = {"selector": SelectorConfig(), **options}
+    options = {"selector": SelectorConfig(), "region_rows": None, "region_cols": None, **options}
     policy = make_adaptive(**options)
     policy.name = "adaptive-paper"
     return policy

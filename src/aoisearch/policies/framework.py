@@ -49,6 +49,8 @@ class RegionController:
         selector: the weights of the region selector.
         name: the method name shown in tables.
         uses_ground_truth: whether either sub-policy reads the truth (never for real methods).
+        regions: (rows, cols) of the controller's own region grid, applied to the world at
+            :meth:`reset` (:meth:`World.resegment`); None keeps the world's grid.
 
     Attributes (after :meth:`reset`):
         phase: (B,) :class:`Phase` of every mission.
@@ -65,6 +67,7 @@ class RegionController:
         selector: SelectorConfig | None = None,
         name: str = "region_controller",
         uses_ground_truth: bool = False,
+        regions: tuple[int, int] | None = None,
     ) -> None:
         self.navigate_fn = navigate_fn
         self.exploit_fn = exploit_fn
@@ -72,9 +75,12 @@ class RegionController:
         self.selector = selector if selector is not None else SelectorConfig()
         self.name = name
         self.uses_ground_truth = uses_ground_truth
+        self.regions = regions
 
     def reset(self, world: World) -> None:
         """Select a first target region for every mission and start navigating to it."""
+        if self.regions is not None:
+            world.resegment(*self.regions)
         B = world.num_missions
         self.phase = np.full(B, int(Phase.NAVIGATE), dtype=np.int64)
         self.steps_in_phase = np.zeros(B, dtype=np.int64)

@@ -7,7 +7,7 @@ Gymnasium environments are views over it, never a second copy of the dynamics (S
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
 import numba
@@ -353,6 +353,33 @@ class World:
         return o
 
     # ------------------------------------------------------------------ regions
+    def resegment(self, region_rows: int, region_cols: int) -> None:
+        """Cut the map into a new ``region_rows x region_cols`` grid, keeping every mission.
+
+        The per-region counts (flown, imaged, AoI seen) are recounted from the per-cell state, so
+        they equal what the missions would hold had they flown under the new grid from the start;
+        each target region becomes the region the drone stands in (call :meth:`set_targets` next).
+        Asking for the grid the world already has changes nothing.
+        The region grid is a hyper-parameter of the region-based methods (BRIEF §2: the paper
+        sizes regions as W*H/alpha), so a controller may choose its own over the shared world.
+        """
+        if (region_rows, region_cols) == (self.config.region_rows, self.config.region_cols):
+            return
+        config = replace(self.config, region_rows=region_rows, region_cols=region_cols)
+        seg = segment(self.height, self.width, config.region_rows, config.region_cols)
+        self.config, self.segmentation = config, seg
+        B, N = self.num_missions, seg.num_regions
+        aoi_seen = self.seen & (self.known > np.float32(config.aoi_threshold))
+        counts = {"flown": self.visits > 0, "imaged": self.seen, "aoi": aoi_seen}
+        out = {key: np.zeros((B, N), dtype=np.int64) for key in counts}
+        for k in range(N):  # one slice per region (N is small), each summed over the whole batch
+            r0, r1, c0, c1 = seg.bounds(k)
+            for key, mask in counts.items():
+                out[key][:, k] = mask[:, r0:r1, c0:c1].sum(axis=(1, 2))
+        self.region_flown, self.region_imaged = out["flown"], out["imaged"]
+        self.region_aoi_seen = out["aoi"]
+        self.target_region = self.current_region.copy()
+
     def region_features(self) -> tuple[Float64Array, Float64Array, Float64Array]:
         """alpha, beta, zeta (each (B, N)) of every region for every mission."""
         seg = self.segmentation
