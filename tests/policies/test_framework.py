@@ -119,3 +119,55 @@ def test_random_uses_every_action_about_equally() -> None:
         counts += np.bincount(a, minlength=5)
         world.step(a)
     assert np.all(np.abs(counts / counts.sum() - 0.2) < 0.03)
+
+
+def _random_walk(seed: int):
+    rng = np.random.default_rng(seed)
+
+    def act(world: World, missions: np.ndarray) -> np.ndarray:
+        return rng.integers(0, 4, size=world.num_missions)  # moves only
+
+    return act
+
+
+def test_the_stall_rule_stops_exactly_when_detections_stall() -> None:
+    maps = [random_map(40, 40, k) for k in range(3)]
+    world = World(maps, 3, WorldConfig(budget_steps=3000, start_low=2, start_high=8))
+    window, gain = 300, 0.05
+    controller = RegionController(
+        _random_walk(1), _random_walk(2), stop_window=window, stop_min_gain=gain
+    )
+    world.reset(np.arange(3), [0, 1, 2])
+    controller.reset(world)
+    detected, stopped, positions = [], [], []
+    for _ in range(3000):
+        detected.append(world.region_aoi_seen.sum(axis=1).copy())
+        actions = controller.act(world)
+        stopped.append(controller.stopped.copy())
+        positions.append(world.pos.copy())
+        world.step(actions)
+    detected, stopped = np.array(detected), np.array(stopped)
+    assert stopped[-1].any(), "a random walk over a small map stalls within 3000 steps"
+    for b in range(3):
+        expected = next(
+            (
+                t
+                for t in range(window, 3000, 100)
+                if detected[t, b] - detected[t - window, b] < gain * detected[t, b]
+            ),
+            None,
+        )
+        first = int(np.argmax(stopped[:, b])) if stopped[:, b].any() else None
+        assert first == expected, f"mission {b}"
+        if first is not None:  # a stopped mission hovers to the end of its budget
+            assert np.all(stopped[first:, b])
+            assert all(np.array_equal(p[b], positions[first][b]) for p in positions[first:])
+
+
+def test_the_stall_rule_refuses_a_window_that_is_not_a_multiple_of_its_check() -> None:
+    import pytest
+
+    from aoisearch.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="multiple of 100"):
+        RegionController(_hover, _hover, stop_window=150)

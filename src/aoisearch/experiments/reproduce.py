@@ -22,7 +22,8 @@ from aoisearch.experiments.results import atomic_write, load_summary, save_resul
 from aoisearch.experiments.runner import EvalConfig, evaluate
 
 TABLE_I_METHODS = (
-    "adaptive", "sweep", "random", "curiosity", "rde", "lawnmower", "frontier", "greedy", "oracle",
+    "adaptive", "adaptive-paper", "sweep", "random", "curiosity", "rde", "lawnmower", "frontier",
+    "greedy", "oracle",
 )  # fmt: skip
 ABLATION_METHODS = (
     "adaptive", "adaptive-no-V", "adaptive-binary-V", "adaptive-no-m", "adaptive-no-LSTM",

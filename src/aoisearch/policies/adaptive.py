@@ -10,9 +10,11 @@ Methods registered here:
 - ``adaptive`` — the shipped weights ``weights/navigate.*`` and ``weights/exploit.*``, with the
   region selector measuring a region's coverage alpha_i as its *imaged* fraction (our change: the
   authors' flown fraction saturates at about 0.2 for a region imaged completely by footprint-spaced
-  flight, so their selector keeps returning to exhausted regions);
-- ``adaptive-paper`` — the same networks with the authors' selector exactly (alpha_i = flown
-  fraction, beta_i = AoI cells seen per flown cell);
+  flight, so their selector keeps returning to exhausted regions), over a finer 5 x 5 region
+  grid (:data:`TUNED_REGIONS`; the paper leaves the region size a hyper-parameter), and ending a
+  mission whose AoI detections have stalled for 3000 steps (:data:`TUNED_STOP_WINDOW`);
+- ``adaptive-paper`` — the same networks with the authors' controller exactly (3 x 3 regions,
+  alpha_i = flown fraction, beta_i = AoI cells seen per flown cell, flying to the end);
 - ``adaptive-no-V``, ``adaptive-binary-V``, ``adaptive-no-m``, ``adaptive-no-LSTM`` — the paper's
   ablations (Table II), each from ``weights/ablations/<variant>/{navigate,exploit}.*``, trained
   with the same budget as the full model.
@@ -38,6 +40,8 @@ TUNED_SELECTOR = SelectorConfig(coverage_measure="imaged")
 """The authors' weights with alpha_i measured as the imaged fraction of the region."""
 TUNED_REGIONS = (5, 5)
 """Our region grid: 5 x 5 regions of 36 x 36 cells instead of the authors' 3 x 3 of 60 x 60."""
+TUNED_STOP_WINDOW = 3000
+"""Our stall rule: a mission that detected fewer than 0.2 % new AoI cells in 3000 steps ends."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,6 +62,11 @@ class AdaptiveConfig:
     """Rows of the controller's region grid (None: the world's, 3 by default)."""
     region_cols: int | None = TUNED_REGIONS[1]
     """Columns of the controller's region grid (None: the world's)."""
+
+    stop_window: int | None = TUNED_STOP_WINDOW
+    """End a mission once its AoI detections stall over this many steps (None: never)."""
+    stop_min_gain: float = 0.002
+    """The stall rule's threshold: new detections in the window / all detections so far."""
 
     def __post_init__(self) -> None:
         check_choice("AdaptiveConfig", "variant", self.variant, ABLATIONS)
@@ -100,7 +109,8 @@ def make_adaptive(**options: object) -> Policy:
     )
     return RegionController(
         navigator, exploiter, handover=config.handover, selector=config.selector, name=name,
-        regions=config.regions,
+        regions=config.regions, stop_window=config.stop_window,
+        stop_min_gain=config.stop_min_gain,
     )  # fmt: skip
 
 
@@ -113,7 +123,8 @@ def _variant_factory(variant: str) -> Callable[..., Policy]:
 
 def make_adaptive_paper(**options: object) -> Policy:
     """The adaptive controller with the authors' selector exactly (alpha_i = flown fraction)."""
-    options = {"selector": SelectorConfig(), "region_rows": None, "region_cols": None, **options}
+    authors = {"selector": SelectorConfig(), "region_rows": None, "region_cols": None}
+    options = {**authors, "stop_window": None, **options}
     policy = make_adaptive(**options)
     policy.name = "adaptive-paper"
     return policy

@@ -17,6 +17,7 @@ from enum import IntEnum
 
 import numpy as np
 
+from aoisearch.errors import ConfigError
 from aoisearch.sim import (
     Action,
     EgoMode,
@@ -51,6 +52,11 @@ class RegionController:
         uses_ground_truth: whether either sub-policy reads the truth (never for real methods).
         regions: (rows, cols) of the controller's own region grid, applied to the world at
             :meth:`reset` (:meth:`World.resegment`); None keeps the world's grid.
+        stop_window: end a mission early (hover to the end of the budget) once the AoI cells it
+            detected in the last ``stop_window`` steps number fewer than ``stop_min_gain`` times
+            all it has detected: the search has stalled and flying on only spends ground. None
+            never stops. Tested every :data:`STOP_CHECK_EVERY` steps; reads only the detections.
+        stop_min_gain: the relative gain below which a stalled mission stops.
 
     Attributes (after :meth:`reset`):
         phase: (B,) :class:`Phase` of every mission.
@@ -68,7 +74,17 @@ class RegionController:
         name: str = "region_controller",
         uses_ground_truth: bool = False,
         regions: tuple[int, int] | None = None,
+        stop_window: int | None = None,
+        stop_min_gain: float = 0.002,
     ) -> None:
+        every = STOP_CHECK_EVERY
+        if stop_window is not None and (stop_window < every or stop_window % every):
+            raise ConfigError(
+                f"RegionController.stop_window = {stop_window} must be a positive multiple of "
+                f"{STOP_CHECK_EVERY} steps (or None: never stop)"
+            )
+        if not 0.0 <= stop_min_gain <= 1.0:
+            raise ConfigError(f"RegionController.stop_min_gain = {stop_min_gain} not in [0, 1]")
         self.navigate_fn = navigate_fn
         self.exploit_fn = exploit_fn
         self.handover = handover if handover is not None else HandoverConfig()
@@ -76,6 +92,8 @@ class RegionController:
         self.name = name
         self.uses_ground_truth = uses_ground_truth
         self.regions = regions
+        self.stop_window = stop_window
+        self.stop_min_gain = stop_min_gain
 
     def reset(self, world: World) -> None:
         """Select a first target region for every mission and start navigating to it."""
@@ -86,6 +104,9 @@ class RegionController:
         self.steps_in_phase = np.zeros(B, dtype=np.int64)
         self.num_handovers = np.zeros(B, dtype=np.int64)
         self._aoi_at_check = np.zeros(B, dtype=np.int64)  # (B,) region AoI count at last check
+        self.stopped = np.zeros(B, dtype=np.bool_)  # (B,) missions ended by the stall rule
+        slots = 1 if self.stop_window is None else self.stop_window // STOP_CHECK_EVERY
+        self._detected = np.zeros((B, slots), dtype=np.int64)  # ring of AoI detections per check
         self._navigate(world, np.arange(B))
 
     def _navigate(self, world: World, missions: IntArray) -> None:
@@ -133,10 +154,29 @@ class RegionController:
         regions = np.where(arrived[start], world.target_region[start], world.current_region[start])
         self._exploit(world, start, regions)
 
+    def _stop_stalled(self, world: World) -> None:
+        """Mark missions whose AoI detections stalled over the last ``stop_window`` steps."""
+        if self.stop_window is None:
+            return
+        steps = world.steps
+        check = ~world.done & ~self.stopped & (steps % STOP_CHECK_EVERY == 0) & (steps > 0)
+        if not check.any():
+            return
+        idx = np.flatnonzero(check)
+        slots = self._detected.shape[1]
+        slot = (steps[idx] // STOP_CHECK_EVERY) % slots
+        now = world.region_aoi_seen[idx].sum(axis=1)
+        before = self._detected[idx, slot]  # the count stop_window steps ago
+        full = steps[idx] >= self.stop_window
+        stall = full & (now - before < self.stop_min_gain * now)
+        self.stopped[idx[stall]] = True
+        self._detected[idx, slot] = now
+
     def act(self, world: World) -> IntArray:
         """Hand over where a rule says so, then ask each sub-policy for its missions' actions."""
+        self._stop_stalled(world)
         self._hand_over(world)
-        active = ~world.done
+        active = ~world.done & ~self.stopped
         actions = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
         for phase, fn in ((Phase.NAVIGATE, self.navigate_fn), (Phase.EXPLOIT, self.exploit_fn)):
             mask = active & (self.phase == int(phase))
@@ -144,3 +184,7 @@ class RegionController:
                 actions[mask] = np.asarray(fn(world, mask), dtype=np.int64)[mask]
         self.steps_in_phase[active] += 1
         return actions
+
+
+STOP_CHECK_EVERY = 100
+"""Steps between two tests of the stall rule (``RegionController.stop_window``)."""
