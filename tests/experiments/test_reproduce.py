@@ -17,7 +17,22 @@ def test_reproduce_writes_one_report_with_every_part(tmp_path) -> None:
     assert "| lawnmower | 1 |" in text and "(Sweeping)" in text
     assert (tmp_path / "table1_paper" / "summary.json").is_file()
     assert (tmp_path / "table2_ablations" / "aoi_coverage.png").is_file()
-    assert "wall time of the whole run" in text
+    assert "wall time of this run" in text
+
+
+def test_a_second_run_reuses_finished_parts_and_redoes_changed_ones(tmp_path) -> None:
+    parts = (Part("table1_paper", "Table I — simulated", "paper", 1, 1, ("lawnmower",)),)
+    reproduce(tmp_path, steps=150, parts=parts, progress=False, log=lambda _: None)
+    summary = tmp_path / "table1_paper" / "summary.json"
+    first = summary.stat().st_mtime_ns
+    lines: list[str] = []
+    reproduce(tmp_path, steps=150, parts=parts, progress=False, log=lines.append)
+    assert any("reusing" in line for line in lines)
+    assert summary.stat().st_mtime_ns == first
+    lines.clear()
+    reproduce(tmp_path, steps=120, parts=parts, progress=False, log=lines.append)  # new budget
+    assert not any("reusing" in line for line in lines)
+    assert '"budget_steps": 120' in summary.read_text().replace("\n", "")
 
 
 def test_methods_without_weights_are_skipped_by_name(monkeypatch, tmp_path) -> None:

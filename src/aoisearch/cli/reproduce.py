@@ -23,6 +23,12 @@ def reproduce(
             "--only", help="Comma-separated parts: table1_paper,table1_mining,table2_ablations."
         ),
     ] = None,
+    fresh: Annotated[
+        bool,
+        typer.Option(
+            "--fresh", help="Redo every part (default: reuse parts already finished in --out)."
+        ),
+    ] = False,
 ) -> None:
     """Run Table I (paper and mining maps) and Table II; one report beside the paper's numbers."""
     from aoisearch.errors import ConfigError
@@ -40,7 +46,10 @@ def reproduce(
         parts = tuple(p for p in PARTS if p.folder in wanted)
     if not 0 < scale <= 100:
         raise ConfigError(f"--scale must be in (0, 100]; got {scale}")
-    path = reproduce(out, steps=steps, parts=parts, scale=scale, backend=backend, log=typer.echo)
+    path = reproduce(
+        out, steps=steps, parts=parts, scale=scale, backend=backend, resume=not fresh,
+        log=typer.echo,
+    )  # fmt: skip
     typer.echo(f"report: {path}")
 
 

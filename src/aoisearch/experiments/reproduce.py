@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from aoisearch.errors import AoiSearchError
 from aoisearch.experiments.report import build_report, steps_table, table_one
 from aoisearch.experiments.results import atomic_write, load_summary, save_results
 from aoisearch.experiments.runner import EvalConfig, evaluate
@@ -93,6 +94,20 @@ def available_methods(methods: Sequence[str], log: Callable[[str], None]) -> tup
     return tuple(kept)
 
 
+def _same_part(folder: Path, config: EvalConfig) -> bool:
+    """Whether ``folder`` holds finished results of exactly this evaluation."""
+    if not (folder / "summary.json").is_file() or not (folder / "report.md").is_file():
+        return False
+    try:
+        done = load_summary(folder)["config"]
+    except (OSError, ValueError, KeyError, AoiSearchError):  # unreadable: redo, do not trust
+        return False
+    keys = ("maps", "num_maps", "num_seeds", "budget_steps", "seed", "map_seed")
+    return list(done.get("methods", [])) == list(config.methods) and all(
+        done.get(k) == getattr(config, k) for k in keys
+    )
+
+
 def reproduce(
     out: str | Path,
     *,
@@ -101,6 +116,7 @@ def reproduce(
     scale: float = 1.0,
     backend: str = "local",
     progress: bool = True,
+    resume: bool = True,
     log: Callable[[str], None] = print,
 ) -> Path:
     """Run every part and write the combined report; returns its path.
@@ -112,12 +128,15 @@ def reproduce(
         scale: multiply the number of seeds (e.g. 0.2 for a quick look; at least one seed).
         backend: 'local' or 'ray'.
         progress: show progress bars.
+        resume: reuse a part whose results already lie in ``out`` from the same methods, maps,
+            seeds and budget (a run cut short goes on where it stopped).
         log: where to print what is running.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     sections = []
+    part_seconds = 0.0
     for part in parts:
         seeds = max(1, round(part.num_seeds * scale))
         methods = available_methods(part.methods, log)
@@ -131,9 +150,13 @@ def reproduce(
             backend=backend,
         )
         folder = out / part.folder
-        save_results(evaluate(config, progress=progress), folder)
-        build_report(folder)
+        if resume and _same_part(folder, config):
+            log(f"{part.title}: reusing the results in {folder}")
+        else:
+            save_results(evaluate(config, progress=progress), folder)
+            build_report(folder)
         summary = load_summary(folder)
+        part_seconds += summary["wall_time_s"]
         table = _ablation_table(summary) if part.folder.startswith("table2") else table_one(summary)
         sections.append(
             f"## {part.title}\n\n`{part.maps}` preset, {part.num_maps} maps × {seeds} seeds, "
@@ -145,7 +168,8 @@ def reproduce(
     wall = time.perf_counter() - t0
     text = (
         "# The paper's results, regenerated\n\n"
-        f"`aoisearch reproduce` — wall time of the whole run: {wall:.0f} s.\n"
+        f"`aoisearch reproduce` — wall time of this run: {wall:.0f} s; of the parts' "
+        f"evaluations together: {part_seconds:.0f} s.\n"
         "Values are mean ± standard deviation over missions; the paper's published numbers "
         "stand beside ours where the method matches. `lawnmower` (passes spaced by the "
         "footprint) and `oracle` (knows the ground truth: an upper reference) are rows the paper "
