@@ -77,3 +77,22 @@ def test_adaptive_refuses_half_a_region_grid() -> None:
 
     with pytest.raises(ConfigError, match="region_rows and region_cols"):
         make_policy("adaptive", region_rows=None)  # columns stay 5
+
+
+@pytest.mark.parametrize(
+    ("name", "switch"),
+    [
+        ("adaptive-no-V", "no_visits"),
+        ("adaptive-binary-V", "binary_visits"),
+        ("adaptive-no-m", "no_ego_map"),
+        ("adaptive-no-LSTM", None),
+    ],
+)
+def test_each_shipped_ablation_flies_with_its_own_switch(maps, name, switch) -> None:
+    policy = make_policy(name)
+    for sub in (policy.navigate_fn, policy.exploit_fn):
+        flags = {k: getattr(sub.ablation, k) for k in ("no_visits", "binary_visits", "no_ego_map")}
+        assert flags == {k: k == switch for k in flags}, f"{name}: {sub.name}"
+        assert sub.network_config.recurrent is (name != "adaptive-no-LSTM")
+    report = check_policy(policy, maps, num_missions=2, steps=200)
+    assert np.all(report.imaged_area > 0.01)
