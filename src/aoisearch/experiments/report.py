@@ -25,6 +25,11 @@ PAPER_TABLE_I: dict[str, tuple[str, dict[str, tuple[float, float, float, float]]
         {"simulated": (0.81385, 0.06740, 0.3051, 0.03959),
          "mining": (0.79779, 0.06462, 0.2038, 0.1394)},
     ),
+    "adaptive-paper": (
+        "Our Model",
+        {"simulated": (0.81385, 0.06740, 0.3051, 0.03959),
+         "mining": (0.79779, 0.06462, 0.2038, 0.1394)},
+    ),
     "sweep": (
         "Sweeping",
         {"simulated": (0.55502, 0.07147, 0.5883, 0.1349),
