@@ -6,8 +6,11 @@ the loop) and written with Pillow, so a whole 18,000-step mission animates in a 
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +38,22 @@ def _frame(truth: np.ndarray, seen: np.ndarray, visits: np.ndarray, pos: np.ndar
     half = max(2, scale)
     img[max(r - half, 0) : r + scale + half, max(c - half, 0) : c + scale + half] = _DRONE
     return img
+
+
+@contextlib.contextmanager
+def _one_torch_thread() -> Iterator[None]:
+    """One mission is a batch of one: torch's thread pool only spins (measured: a 6,000-step
+    adaptive mission took 125 s with 2 threads beside another busy process, 14 s with 1)."""
+    torch = sys.modules.get("torch")
+    if torch is None:
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def animate_mission(
@@ -65,14 +84,15 @@ def animate_mission(
     """
     world = World([aoi_map], 1, config if config is not None else WorldConfig())
     world.reset([seed])
-    policy.reset(world)
     truth = world.truth[0]
     every = max(1, world.config.budget_steps // max(num_frames - 1, 1))
     frames = [_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale)]
-    while not world.done[0]:
-        world.step(policy.act(world))
-        if world.steps[0] % every == 0 or world.done[0]:
-            frames.append(_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale))
+    with _one_torch_thread():
+        policy.reset(world)
+        while not world.done[0]:
+            world.step(policy.act(world))
+            if world.steps[0] % every == 0 or world.done[0]:
+                frames.append(_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale))
     images = [
         Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames
     ]

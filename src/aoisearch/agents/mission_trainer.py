@@ -1,0 +1,809 @@
+"""Joint fine-tuning of pi_n and pi_r inside full missions ("both together for 100 full missions").
+
+:class:`MissionTrainer` flies B full missions at once over training maps under the very
+controller the ``adaptive`` method flies with (a :class:`~aoisearch.policies.RegionController`
+with the selector, region grid, hand-over and stall rules of an
+:class:`~aoisearch.policies.adaptive.AdaptiveConfig`) and goes on training both networks:
+
+- steps flown in the NAVIGATE phase are pi_n's: R_n with the navigate checkpoint's reward
+  constants; a leg is an episode (terminated on reaching the region, truncated at kappa_1 or at
+  the end of the budget); each mission's legs go to its own single-lane
+  :class:`~aoisearch.agents.replay.SequenceReplay` (so windows hold no other phase's steps) and
+  the :class:`~aoisearch.agents.ddqn.DDQNLearner` learns from them, acting epsilon-greedily;
+- steps flown in the EXPLOIT phase are pi_r's: R_e plus the region-coverage bonus on a leg's last
+  step (terminated by the kappa_2 rule, truncated at ``exploit_max_steps`` or the budget); they
+  form :class:`~aoisearch.agents.a2c.Rollout` s of all B missions in which the other missions'
+  steps are masked out (``valid`` False), and the :class:`~aoisearch.agents.a2c.A2CLearner`
+  takes one step per rollout.
+
+Both learners keep their checkpoint's config (from its JSON), with the learning rates scaled
+down and, by default, the shaping terms they were trained with (so their value estimates stay
+consistent). A leg ends where the controller hands over (or, truncated, where its stall rule
+stops the mission); its final observation (bootstrapping a truncated leg) is taken before the
+hand-over re-targets m_t. The recurrent state restarts where
+:class:`~aoisearch.agents.policy.LearnedSubPolicy` restarts it when flying, so the networks learn
+on the sequences they will see.
+
+One round of :func:`~aoisearch.agents.train.run_training` is one batch of full missions (the last
+batch may be smaller), so checkpoints fall between missions and ``--resume`` is exact.
+:func:`finetune_missions` wraps it: held-out evaluation of the starting weights, training,
+``OUT/navigate.*`` and ``OUT/exploit.*`` (loadable by ``make_policy("adaptive", weights=OUT)``),
+evaluation of those, ``OUT/mission_report.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor
+from tqdm.auto import tqdm
+
+from aoisearch.agents.a2c import A2CConfig, A2CLearner, Rollout
+from aoisearch.agents.checkpoint import (
+    Checkpoint,
+    load_checkpoint,
+    load_rng_tensors,
+    paths,
+    rng_tensors,
+    save_checkpoint,
+)
+from aoisearch.agents.collect import EpisodeStats
+from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
+from aoisearch.agents.replay import SequenceBatch, SequenceReplay
+from aoisearch.agents.shaping import ImagedMass, target_distance
+from aoisearch.agents.train import RunConfig, run_training
+from aoisearch.config import check_int, check_range, from_mapping
+from aoisearch.envs.config import AblationConfig, ExploitEnvConfig, NavigateEnvConfig
+from aoisearch.envs.observations import observe_fresh
+from aoisearch.envs.rewards import (
+    cell_values,
+    exploit_end_bonus,
+    exploit_reward,
+    navigate_reward,
+    region_imaged_fraction,
+)
+from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.policies.adaptive import AdaptiveConfig, variant_weights
+from aoisearch.policies.framework import Phase, RegionController, SubPolicyFn
+from aoisearch.sim import NUM_ACTIONS, Action, World, WorldConfig
+from aoisearch.sim.world import MapLike
+from aoisearch.types import BoolArray, IntArray
+
+TASKS = ("navigate", "exploit")
+NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
+HOVER = int(Action.HOVER)
+ControllerFactory = Callable[[SubPolicyFn, SubPolicyFn], RegionController]
+"""(navigate_fn, exploit_fn) -> the controller the missions fly under."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class MissionTrainConfig:
+    """Joint fine-tuning of both sub-policies inside full missions."""
+
+    budget_steps: int = 18_000
+    """T of every training mission (the paper's battery budget)."""
+    num_missions: int = 16
+    """Missions flown at once; one round (checkpoint) is one batch of full missions."""
+    lr_scale: float = 0.3
+    """Both learning rates are the checkpoint's times this (unless set below)."""
+    navigate_lr: float | None = None
+    """pi_n's Adam learning rate (None: ``lr_scale`` x the DDQN config's)."""
+    exploit_lr: float | None = None
+    """pi_r's Adam learning rate (None: ``lr_scale`` x the A2C config's)."""
+    epsilon: float | None = None
+    """pi_n's exploration rate while fine-tuning (None: the DDQN config's ``epsilon_min``)."""
+    navigate_update_every: int | None = None
+    """Navigate transitions per DDQN update (None: the ratio of the original training,
+    ``num_envs * train_every / updates_per_train``)."""
+    navigate_learning_starts: int | None = None
+    """Navigate transitions stored before the first DDQN update (None: ``learning_starts``)."""
+    replay_size: int | None = None
+    """Navigate transitions kept, split over the missions (None: the DDQN ``buffer_size``)."""
+    shaping: bool = True
+    """Add the shaping terms the checkpoints were trained with (``DDQNConfig.progress_reward``,
+    ``A2CConfig.imaged_reward`` / ``imaged_cell_reward``) to R_n / R_e; False: the bare R_n, R_e."""
+    adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
+    """The controller trained under (selector, region grid, hand-over) and, in ``weights``, the
+    folder of the starting weights (None: the shipped weights of its variant)."""
+
+    def __post_init__(self) -> None:
+        owner = "MissionTrainConfig"
+        check_int(owner, "budget_steps", self.budget_steps, 1, 10_000_000)
+        check_int(owner, "num_missions", self.num_missions, 1, 100_000)
+        check_range(owner, "lr_scale", self.lr_scale, 0.0, 10.0, low_open=True)
+        for name in ("navigate_lr", "exploit_lr"):
+            if getattr(self, name) is not None:
+                check_range(owner, name, getattr(self, name), 0.0, 1.0, low_open=True)
+        if self.epsilon is not None:
+            check_range(owner, "epsilon", self.epsilon, 0.0, 1.0)
+        if self.navigate_update_every is not None:
+            check_int(owner, "navigate_update_every", self.navigate_update_every, 1)
+        if self.navigate_learning_starts is not None:
+            check_int(owner, "navigate_learning_starts", self.navigate_learning_starts, 0)
+        if self.replay_size is not None:
+            check_int(owner, "replay_size", self.replay_size, self.num_missions)
+        if not isinstance(self.shaping, bool):
+            raise ConfigError(f"{owner}.shaping must be a bool, got {self.shaping!r}")
+        if not isinstance(self.adaptive, AdaptiveConfig):
+            raise ConfigError(f"{owner}.adaptive must be an AdaptiveConfig, got {self.adaptive!r}")
+
+    @property
+    def source_weights(self) -> Path:
+        """The folder of the starting ``navigate.*`` and ``exploit.*``."""
+        a = self.adaptive
+        return Path(a.weights) if a.weights is not None else variant_weights(a.variant)
+
+
+def check_weights(folder: str | Path) -> None:
+    """Refuse a weights folder that lacks one of ``navigate.*`` / ``exploit.*`` (by name)."""
+    folder = Path(folder)
+    missing = [str(p) for t in TASKS for p in paths(folder / t)[::2] if not p.is_file()]
+    if missing:
+        raise CheckpointError(
+            f"the weights folder {str(folder)!r} lacks {', '.join(missing)}; pass --weights DIR "
+            "with navigate.{safetensors,json} and exploit.{safetensors,json} (e.g. the shipped "
+            "weights/ or the --out of `aoisearch train navigate|exploit`)"
+        )
+
+
+def _jsonable(value: Any) -> Any:
+    """``value`` as it reads back from JSON (tuples become lists), for resume comparisons."""
+    return json.loads(json.dumps(value, default=str))
+
+
+class _LaneReplays:
+    """One single-lane :class:`SequenceReplay` per mission: its navigate legs, back to back."""
+
+    def __init__(self, num_lanes: int, capacity: int, state_size: int, map_side: int) -> None:
+        per_lane = max(capacity // num_lanes, 1)
+        self.lanes = [SequenceReplay(1, per_lane, state_size, map_side) for _ in range(num_lanes)]
+
+    def push(self, lanes: IntArray, rows: dict[str, np.ndarray]) -> None:
+        """Append row j of every field to lane ``lanes[j]``'s stream."""
+        for j, b in enumerate(lanes):
+            self.lanes[int(b)].push(**{k: v[j : j + 1] for k, v in rows.items()})
+
+    def sample(
+        self, batch: int, length: int, burn_in: int, rng: np.random.Generator
+    ) -> SequenceBatch | None:
+        """Windows drawn uniformly over the stored steps of all lanes (None: none fits yet)."""
+        sizes = np.array(
+            [min(r.num_pushed, r.lane_capacity) if r.can_sample(length) else 0 for r in self.lanes]
+        )
+        if sizes.sum() == 0:
+            return None
+        counts = rng.multinomial(batch, sizes / sizes.sum())
+        lanes = np.flatnonzero(counts)
+        parts = [self.lanes[b].sample(int(counts[b]), length, burn_in, rng) for b in lanes]
+        return SequenceBatch(
+            **{f.name: torch.cat([getattr(p, f.name) for p in parts]) for f in _BATCH_FIELDS}
+        )
+
+    def state_dict(self) -> dict[str, Tensor]:
+        return {f"{b}.{k}": v for b, r in enumerate(self.lanes) for k, v in r.state_dict().items()}
+
+    def load_state_dict(self, tensors: dict[str, Tensor]) -> None:
+        for b, r in enumerate(self.lanes):
+            head = f"{b}."
+            r.load_state_dict({k[len(head) :]: v for k, v in tensors.items() if k.startswith(head)})
+
+
+_BATCH_FIELDS = dataclasses.fields(SequenceBatch)
+
+
+class _PhaseActor:
+    """A ``navigate_fn`` / ``exploit_fn`` that acts with a learner and records what it saw.
+
+    It observes and restarts the recurrent state exactly as :class:`LearnedSubPolicy` does.
+    """
+
+    def __init__(self, model: Any, ablation: AblationConfig, navigate: bool, act: Any) -> None:
+        self.model, self.ablation, self.navigate, self._act = model, ablation, navigate, act
+
+    def begin(self, num_missions: int) -> None:
+        with torch.no_grad():
+            self.h, self.c = (x.clone() for x in self.model.initial_state(num_missions))
+        self.last_step = np.full(num_missions, -2, dtype=np.int64)
+        self.last_target = np.full(num_missions, -1, dtype=np.int64)
+        self.last_seed = np.zeros(num_missions, dtype=np.int64)
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget the last step's records (call before every controller step)."""
+        B = self.last_step.shape[0]
+        self.acted = np.zeros(B, dtype=np.bool_)  # (B,) acted through this actor
+        self.first = np.zeros(B, dtype=np.bool_)  # (B,) its recurrent state restarted
+        self.state: np.ndarray | None = None  # (B, F) the observation it acted on
+        self.ego: np.ndarray | None = None  # (B, E, E)
+
+    def hidden(self) -> tuple[Tensor, Tensor]:
+        """A copy of every mission's recurrent state."""
+        return self.h.clone(), self.c.clone()
+
+    def __call__(self, world: World, mask: BoolArray) -> IntArray:
+        nav = self.navigate
+        state, ego = observe_fresh(world, self.ablation, with_offset=nav, show_target=nav)
+        idx = np.flatnonzero(mask)
+        steps = world.steps[idx]
+        new = (
+            (self.last_step[idx] != steps - 1)
+            | (self.last_target[idx] != world.target_region[idx])
+            | (self.last_seed[idx] != world.seeds[idx])
+        )
+        tidx = torch.from_numpy(idx)
+        chosen, (h, c) = self._act(
+            torch.from_numpy(state[idx]), torch.from_numpy(ego[idx]),
+            (self.h[:, tidx], self.c[:, tidx]), torch.from_numpy(new),
+        )  # fmt: skip
+        with torch.no_grad():
+            self.h[:, tidx], self.c[:, tidx] = h, c
+        self.last_step[idx], self.last_target[idx] = steps, world.target_region[idx]
+        self.last_seed[idx] = world.seeds[idx]
+        self.acted[idx], self.first[idx] = True, new
+        self.state, self.ego = state, ego
+        actions = np.full(world.num_missions, HOVER, dtype=np.int64)
+        actions[idx] = chosen
+        return actions
+
+
+class _LegStats:
+    """Finished navigate and exploit legs (``lanes.stats`` of the Trainer protocol)."""
+
+    def __init__(self) -> None:
+        self.legs = {t: EpisodeStats() for t in TASKS}
+        self.stats = self
+
+    def add(
+        self, task: str, ret: np.ndarray, length: np.ndarray, ok: np.ndarray, gain: Any
+    ) -> None:
+        s = self.legs[task]
+        s.returns += ret.tolist()
+        s.lengths += length.tolist()
+        s.terminated += ok.tolist()
+        s.aoi_gain += np.asarray(gain).tolist()
+
+    def drain(self) -> dict[str, float]:
+        return {f"{t}_{k}": v for t, s in self.legs.items() for k, v in s.drain().items()}
+
+
+class MissionTrainer:
+    """Fine-tunes pi_n and pi_r inside full missions (see the module docstring).
+
+    Implements the :class:`~aoisearch.agents.train.Trainer` protocol: one :meth:`step` is one
+    step of every mission, one round is one batch of full missions.
+
+    Args:
+        config: the fine-tuning settings (and, in ``config.adaptive``, controller and weights).
+        maps: training maps (never the test maps).
+        episodes: full missions to train in, over all rounds.
+        seed: seeds exploration, action sampling and replay sampling.
+        controller_factory: builds the controller from the two sub-policy functions (default:
+            the ``adaptive`` method's :class:`RegionController`); tests pass scripted ones.
+    """
+
+    task = "mission"
+    algorithm = "ddqn+a2c"
+
+    def __init__(
+        self,
+        config: MissionTrainConfig,
+        maps: Sequence[MapLike],
+        *,
+        episodes: int,
+        seed: int = 0,
+        controller_factory: ControllerFactory | None = None,
+    ) -> None:
+        check_int("MissionTrainer", "episodes", episodes, 1, 10_000_000)
+        check_weights(config.source_weights)
+        self.config, self.episodes = config, episodes
+        ckpt = {t: load_checkpoint(config.source_weights / t, task=t, num_actions=NUM_ACTIONS)
+                for t in TASKS}  # fmt: skip
+        self.sources = {t: c.meta for t, c in ckpt.items()}
+        nav_meta, exp_meta = self.sources["navigate"], self.sources["exploit"]
+        ddqn = DDQNConfig.from_dict(nav_meta["config"])
+        a2c = A2CConfig.from_dict(exp_meta["config"])
+        self.ddqn_config = dataclasses.replace(
+            ddqn, lr=config.navigate_lr or config.lr_scale * ddqn.lr
+        )
+        self.a2c_config = dataclasses.replace(a2c, lr=config.exploit_lr or config.lr_scale * a2c.lr)
+        self.nav_env = from_mapping(NavigateEnvConfig, nav_meta["env"])
+        self.exp_env = from_mapping(ExploitEnvConfig, exp_meta["env"])
+        self.epsilon = config.epsilon if config.epsilon is not None else ddqn.epsilon_min
+        self.update_every = config.navigate_update_every or max(
+            ddqn.num_envs * ddqn.train_every // ddqn.updates_per_train, 1
+        )
+        starts = config.navigate_learning_starts
+        self.learning_starts = ddqn.learning_starts if starts is None else starts
+        self.ddqn, self.a2c = DDQNLearner(self.ddqn_config), A2CLearner(self.a2c_config)
+        try:
+            self.ddqn.online.load_state_dict(ckpt["navigate"].weights)
+            self.ddqn.target.load_state_dict(ckpt["navigate"].weights)
+            self.a2c.model.load_state_dict(ckpt["exploit"].weights)
+        except RuntimeError as exc:
+            raise CheckpointError(f"weights do not fit their JSON's config: {exc}") from exc
+        B = config.num_missions
+        world = WorldConfig(budget_steps=config.budget_steps, record_history=False)
+        self.world = World(list(maps), B, world)
+        nav_net, exp_net = ddqn.network, a2c.network
+        if (nav_net.state_size, exp_net.state_size + 2) != (self.world.config.state_size,) * 2:
+            raise CheckpointError(
+                f"the networks take {nav_net.state_size} / {exp_net.state_size} state entries; "
+                f"this world's camera gives {self.world.config.state_size} (navigation layout)"
+            )
+        self.rng = np.random.default_rng(seed)
+        self.nav_actor = _PhaseActor(
+            self.ddqn.online, self.nav_env.ablation, True,
+            lambda s, e, h, f: self.ddqn.act(s, e, h, f, self.epsilon, self.rng),
+        )  # fmt: skip
+        self.exp_actor = _PhaseActor(
+            self.a2c.model, self.exp_env.ablation, False,
+            lambda s, e, h, f: self.a2c.act(s, e, h, f, self.rng),
+        )  # fmt: skip
+        a = config.adaptive
+
+        def default_factory(nav: SubPolicyFn, exp: SubPolicyFn) -> RegionController:
+            return RegionController(
+                nav, exp, handover=a.handover, selector=a.selector, name="adaptive",
+                regions=a.regions, stop_window=a.stop_window, stop_min_gain=a.stop_min_gain,
+            )  # fmt: skip
+
+        factory = controller_factory or default_factory
+        self.controller = factory(self.nav_actor, self.exp_actor)
+        self.replay = _LaneReplays(
+            B, config.replay_size or ddqn.buffer_size, nav_net.state_size, nav_net.map_side
+        )
+        self._stats = _LegStats()
+        self._mass = ImagedMass()
+        self.env_steps = self.vector_steps = 0
+        self.nav_transitions = self.exp_transitions = 0
+        self._credit = 0  # navigate transitions not yet paid for by a DDQN update
+        self.round_missions = 0
+
+    # ------------------------------------------------------------------ protocol
+    @property
+    def num_envs(self) -> int:
+        """Missions flown in the current round."""
+        return self.round_missions
+
+    @property
+    def lanes(self) -> Any:
+        """Holds ``stats``: the finished legs since the last log point."""
+        return self._stats
+
+    def begin_round(self, seed: int) -> None:
+        """Start the next batch of missions (map and seed of each drawn from ``seed``)."""
+        B, w = self.config.num_missions, self.world
+        k = min(B, self.episodes - self.env_steps // self.config.budget_steps)
+        if k < 1:
+            raise ConfigError(f"all {self.episodes} missions are flown; nothing left to train")
+        rng = np.random.default_rng(seed)
+        maps, seeds = rng.integers(w.num_maps, size=k), rng.integers(2**62, size=k)
+        w.done[:] = True  # missions past k stay idle in a short last round
+        w.reset(seeds, maps, missions=np.arange(k))
+        self.round_missions = k
+        self.controller.reset(w)
+        self.nav_actor.begin(B)
+        self.exp_actor.begin(B)
+        self._open = np.full(B, -1, dtype=np.int64)  # (B,) phase of the open leg, -1 none
+        self._leg_return = np.zeros(B)
+        self._leg_length = np.zeros(B, dtype=np.int64)
+        self._leg_cov = np.zeros(B)
+        self._episode = np.zeros(B, dtype=np.int64)  # (B,) id of the navigate leg
+        self._next_episode = 0
+        self._pending: dict[str, np.ndarray] | None = None  # last navigate step, flags unknown
+        self._rollout: list[dict[str, np.ndarray]] = []
+        self._h0 = self.exp_actor.hidden()
+
+    def step(self) -> dict[str, float]:
+        """One step of every mission: act, route the transitions, learn; diagnostics."""
+        w, ctl = self.world, self.controller
+        active = ~w.done
+        assert active.any(), "step() after the round's missions ended"
+        pre_nav = observe_fresh(w, self.nav_env.ablation, with_offset=True, show_target=True)
+        pre_exp = observe_fresh(w, self.exp_env.ablation, with_offset=False, show_target=False)
+        t0, handovers0 = ctl.steps_in_phase.copy(), ctl.num_handovers.copy()
+        target0 = w.target_region.copy()
+        h_snap, stopped0 = self.exp_actor.hidden(), ctl.stopped.copy()
+        self.nav_actor.clear()
+        self.exp_actor.clear()
+        actions = ctl.act(w)
+        halted = active & ctl.stopped & ~stopped0  # the stall rule ended the mission: truncated
+        ended = active & ((ctl.num_handovers != handovers0) | halted)
+        arrived = w.current_region == target0
+        exp_terminal = (t0 < ctl.handover.exploit_max_steps) & ~halted  # else truncated
+        self._end_legs(ended, arrived, exp_terminal, target0, pre_nav)
+        nav, exp = self.nav_actor.acted, self.exp_actor.acted
+        self._start_legs(nav, exp, w)
+        out = self._record(nav, exp, actions, pre_exp, h_snap)
+        reward = self._step_world(actions, nav, exp)
+        self._leg_return += reward
+        self._leg_length += nav | exp
+        self.env_steps += int(active.sum())
+        self.vector_steps += 1
+        if w.done[active].all():
+            out.update(self._end_round())
+        out.update(self._learn_navigate())
+        out["navigate_fraction"] = float(nav.sum() / max(active.sum(), 1))
+        return out
+
+    def evaluate(self) -> dict[str, float]:
+        """Metrics of the round's training missions at their end (the held-out evaluation is
+        :func:`evaluate_adaptive`, run before and after training by :func:`finetune_missions`)."""
+        k, w = self.round_missions, self.world
+        return {
+            "aoi_coverage": float(w.aoi_coverage[:k].mean()),
+            "flown_coverage": float(w.flown_coverage[:k].mean()),
+            "imaged_area": float(w.imaged_area[:k].mean()),
+            "missions": float(k),
+        }
+
+    # ------------------------------------------------------------------ legs
+    def _end_legs(
+        self, ended: BoolArray, arrived: BoolArray, exp_terminal: BoolArray,
+        regions: IntArray, final_nav: tuple[np.ndarray, np.ndarray],
+    ) -> None:  # fmt: skip
+        """Close the legs the hand-over (or the budget) ended, with their end flags."""
+        nav_end, exp_end = ended & (self._open == NAV), ended & (self._open == EXP)
+        self._push_navigate(nav_end, arrived, final_nav)
+        if exp_end.any():
+            idx = np.flatnonzero(exp_end)
+            last = self._rollout[-1]
+            last["terminal"][idx] = exp_terminal[idx]
+            last["truncated"][idx] = ~exp_terminal[idx]
+            fraction = region_imaged_fraction(self.world, idx, regions[idx])
+            bonus = exploit_end_bonus(fraction, self.exp_env.reward)
+            last["reward"][idx] += bonus
+            self._leg_return[idx] += bonus
+        cov = self.world.aoi_coverage
+        for task, end, ok in (("navigate", nav_end, arrived), ("exploit", exp_end, exp_terminal)):
+            if end.any():
+                self._stats.add(
+                    task, self._leg_return[end], self._leg_length[end], ok[end],
+                    cov[end] - self._leg_cov[end],
+                )  # fmt: skip
+        self._open[ended] = -1
+
+    def _start_legs(self, nav: BoolArray, exp: BoolArray, w: World) -> None:
+        for phase, acting in ((NAV, nav), (EXP, exp)):
+            new = acting & (self._open != phase)
+            self._open[new] = phase
+            self._leg_return[new], self._leg_length[new] = 0.0, 0
+            self._leg_cov[new] = w.aoi_coverage[new]
+            if phase == NAV and new.any():
+                n = int(new.sum())
+                self._episode[new] = np.arange(self._next_episode, self._next_episode + n)
+                self._next_episode += n
+
+    def _push_navigate(
+        self, ended: BoolArray, arrived: BoolArray, final: tuple[np.ndarray, np.ndarray]
+    ) -> None:
+        """Store the last navigate step of every mission, then the final observation of each
+        ended leg (an invalid step, as an autoreset step of the vector envs)."""
+        p = self._pending
+        if p is None:
+            return
+        idx = p["lanes"]
+        end = ended[idx]
+        rows = {k: v for k, v in p.items() if k != "lanes"}
+        rows["terminal"], rows["truncated"] = end & arrived[idx], end & ~arrived[idx]
+        self.replay.push(idx, rows)
+        fin = idx[end]
+        if fin.size:
+            n = fin.size
+            self.replay.push(fin, {
+                "state": final[0][fin], "ego": final[1][fin], "first": np.zeros(n, np.bool_),
+                "episode": self._episode[fin], "action": np.full(n, HOVER, np.int64),
+                "reward": np.zeros(n, np.float32), "terminal": np.zeros(n, np.bool_),
+                "truncated": np.zeros(n, np.bool_), "valid": np.zeros(n, np.bool_),
+            })  # fmt: skip
+        self.nav_transitions += idx.size
+        self._credit += idx.size
+        self._pending = None
+
+    def _record(
+        self, nav: BoolArray, exp: BoolArray, actions: IntArray,
+        pre_exp: tuple[np.ndarray, np.ndarray], h_snap: tuple[Tensor, Tensor],
+    ) -> dict[str, float]:  # fmt: skip
+        """Keep this step's navigate transitions pending and append its rollout entry."""
+        out: dict[str, float] = {}
+        if nav.any():
+            idx, a = np.flatnonzero(nav), self.nav_actor
+            assert a.state is not None and a.ego is not None
+            self._pending = {
+                "lanes": idx, "state": a.state[idx], "ego": a.ego[idx], "first": a.first[idx],
+                "episode": self._episode[idx], "action": actions[idx],
+                "reward": np.zeros(idx.size, np.float32), "valid": np.ones(idx.size, np.bool_),
+            }  # fmt: skip
+        a, B = self.exp_actor, exp.shape[0]
+        state, ego = pre_exp  # other missions keep the pre-hand-over view: a final observation
+        if exp.any():
+            assert a.state is not None and a.ego is not None
+            state = np.where(exp[:, None], a.state, state)
+            ego = np.where(exp[:, None, None], a.ego, ego)
+        if not self._rollout:
+            self._h0 = h_snap
+        self._rollout.append({
+            "state": state, "ego": ego, "first": a.first & exp,
+            "action": np.where(exp, actions, HOVER), "reward": np.zeros(B, np.float32),
+            "terminal": np.zeros(B, np.bool_), "truncated": np.zeros(B, np.bool_),
+            "valid": exp.copy(),
+        })  # fmt: skip
+        if len(self._rollout) == self.a2c_config.rollout_steps + 1:
+            out.update(self._learn_exploit())
+            self._rollout = self._rollout[-1:]
+            self._h0 = h_snap
+        return out
+
+    def _step_world(self, actions: IntArray, nav: BoolArray, exp: BoolArray) -> np.ndarray:
+        """Step the world; (B,) reward of every mission (R_n or R_e of its phase, 0 if idle)."""
+        w, s = self.world, self.world.config.camera_half_size
+        binary = w.config.visit_encoding == "binary"
+        target = w.local_target.copy()
+        before = target_distance(w.pos, target, s)
+        self._mass.before(w)
+        info = w.step(actions)
+        thr = w.config.aoi_threshold
+        r_nav = navigate_reward(
+            info, cell_values(w, info, self.nav_env.reward_source), self.nav_env.reward,
+            aoi_threshold=thr, binary_visits=binary or self.nav_env.ablation.binary_visits,
+        )  # fmt: skip
+        r_exp = exploit_reward(
+            info, cell_values(w, info, self.exp_env.reward_source), self.exp_env.reward,
+            aoi_threshold=thr, binary_visits=binary or self.exp_env.ablation.binary_visits,
+        )  # fmt: skip
+        if self.config.shaping:
+            r_nav += self.ddqn_config.progress_reward * (before - target_distance(w.pos, target, s))
+            mass, _, inside = self._mass.after(w, exp)
+            c = self.a2c_config
+            r_exp += c.imaged_reward * mass + c.imaged_cell_reward * inside
+        reward = np.where(nav, r_nav, np.where(exp, r_exp, 0.0))
+        if self._pending is not None:
+            self._pending["reward"] = reward[self._pending["lanes"]].astype(np.float32)
+        self._rollout[-1]["reward"] = np.where(exp, reward, 0.0).astype(np.float32)
+        return reward
+
+    def _end_round(self) -> dict[str, float]:
+        """The budget is spent: close every open leg, learn from the last partial rollout."""
+        w = self.world
+        final_nav = observe_fresh(w, self.nav_env.ablation, with_offset=True, show_target=True)
+        state, ego = observe_fresh(w, self.exp_env.ablation, with_offset=False, show_target=False)
+        open_ = self._open >= 0
+        arrived = w.current_region == w.target_region
+        self._end_legs(open_, arrived, np.zeros_like(open_), w.target_region, final_nav)
+        B = open_.shape[0]
+        self._rollout.append({
+            "state": state, "ego": ego, "first": np.zeros(B, np.bool_),
+            "action": np.full(B, HOVER, np.int64), "reward": np.zeros(B, np.float32),
+            "terminal": np.zeros(B, np.bool_), "truncated": np.zeros(B, np.bool_),
+            "valid": np.zeros(B, np.bool_),
+        })  # fmt: skip
+        out = self._learn_exploit()
+        self._rollout = []
+        return out
+
+    # ------------------------------------------------------------------ learning
+    def _learn_exploit(self) -> dict[str, float]:
+        """One A2C step on the rollout (its last entry only gives the bootstrap observation)."""
+        steps, last = self._rollout[:-1], self._rollout[-1]
+        valid = np.stack([e["valid"] for e in steps], axis=1)
+        if not valid.any():
+            return {}
+
+        def seq(name: str, bootstrap: bool = False) -> Tensor:
+            rows = [e[name] for e in steps] + ([last[name]] if bootstrap else [])
+            return torch.from_numpy(np.stack(rows, axis=1))
+
+        rollout = Rollout(
+            state=seq("state", True), ego=seq("ego", True), first=seq("first", True),
+            action=seq("action"), reward=seq("reward"), terminal=seq("terminal"),
+            truncated=seq("truncated"), valid=torch.from_numpy(valid),
+            hidden=(self._h0[0].clone(), self._h0[1].clone()),
+        )  # fmt: skip
+        self.exp_transitions += int(valid.sum())
+        info = self.a2c.update(rollout)
+        return {f"exploit_{k}": v for k, v in info.items()}
+
+    def _learn_navigate(self) -> dict[str, float]:
+        """The DDQN updates this step's navigate transitions paid for."""
+        c, out = self.ddqn_config, {}
+        while self._credit >= self.update_every:
+            self._credit -= self.update_every
+            if self.nav_transitions < self.learning_starts:
+                continue
+            batch = self.replay.sample(c.batch_size, c.seq_len, c.burn_in, self.rng)
+            if batch is not None:
+                out = {f"navigate_{k}": v for k, v in self.ddqn.update(batch).items()}
+        return out
+
+    # ------------------------------------------------------------------ checkpoints
+    def weights(self) -> dict[str, Tensor]:
+        """Both networks, their names prefixed ``navigate.`` and ``exploit.``."""
+        nets = {"navigate": self.ddqn.online, "exploit": self.a2c.model}
+        return {f"{t}.{k}": v for t, net in nets.items() for k, v in net.state_dict().items()}
+
+    def meta(self) -> dict[str, Any]:
+        """Checkpoint description; ``config`` must match for a resume."""
+        nets = {"navigate": self.ddqn_config.network, "exploit": self.a2c_config.network}
+        config = {
+            "finetune": dataclasses.asdict(self.config), "source": str(self.config.source_weights),
+            "ddqn": self.ddqn_config.to_dict(), "a2c": self.a2c_config.to_dict(),
+            "epsilon": self.epsilon, "navigate_update_every": self.update_every,
+            "navigate_learning_starts": self.learning_starts,
+        }  # fmt: skip
+        return _jsonable({
+            "task": self.task, "algorithm": self.algorithm, "head": "navigate+exploit",
+            "network": {t: n.to_dict() for t, n in nets.items()},
+            "state_size": {t: n.state_size for t, n in nets.items()},
+            "map_side": {t: n.map_side for t, n in nets.items()},
+            "num_actions": NUM_ACTIONS, "config": config, "episodes": self.episodes,
+        })  # fmt: skip
+
+    def train_state(self) -> dict[str, Tensor]:
+        """Optimizers, target network, replays, RNGs and counters (at a round boundary)."""
+        out = {f"navigate.{k}": v for k, v in self.ddqn.train_state().items()}
+        out.update({f"exploit.{k}": v for k, v in self.a2c.train_state().items()})
+        out.update({f"replay.{k}": v for k, v in self.replay.state_dict().items()})
+        out.update(rng_tensors(self.rng, "rng"))
+        for name in ("env_steps", "vector_steps", "nav_transitions", "exp_transitions", "_credit"):
+            out[f"counter.{name}"] = torch.tensor(getattr(self, name), dtype=torch.int64)
+        return out
+
+    def load(self, checkpoint: Checkpoint) -> None:
+        """Restore a checkpoint written by :meth:`train_state`."""
+        state, weights = checkpoint.state, checkpoint.weights
+        if state is None:
+            raise ConfigError("resuming needs a checkpoint with training state")
+
+        def part(tensors: dict[str, Tensor], head: str) -> dict[str, Tensor]:
+            return {k[len(head) :]: v for k, v in tensors.items() if k.startswith(head)}
+
+        self.ddqn.load_train_state(part(weights, "navigate."), part(state, "navigate."))
+        self.a2c.load_train_state(part(weights, "exploit."), part(state, "exploit."))
+        self.replay.load_state_dict(part(state, "replay."))
+        load_rng_tensors(self.rng, state, "rng")
+        for name, value in part(state, "counter.").items():
+            setattr(self, name, int(value))
+
+
+# ---------------------------------------------------------------------- evaluation and driver
+def mission_seeds(base: int, map_of: IntArray, seed_of: IntArray) -> IntArray:
+    """Seeds of missions (map i, seed j): the evaluation harness's ``mission_seed`` formula."""
+    return np.array(
+        [np.random.SeedSequence([base, int(m), int(j)]).generate_state(1)[0]
+         for m, j in zip(map_of, seed_of, strict=True)], dtype=np.int64,
+    )  # fmt: skip
+
+
+def evaluate_adaptive(
+    weights: str | Path,
+    adaptive: AdaptiveConfig,
+    maps: Sequence[MapLike],
+    *,
+    num_seeds: int = 5,
+    budget_steps: int = 18_000,
+    seed: int = 0,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Fly ``make_policy("adaptive", weights=..., **adaptive)`` on maps x seeds missions.
+
+    The missions are the harness's (map i, seed j) with its seeds, so the numbers equal
+    ``aoisearch evaluate --methods adaptive`` on the same maps. Returns the mean and standard
+    deviation of AoI coverage, flown coverage and imaged area at the end of the missions.
+    """
+    from aoisearch.policies import make_policy
+
+    options = {f.name: getattr(adaptive, f.name) for f in dataclasses.fields(adaptive)}
+    policy = make_policy("adaptive", **{**options, "weights": str(weights)})
+    n = len(maps) * num_seeds
+    map_of, seed_of = np.divmod(np.arange(n, dtype=np.int64), num_seeds)
+    world = World(list(maps), n, WorldConfig(budget_steps=budget_steps, record_history=False))
+    world.reset(mission_seeds(seed, map_of, seed_of), map_of)
+    policy.reset(world)
+    with tqdm(total=budget_steps, desc=f"evaluate {Path(weights).name}", disable=not progress,
+              unit="step", mininterval=1.0, dynamic_ncols=True) as bar:  # fmt: skip
+        while not world.done.all():
+            world.step(policy.act(world))
+            bar.update(1)
+    out: dict[str, Any] = {"missions": n, "maps": len(maps), "seeds": num_seeds,
+                           "budget_steps": budget_steps, "weights": str(weights)}  # fmt: skip
+    for name in ("aoi_coverage", "flown_coverage", "imaged_area"):
+        values = getattr(world, name)
+        out[name] = {"mean": float(values.mean()), "std": float(values.std())}
+    return out
+
+
+def _write_json(path: Path, doc: dict[str, Any]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(doc, fh, indent=2, sort_keys=True)
+        fh.write("\n")
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
+def finetune_missions(
+    config: MissionTrainConfig,
+    maps: Sequence[MapLike],
+    eval_maps: Sequence[MapLike],
+    out: str | Path,
+    *,
+    episodes: int = 100,
+    seed: int = 0,
+    resume: bool = False,
+    eval_seeds: int = 5,
+    progress: bool = True,
+    on_round_end: Callable[[int], None] | None = None,
+    controller_factory: ControllerFactory | None = None,
+) -> dict[str, Any]:
+    """Evaluate, fine-tune in ``episodes`` full missions, write both policies, evaluate again.
+
+    Writes ``OUT/navigate.*`` and ``OUT/exploit.*`` (the starting checkpoints' JSON plus a
+    ``finetune`` entry: config, history, counts), ``OUT/last.*`` (resume), ``OUT/mission.*`` (both
+    networks in one file), the logs of :func:`run_training` and ``OUT/mission_report.json``
+    (held-out AoI / flown coverage before and after). Returns the report.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    check_int("finetune_missions", "eval_seeds", eval_seeds, 1, 100_000)
+    trainer = MissionTrainer(
+        config, maps, episodes=episodes, seed=seed, controller_factory=controller_factory
+    )
+    evaluate = dict(adaptive=config.adaptive, maps=eval_maps, num_seeds=eval_seeds,
+                    budget_steps=config.budget_steps, progress=progress)  # fmt: skip
+    cached, source = out / "eval_before.json", str(config.source_weights)
+    B, T = config.num_missions, config.budget_steps
+    before = json.loads(cached.read_text()) if resume and cached.is_file() else None
+    expect = {"weights": source, "missions": len(eval_maps) * eval_seeds, "budget_steps": T}
+    if before is None or any(before.get(k) != v for k, v in expect.items()):
+        before = evaluate_adaptive(source, **evaluate)  # type: ignore[arg-type]
+        _write_json(cached, before)
+    run = RunConfig(
+        steps=episodes * T, seed=seed, round_steps=B * T, log_every=B * min(T, 1_000),
+        num_maps=len(maps), num_eval_maps=len(eval_maps), eval_episodes=eval_seeds,
+        progress=progress,
+    )  # fmt: skip
+    with warnings.catch_warnings():  # run_training's own curve has no panel for this task
+        warnings.filterwarnings("ignore", "No artists with labels", UserWarning)
+        summary = run_training(trainer, run, out, resume=resume, on_round_end=on_round_end)
+    history = json.loads((out / f"{trainer.task}.json").read_text())["history"]
+    counts = {"navigate": (trainer.nav_transitions, trainer.ddqn.num_updates),
+              "exploit": (trainer.exp_transitions, trainer.a2c.num_updates)}  # fmt: skip
+    nets = {"navigate": trainer.ddqn.online, "exploit": trainer.a2c.model}
+    for task, net in nets.items():
+        meta = {k: v for k, v in trainer.sources[task].items()
+                if k not in ("format", "version", "has_state")}  # fmt: skip
+        meta["step"] = int(meta["step"]) + counts[task][0]
+        meta["finetune"] = {
+            "source": source, "episodes": episodes, "transitions": counts[task][0],
+            "updates": counts[task][1], "config": trainer.meta()["config"], "history": history,
+            "train_seconds": summary["seconds"],
+        }  # fmt: skip
+        save_checkpoint(out / task, dict(net.state_dict()), meta)
+    try:
+        from aoisearch.agents.plots import plot_training_curves
+
+        tags = ("eval/aoi_coverage", "eval/flown_coverage")
+        plot_training_curves({"mission": out}, out / "training_curve.png", "mission", tags)
+    except Exception as exc:  # a plot must never lose a finished training
+        print(f"warning: training curve not drawn: {exc}")
+    after = evaluate_adaptive(out, **evaluate)  # type: ignore[arg-type]
+    report = {
+        "episodes": episodes, "budget_steps": T, "num_missions": B, "seed": seed,
+        "train_seconds": summary["seconds"], "resumed": summary["resumed"],
+        "transitions": {t: c[0] for t, c in counts.items()},
+        "updates": {t: c[1] for t, c in counts.items()},
+        "held_out": {"before": before, "after": after}, "history": history,
+        "weights": {t: str(paths(out / t)[0]) for t in TASKS},
+    }  # fmt: skip
+    _write_json(out / "mission_report.json", report)
+    return report
