@@ -247,11 +247,8 @@ def mission(
     import numba
     import torch
 
-    from aoisearch.agents.mission_trainer import (
-        MissionTrainConfig,
-        check_weights,
-        finetune_missions,
-    )
+    from aoisearch.agents.mission_finetune import finetune_missions
+    from aoisearch.agents.mission_trainer import MissionTrainConfig, check_weights
     from aoisearch.agents.policy import weights_dir
     from aoisearch.config import check_int
     from aoisearch.errors import ConfigError
