@@ -13,8 +13,9 @@ from safetensors.torch import load_file
 from typer.testing import CliRunner
 
 from aoisearch.agents.logger import read_scalars
+from aoisearch.agents.mission_config import MissionTrainConfig
 from aoisearch.agents.mission_finetune import evaluate_adaptive, finetune_missions, mission_seeds
-from aoisearch.agents.mission_trainer import MissionTrainConfig, MissionTrainer
+from aoisearch.agents.mission_trainer import MissionTrainer
 from aoisearch.agents.policy import weights_dir
 from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.errors import CheckpointError, ConfigError

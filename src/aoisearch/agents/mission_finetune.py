@@ -24,12 +24,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from aoisearch.agents.checkpoint import paths, save_checkpoint
-from aoisearch.agents.mission_trainer import (
-    TASKS,
-    ControllerFactory,
-    MissionTrainConfig,
-    MissionTrainer,
-)
+from aoisearch.agents.mission_config import TASKS, ControllerFactory, MissionTrainConfig
+from aoisearch.agents.mission_trainer import MissionTrainer
 from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.config import check_int
 from aoisearch.policies.adaptive import AdaptiveConfig

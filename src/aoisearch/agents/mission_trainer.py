@@ -29,15 +29,15 @@ batch may be smaller), so checkpoints fall between missions and ``--resume`` is 
 :func:`~aoisearch.agents.mission_finetune.finetune_missions` wraps it: held-out evaluation of the
 starting weights, training, ``OUT/navigate.*`` and ``OUT/exploit.*`` (loadable by
 ``make_policy("adaptive", weights=OUT)``), evaluation of those, ``OUT/mission_report.json``.
+The settings live in :mod:`~aoisearch.agents.mission_config`, the per-phase actors, replays and
+leg statistics in :mod:`~aoisearch.agents.mission_parts`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -49,15 +49,19 @@ from aoisearch.agents.checkpoint import (
     Checkpoint,
     load_checkpoint,
     load_rng_tensors,
-    paths,
     rng_tensors,
 )
-from aoisearch.agents.collect import EpisodeStats
 from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
-from aoisearch.agents.replay import SequenceBatch, SequenceReplay
+from aoisearch.agents.mission_config import (
+    TASKS,
+    ControllerFactory,
+    MissionTrainConfig,
+    check_weights,
+)
+from aoisearch.agents.mission_parts import HOVER, LaneReplays, LegStats, PhaseActor
 from aoisearch.agents.shaping import ImagedMass, target_distance
-from aoisearch.config import check_int, check_range, from_mapping
-from aoisearch.envs.config import AblationConfig, ExploitEnvConfig, NavigateEnvConfig
+from aoisearch.config import check_int, from_mapping
+from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.envs.rewards import (
     cell_values,
@@ -67,207 +71,17 @@ from aoisearch.envs.rewards import (
     region_imaged_fraction,
 )
 from aoisearch.errors import CheckpointError, ConfigError
-from aoisearch.policies.adaptive import AdaptiveConfig, variant_weights
 from aoisearch.policies.framework import Phase, RegionController, SubPolicyFn
-from aoisearch.sim import NUM_ACTIONS, Action, World, WorldConfig
+from aoisearch.sim import NUM_ACTIONS, World, WorldConfig
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, IntArray
 
-TASKS = ("navigate", "exploit")
 NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
-HOVER = int(Action.HOVER)
-ControllerFactory = Callable[[SubPolicyFn, SubPolicyFn], RegionController]
-"""(navigate_fn, exploit_fn) -> the controller the missions fly under."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class MissionTrainConfig:
-    """Joint fine-tuning of both sub-policies inside full missions."""
-
-    budget_steps: int = 18_000
-    """T of every training mission (the paper's battery budget)."""
-    num_missions: int = 16
-    """Missions flown at once; one round (checkpoint) is one batch of full missions."""
-    lr_scale: float = 0.3
-    """Both learning rates are the checkpoint's times this (unless set below)."""
-    navigate_lr: float | None = None
-    """pi_n's Adam learning rate (None: ``lr_scale`` x the DDQN config's)."""
-    exploit_lr: float | None = None
-    """pi_r's Adam learning rate (None: ``lr_scale`` x the A2C config's)."""
-    epsilon: float | None = None
-    """pi_n's exploration rate while fine-tuning (None: the DDQN config's ``epsilon_min``)."""
-    navigate_update_every: int | None = None
-    """Navigate transitions per DDQN update (None: the ratio of the original training,
-    ``num_envs * train_every / updates_per_train``)."""
-    navigate_learning_starts: int | None = None
-    """Navigate transitions stored before the first DDQN update (None: ``learning_starts``)."""
-    replay_size: int | None = None
-    """Navigate transitions kept, split over the missions (None: the DDQN ``buffer_size``)."""
-    shaping: bool = True
-    """Add the shaping terms the checkpoints were trained with (``DDQNConfig.progress_reward``,
-    ``A2CConfig.imaged_reward`` / ``imaged_cell_reward``) to R_n / R_e; False: the bare R_n, R_e."""
-    adaptive: AdaptiveConfig = field(default_factory=AdaptiveConfig)
-    """The controller trained under (selector, region grid, hand-over) and, in ``weights``, the
-    folder of the starting weights (None: the shipped weights of its variant)."""
-
-    def __post_init__(self) -> None:
-        owner = "MissionTrainConfig"
-        check_int(owner, "budget_steps", self.budget_steps, 1, 10_000_000)
-        check_int(owner, "num_missions", self.num_missions, 1, 100_000)
-        check_range(owner, "lr_scale", self.lr_scale, 0.0, 10.0, low_open=True)
-        for name in ("navigate_lr", "exploit_lr"):
-            if getattr(self, name) is not None:
-                check_range(owner, name, getattr(self, name), 0.0, 1.0, low_open=True)
-        if self.epsilon is not None:
-            check_range(owner, "epsilon", self.epsilon, 0.0, 1.0)
-        if self.navigate_update_every is not None:
-            check_int(owner, "navigate_update_every", self.navigate_update_every, 1)
-        if self.navigate_learning_starts is not None:
-            check_int(owner, "navigate_learning_starts", self.navigate_learning_starts, 0)
-        if self.replay_size is not None:
-            check_int(owner, "replay_size", self.replay_size, self.num_missions)
-        if not isinstance(self.shaping, bool):
-            raise ConfigError(f"{owner}.shaping must be a bool, got {self.shaping!r}")
-        if not isinstance(self.adaptive, AdaptiveConfig):
-            raise ConfigError(f"{owner}.adaptive must be an AdaptiveConfig, got {self.adaptive!r}")
-
-    @property
-    def source_weights(self) -> Path:
-        """The folder of the starting ``navigate.*`` and ``exploit.*``."""
-        a = self.adaptive
-        return Path(a.weights) if a.weights is not None else variant_weights(a.variant)
-
-
-def check_weights(folder: str | Path) -> None:
-    """Refuse a weights folder that lacks one of ``navigate.*`` / ``exploit.*`` (by name)."""
-    folder = Path(folder)
-    missing = [str(p) for t in TASKS for p in paths(folder / t)[::2] if not p.is_file()]
-    if missing:
-        raise CheckpointError(
-            f"the weights folder {str(folder)!r} lacks {', '.join(missing)}; pass --weights DIR "
-            "with navigate.{safetensors,json} and exploit.{safetensors,json} (e.g. the shipped "
-            "weights/ or the --out of `aoisearch train navigate|exploit`)"
-        )
 
 
 def _jsonable(value: Any) -> Any:
     """``value`` as it reads back from JSON (tuples become lists), for resume comparisons."""
     return json.loads(json.dumps(value, default=str))
-
-
-class _LaneReplays:
-    """One single-lane :class:`SequenceReplay` per mission: its navigate legs, back to back."""
-
-    def __init__(self, num_lanes: int, capacity: int, state_size: int, map_side: int) -> None:
-        per_lane = max(capacity // num_lanes, 1)
-        self.lanes = [SequenceReplay(1, per_lane, state_size, map_side) for _ in range(num_lanes)]
-
-    def push(self, lanes: IntArray, rows: dict[str, np.ndarray]) -> None:
-        """Append row j of every field to lane ``lanes[j]``'s stream."""
-        for j, b in enumerate(lanes):
-            self.lanes[int(b)].push(**{k: v[j : j + 1] for k, v in rows.items()})
-
-    def sample(
-        self, batch: int, length: int, burn_in: int, rng: np.random.Generator
-    ) -> SequenceBatch | None:
-        """Windows drawn uniformly over the stored steps of all lanes (None: none fits yet)."""
-        sizes = np.array(
-            [min(r.num_pushed, r.lane_capacity) if r.can_sample(length) else 0 for r in self.lanes]
-        )
-        if sizes.sum() == 0:
-            return None
-        counts = rng.multinomial(batch, sizes / sizes.sum())
-        lanes = np.flatnonzero(counts)
-        parts = [self.lanes[b].sample(int(counts[b]), length, burn_in, rng) for b in lanes]
-        return SequenceBatch(
-            **{f.name: torch.cat([getattr(p, f.name) for p in parts]) for f in _BATCH_FIELDS}
-        )
-
-    def state_dict(self) -> dict[str, Tensor]:
-        return {f"{b}.{k}": v for b, r in enumerate(self.lanes) for k, v in r.state_dict().items()}
-
-    def load_state_dict(self, tensors: dict[str, Tensor]) -> None:
-        for b, r in enumerate(self.lanes):
-            head = f"{b}."
-            r.load_state_dict({k[len(head) :]: v for k, v in tensors.items() if k.startswith(head)})
-
-
-_BATCH_FIELDS = dataclasses.fields(SequenceBatch)
-
-
-class _PhaseActor:
-    """A ``navigate_fn`` / ``exploit_fn`` that acts with a learner and records what it saw.
-
-    It observes and restarts the recurrent state exactly as :class:`LearnedSubPolicy` does.
-    """
-
-    def __init__(self, model: Any, ablation: AblationConfig, navigate: bool, act: Any) -> None:
-        self.model, self.ablation, self.navigate, self._act = model, ablation, navigate, act
-
-    def begin(self, num_missions: int) -> None:
-        with torch.no_grad():
-            self.h, self.c = (x.clone() for x in self.model.initial_state(num_missions))
-        self.last_step = np.full(num_missions, -2, dtype=np.int64)
-        self.last_target = np.full(num_missions, -1, dtype=np.int64)
-        self.last_seed = np.zeros(num_missions, dtype=np.int64)
-        self.clear()
-
-    def clear(self) -> None:
-        """Forget the last step's records (call before every controller step)."""
-        B = self.last_step.shape[0]
-        self.acted = np.zeros(B, dtype=np.bool_)  # (B,) acted through this actor
-        self.first = np.zeros(B, dtype=np.bool_)  # (B,) its recurrent state restarted
-        self.state: np.ndarray | None = None  # (B, F) the observation it acted on
-        self.ego: np.ndarray | None = None  # (B, E, E)
-
-    def hidden(self) -> tuple[Tensor, Tensor]:
-        """A copy of every mission's recurrent state."""
-        return self.h.clone(), self.c.clone()
-
-    def __call__(self, world: World, mask: BoolArray) -> IntArray:
-        nav = self.navigate
-        state, ego = observe_fresh(world, self.ablation, with_offset=nav, show_target=nav)
-        idx = np.flatnonzero(mask)
-        steps = world.steps[idx]
-        new = (
-            (self.last_step[idx] != steps - 1)
-            | (self.last_target[idx] != world.target_region[idx])
-            | (self.last_seed[idx] != world.seeds[idx])
-        )
-        tidx = torch.from_numpy(idx)
-        chosen, (h, c) = self._act(
-            torch.from_numpy(state[idx]), torch.from_numpy(ego[idx]),
-            (self.h[:, tidx], self.c[:, tidx]), torch.from_numpy(new),
-        )  # fmt: skip
-        with torch.no_grad():
-            self.h[:, tidx], self.c[:, tidx] = h, c
-        self.last_step[idx], self.last_target[idx] = steps, world.target_region[idx]
-        self.last_seed[idx] = world.seeds[idx]
-        self.acted[idx], self.first[idx] = True, new
-        self.state, self.ego = state, ego
-        actions = np.full(world.num_missions, HOVER, dtype=np.int64)
-        actions[idx] = chosen
-        return actions
-
-
-class _LegStats:
-    """Finished navigate and exploit legs (``lanes.stats`` of the Trainer protocol)."""
-
-    def __init__(self) -> None:
-        self.legs = {t: EpisodeStats() for t in TASKS}
-        self.stats = self
-
-    def add(
-        self, task: str, ret: np.ndarray, length: np.ndarray, ok: np.ndarray, gain: Any
-    ) -> None:
-        s = self.legs[task]
-        s.returns += ret.tolist()
-        s.lengths += length.tolist()
-        s.terminated += ok.tolist()
-        s.aoi_gain += np.asarray(gain).tolist()
-
-    def drain(self) -> dict[str, float]:
-        return {f"{t}_{k}": v for t, s in self.legs.items() for k, v in s.drain().items()}
 
 
 class MissionTrainer:
@@ -335,11 +149,11 @@ class MissionTrainer:
                 f"this world's camera gives {self.world.config.state_size} (navigation layout)"
             )
         self.rng = np.random.default_rng(seed)
-        self.nav_actor = _PhaseActor(
+        self.nav_actor = PhaseActor(
             self.ddqn.online, self.nav_env.ablation, True,
             lambda s, e, h, f: self.ddqn.act(s, e, h, f, self.epsilon, self.rng),
         )  # fmt: skip
-        self.exp_actor = _PhaseActor(
+        self.exp_actor = PhaseActor(
             self.a2c.model, self.exp_env.ablation, False,
             lambda s, e, h, f: self.a2c.act(s, e, h, f, self.rng),
         )  # fmt: skip
@@ -353,10 +167,10 @@ class MissionTrainer:
 
         factory = controller_factory or default_factory
         self.controller = factory(self.nav_actor, self.exp_actor)
-        self.replay = _LaneReplays(
+        self.replay = LaneReplays(
             B, config.replay_size or ddqn.buffer_size, nav_net.state_size, nav_net.map_side
         )
-        self._stats = _LegStats()
+        self._stats = LegStats()
         self._mass = ImagedMass()
         self.env_steps = self.vector_steps = 0
         self.nav_transitions = self.exp_transitions = 0

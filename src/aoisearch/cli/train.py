@@ -247,8 +247,8 @@ def mission(
     import numba
     import torch
 
+    from aoisearch.agents.mission_config import MissionTrainConfig, check_weights
     from aoisearch.agents.mission_finetune import finetune_missions
-    from aoisearch.agents.mission_trainer import MissionTrainConfig, check_weights
     from aoisearch.agents.policy import weights_dir
     from aoisearch.config import check_int
     from aoisearch.errors import ConfigError
