@@ -19,6 +19,7 @@ from torch import Tensor
 
 from aoisearch.agents.collect import EpisodeStats
 from aoisearch.agents.mission_config import TASKS
+from aoisearch.agents.policy import leg_memory, leg_starts, remember_legs
 from aoisearch.agents.replay import SequenceBatch, SequenceReplay
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
@@ -80,14 +81,12 @@ class PhaseActor:
     def begin(self, num_missions: int) -> None:
         with torch.no_grad():
             self.h, self.c = (x.clone() for x in self.model.initial_state(num_missions))
-        self.last_step = np.full(num_missions, -2, dtype=np.int64)
-        self.last_target = np.full(num_missions, -1, dtype=np.int64)
-        self.last_seed = np.zeros(num_missions, dtype=np.int64)
+        self.legs = leg_memory(num_missions)
         self.clear()
 
     def clear(self) -> None:
         """Forget the last step's records (call before every controller step)."""
-        B = self.last_step.shape[0]
+        B = self.legs[0].shape[0]
         self.acted = np.zeros(B, dtype=np.bool_)  # (B,) acted through this actor
         self.first = np.zeros(B, dtype=np.bool_)  # (B,) its recurrent state restarted
         self.state: np.ndarray | None = None  # (B, F) the observation it acted on
@@ -101,12 +100,7 @@ class PhaseActor:
         nav = self.navigate
         state, ego = observe_fresh(world, self.ablation, with_offset=nav, show_target=nav)
         idx = np.flatnonzero(mask)
-        steps = world.steps[idx]
-        new = (
-            (self.last_step[idx] != steps - 1)
-            | (self.last_target[idx] != world.target_region[idx])
-            | (self.last_seed[idx] != world.seeds[idx])
-        )
+        new = leg_starts(world, idx, self.legs)
         tidx = torch.from_numpy(idx)
         chosen, (h, c) = self._act(
             torch.from_numpy(state[idx]), torch.from_numpy(ego[idx]),
@@ -114,8 +108,7 @@ class PhaseActor:
         )  # fmt: skip
         with torch.no_grad():
             self.h[:, tidx], self.c[:, tidx] = h, c
-        self.last_step[idx], self.last_target[idx] = steps, world.target_region[idx]
-        self.last_seed[idx] = world.seeds[idx]
+        remember_legs(world, idx, self.legs)
         self.acted[idx], self.first[idx] = True, new
         self.state, self.ego = state, ego
         actions = np.full(world.num_missions, HOVER, dtype=np.int64)

@@ -46,6 +46,35 @@ def weights_dir() -> Path:
     return Path(__file__).resolve().parents[3] / "weights"
 
 
+def leg_memory(num_missions: int) -> tuple[IntArray, IntArray, IntArray]:
+    """(last step, last target region, last seed) of every mission, before it has acted."""
+    return (
+        np.full(num_missions, -2, dtype=np.int64),
+        np.full(num_missions, -1, dtype=np.int64),
+        np.zeros(num_missions, dtype=np.int64),
+    )
+
+
+def leg_starts(
+    world: World, idx: IntArray, memory: tuple[IntArray, IntArray, IntArray]
+) -> BoolArray:
+    """(len(idx),) whether each mission in ``idx`` starts a new leg now (see the module doc)."""
+    last_step, last_target, last_seed = memory
+    return (
+        (last_step[idx] != world.steps[idx] - 1)
+        | (last_target[idx] != world.target_region[idx])
+        | (last_seed[idx] != world.seeds[idx])
+    )
+
+
+def remember_legs(world: World, idx: IntArray, memory: tuple[IntArray, IntArray, IntArray]) -> None:
+    """Record that the missions ``idx`` acted on this step (for :func:`leg_starts`)."""
+    last_step, last_target, last_seed = memory
+    last_step[idx] = world.steps[idx]
+    last_target[idx] = world.target_region[idx]
+    last_seed[idx] = world.seeds[idx]
+
+
 class LearnedSubPolicy:
     """A trained pi_n or pi_r acting on the masked missions of a world.
 
@@ -97,9 +126,8 @@ class LearnedSubPolicy:
         self._batch = B
         hidden = self.model.initial_state(B)  # type: ignore[operator]
         self._h, self._c = hidden[0].clone(), hidden[1].clone()
-        self._last_step = np.full(B, -2, dtype=np.int64)
-        self._last_target = np.full(B, -1, dtype=np.int64)
-        self._last_seed = np.zeros(B, dtype=np.int64)
+        self._legs = leg_memory(B)
+        self._last_step = self._legs[0]  # (B,) the step each mission last acted on
         world_cfg = world.config
         if world_cfg.visit_encoding == "binary" and not self.ablation.binary_visits:
             warnings.warn(
@@ -133,12 +161,7 @@ class LearnedSubPolicy:
             return actions
         navigate = self.task == "navigate"
         state, ego = observe_fresh(world, self.ablation, with_offset=navigate, show_target=navigate)
-        steps = world.steps[idx]
-        new = (
-            (self._last_step[idx] != steps - 1)
-            | (self._last_target[idx] != world.target_region[idx])
-            | (self._last_seed[idx] != world.seeds[idx])
-        )
+        new = leg_starts(world, idx, self._legs)
         tidx = torch.from_numpy(idx)
         with torch.inference_mode():
             hidden = (self._h[:, tidx], self._c[:, tidx])
@@ -155,9 +178,7 @@ class LearnedSubPolicy:
             greedy = self.greedy
             chosen = logits.argmax(-1).numpy() if greedy else self._sample(logits, world, idx)
         actions[idx] = chosen
-        self._last_step[idx] = steps
-        self._last_target[idx] = world.target_region[idx]
-        self._last_seed[idx] = world.seeds[idx]
+        remember_legs(world, idx, self._legs)
         return actions
 
     @staticmethod

@@ -33,7 +33,7 @@ from typing import Any
 from aoisearch.agents.a2c import A2C_PRESETS, A2CConfig
 from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNConfig
 from aoisearch.agents.train import RunConfig
-from aoisearch.config import from_mapping
+from aoisearch.config import load_toml
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
 from aoisearch.envs.rewards import ExploitRewardConfig, NavigateRewardConfig
 from aoisearch.errors import ConfigError
@@ -114,20 +114,7 @@ def get_preset(task: str, name: str) -> NavigatePreset | ExploitPreset:
 
 def load_preset_file(task: str, path: str | Path) -> NavigatePreset | ExploitPreset:
     """A preset from a TOML file with the tables of a :class:`NavigatePreset` / ExploitPreset."""
-    import tomllib
-
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"config file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(path)!r} is not valid TOML: {exc}") from exc
-    cls = NavigatePreset if task == "navigate" else ExploitPreset
-    algo = "ddqn" if task == "navigate" else "a2c"
-    if algo in data and isinstance(data[algo].get("network"), dict):
-        data[algo]["network"] = dict(data[algo]["network"])
-    return from_mapping(cls, data)
+    return load_toml(NavigatePreset if task == "navigate" else ExploitPreset, path)
 
 
 def preset_to_toml(preset: NavigatePreset | ExploitPreset) -> str:

@@ -128,7 +128,7 @@ class RegionController:
         self._aoi_at_check[missions] = world.region_aoi_seen[missions, regions]
 
     def _hand_over(self, world: World) -> None:
-        active = ~world.done
+        active = ~world.done & ~self.stopped  # a stopped mission hovers: nothing to hand over
         h = self.handover
         exploiting = active & (self.phase == int(Phase.EXPLOIT))
         t = self.steps_in_phase
