@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import typer
@@ -125,54 +126,39 @@ def _with_ablation(chosen: object, variant: str) -> object:
     return dataclasses.replace(chosen, env=dataclasses.replace(env, ablation=ablation))  # type: ignore[call-overload]
 
 
-@app.command()
-def navigate(
-    preset: str = _PRESET,
-    config: Path | None = _CONFIG,
-    maps: str | None = _MAPS,
-    num_maps: int | None = _NUM_MAPS,
-    eval_maps: str | None = _EVAL_MAPS,
-    num_eval_maps: int | None = _NUM_EVAL,
-    steps: int | None = _STEPS,
-    seed: int = _SEED,
-    out: Path = _OUT,
-    resume: bool = _RESUME,
-    threads: int = _THREADS,
-    round_steps: int | None = _ROUND,
-    progress: bool = _PROGRESS,
-    no_lstm: bool = _NO_LSTM,
-    ablation: str | None = _ABLATION,
-) -> None:
-    """Train pi_n (target-directed navigation) with recurrent double DQN on Navigate-v0."""
-    _train(
-        "navigate", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
-        resume, threads, round_steps, progress, no_lstm, ablation,
-    )  # fmt: skip
+def _sub_policy_command(task: str, doc: str) -> Callable[..., None]:
+    """The ``train navigate`` / ``train exploit`` command: the same options for both tasks."""
+
+    def command(
+        preset: str = _PRESET,
+        config: Path | None = _CONFIG,
+        maps: str | None = _MAPS,
+        num_maps: int | None = _NUM_MAPS,
+        eval_maps: str | None = _EVAL_MAPS,
+        num_eval_maps: int | None = _NUM_EVAL,
+        steps: int | None = _STEPS,
+        seed: int = _SEED,
+        out: Path = _OUT,
+        resume: bool = _RESUME,
+        threads: int = _THREADS,
+        round_steps: int | None = _ROUND,
+        progress: bool = _PROGRESS,
+        no_lstm: bool = _NO_LSTM,
+        ablation: str | None = _ABLATION,
+    ) -> None:
+        _train(
+            task, preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
+            resume, threads, round_steps, progress, no_lstm, ablation,
+        )  # fmt: skip
+
+    command.__doc__ = doc
+    return command
 
 
-@app.command()
-def exploit(
-    preset: str = _PRESET,
-    config: Path | None = _CONFIG,
-    maps: str | None = _MAPS,
-    num_maps: int | None = _NUM_MAPS,
-    eval_maps: str | None = _EVAL_MAPS,
-    num_eval_maps: int | None = _NUM_EVAL,
-    steps: int | None = _STEPS,
-    seed: int = _SEED,
-    out: Path = _OUT,
-    resume: bool = _RESUME,
-    threads: int = _THREADS,
-    round_steps: int | None = _ROUND,
-    progress: bool = _PROGRESS,
-    no_lstm: bool = _NO_LSTM,
-    ablation: str | None = _ABLATION,
-) -> None:
-    """Train pi_r (AoI exploitation) with recurrent A2C on Exploit-v0."""
-    _train(
-        "exploit", preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
-        resume, threads, round_steps, progress, no_lstm, ablation,
-    )  # fmt: skip
+_NAVIGATE_DOC = "Train pi_n (target-directed navigation) with recurrent double DQN on Navigate-v0."
+_EXPLOIT_DOC = "Train pi_r (AoI exploitation) with recurrent A2C on Exploit-v0."
+app.command("navigate")(_sub_policy_command("navigate", _NAVIGATE_DOC))
+app.command("exploit")(_sub_policy_command("exploit", _EXPLOIT_DOC))
 
 
 @app.command()
