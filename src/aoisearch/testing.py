@@ -37,10 +37,7 @@ class PolicyCheck:
 
 def check_world_invariants(world: World) -> None:
     """Assert the invariants every world state must satisfy (positions, coverage, counters)."""
-    s = world.config.camera_half_size
-    pos = world.pos
-    assert np.all((pos[:, 0] >= s) & (pos[:, 0] <= world.height - 1 - s)), "row out of bounds"
-    assert np.all((pos[:, 1] >= s) & (pos[:, 1] <= world.width - 1 - s)), "column out of bounds"
+    assert np.all(world.is_flyable(world.pos)), f"a drone stands off the flyable cells: {world.pos}"
     for name in ("aoi_coverage", "flown_coverage", "imaged_area"):
         value = getattr(world, name)
         assert np.all((value >= 0) & (value <= 1 + 1e-9)), f"{name} outside [0, 1]: {value}"

@@ -75,7 +75,7 @@ def test_lawnmower_images_the_whole_map_in_the_computed_steps(height, width, sta
     num_passes = 1 + -(-(height - 2 * s - 1) // spacing)
     by_hand = approach + num_passes * (width - 2 * s - 1) + (height - 2 * s - 1)
     assert lawnmower_steps_to_image(height, width, s, spacing, approach) == by_hand
-    assert len(pass_rows(height, s, spacing)) == num_passes
+    assert len(pass_rows(s, height - 1 - s, spacing)) == num_passes
     world, _ = _fly("lawnmower", height, width, [start], steps=by_hand + 20, side_overlap=overlap)
     first_full = int(np.argmax(world.hist_imaged[0] >= 1.0))
     assert world.hist_imaged[0, -1] == 1.0

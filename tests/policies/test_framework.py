@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from aoisearch.policies import Phase, RegionController, make_policy
-from aoisearch.policies.moves import step_towards
 from aoisearch.sim import Action, EgoMode, HandoverConfig, World, WorldConfig
 from aoisearch.testing import check_policy, random_map
 
@@ -19,7 +18,7 @@ def _world(num_missions: int = 1, budget: int = 200) -> World:
 
 def _to_centroid(world: World, missions: np.ndarray) -> np.ndarray:
     centre = np.rint(world.segmentation.centroids[world.target_region]).astype(np.int64)
-    return step_towards(world.pos, centre)
+    return world.step_towards(centre)
 
 
 def _hover(world: World, missions: np.ndarray) -> np.ndarray:

@@ -8,7 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aoisearch.policies import greedy_kernels, kernels, make_policy
-from aoisearch.policies.reference import frontier_distance, greedy_cell_values, view_scores
+from aoisearch.policies.reference import (
+    frontier_distance,
+    greedy_cell_values,
+    view_gains,
+    view_scores,
+)
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import check_policy, grid_map, random_map
 
@@ -47,15 +52,17 @@ def test_greedy_cached_view_values_equal_a_full_numpy_recompute(
     A, C, U = policy.terms[0]
     cached = A + prior * C + bonus * U
     values = greedy_cell_values(world.seen[0], world.known[0], radius, prior, count, bonus)
-    expected = view_scores(values, (0, 0), s) * (np.indices(values.shape).sum(axis=0) + 1.0)
+    expected = view_gains(values, s, world.flyable[0])
     allowed = np.isfinite(expected)
     np.testing.assert_allclose(cached[allowed], expected[allowed], rtol=1e-9, atol=1e-9)
     # and a plan picks a view as good as the best of a full scan
     targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
+    slot, fields = world.travel_fields([0])
     greedy_kernels.plan_views(
-        np.array([0]), world.pos, policy.terms, np.array([prior]), bonus, s, targets, gains
-    )
-    scores = view_scores(values, tuple(world.pos[0]), s)
+        np.array([0]), world.pos, policy.terms, np.array([prior]), bonus, world.flyable,
+        world.map_index, slot, fields, targets, gains,
+    )  # fmt: skip
+    scores = view_scores(values, tuple(world.pos[0]), s, world.flyable[0])
     if scores.max() <= 0:
         assert tuple(targets[0]) == tuple(world.pos[0]) and gains[0] == 0.0
     else:
@@ -67,8 +74,9 @@ def test_greedy_cached_view_values_equal_a_full_numpy_recompute(
 def test_frontier_bfs_finds_a_nearest_frontier_view(seed, height, width, s) -> None:
     seen, _, pos = _random_state(seed, height, width, s, 0.97)
     targets = np.zeros((1, 2), dtype=np.int64)
-    kernels.frontier_targets(np.array([0]), pos, seen, s, targets)
-    expected = frontier_distance(seen[0], tuple(pos[0]), s)
+    flyable = World([random_map(height, width, seed)], 1, WorldConfig(camera_half_size=s)).flyable
+    kernels.frontier_targets(np.array([0]), pos, seen, s, flyable, np.zeros(1, np.int64), targets)
+    expected = frontier_distance(seen[0], tuple(pos[0]), s, flyable[0])
     travel = int(np.abs(targets[0] - pos[0]).sum())
     if expected is None:
         assert travel == 0

@@ -91,7 +91,8 @@ def _toy_chains(log_pi: np.ndarray, num_chains: int, num_iterations: int, seed: 
     draws = rng.random((num_iterations, 1, num_chains, 4))
     return metropolis_hastings(
         lambda cells: log_pi[cells[..., 0], cells[..., 1]],
-        center, start, (0, 6, 0, 6), lambda i: draws[i],
+        center, start, lambda cells: np.all((cells >= 0) & (cells <= 6), axis=-1),
+        lambda i: draws[i],
         horizon=12, num_iterations=num_iterations, proposal_radius=1, jump_probability=0.2,
     )  # fmt: skip
 

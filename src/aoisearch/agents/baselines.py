@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from torch import Tensor
 
-from aoisearch.policies.moves import mission_random_ints, step_towards
+from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, Action, World
 from aoisearch.sim.constants import ACTION_DELTAS
 from aoisearch.types import IntArray
@@ -65,6 +65,7 @@ def edge_follower_actions(
     offs = np.arange(-s, s + 1)[None, :]
     r, c = world.pos[:, 0, None], world.pos[:, 1, None]
     scores = np.full((B, 4), -np.inf)
+    allowed = world.action_mask()
     for a in range(4):
         dr, dc = int(ACTION_DELTAS[a, 0]), int(ACTION_DELTAS[a, 1])
         if dr:
@@ -73,18 +74,12 @@ def edge_follower_actions(
         else:
             new_r, new_c = r + offs, c + dc * (s + 1) + 0 * offs
             edge_r, edge_c = new_r, c + dc * s + 0 * offs
-        allowed = (
-            (r[:, 0] + dr >= s)
-            & (r[:, 0] + dr <= world.height - 1 - s)
-            & (c[:, 0] + dc >= s)
-            & (c[:, 0] + dc <= world.width - 1 - s)
-        )
         new_r = np.clip(new_r, 0, world.height - 1)
         new_c = np.clip(new_c, 0, world.width - 1)
         unseen = ~world.seen[lanes, new_r, new_c]
         edge = np.clip(world.known[lanes, edge_r, edge_c], 0.0, 1.0)
         score = (unseen * (edge + unseen_weight)).sum(axis=1)
-        scores[:, a] = np.where(allowed, score, -np.inf)
+        scores[:, a] = np.where(allowed[:, a], score, -np.inf)
     best = scores.argmax(axis=1)
     stuck = ~(scores.max(axis=1) > 0)
     fallback = mission_random_ints(world.seeds, world.steps, stream, 4)
@@ -104,14 +99,14 @@ class RegionSweep:
         """Plan the passes of the listed missions over the region they stand in."""
         w = self.world
         s, side = w.config.camera_half_size, w.config.footprint_side
-        lo, hi_r, hi_c = s, w.height - 1 - s, w.width - 1 - s
+        lo_r, hi_r, lo_c, hi_c = w.allowed_box
         for b in missions:
             r, c = int(w.pos[b, 0]), int(w.pos[b, 1])
             r0, r1, c0, c1 = w.segmentation.bounds(int(w.current_region[b]))
             # drone rows whose footprint covers the region's rows, spaced by the footprint
-            first, last = min(max(r0 + s, lo), hi_r), min(max(r1 - 1 - s, lo), hi_r)
+            first, last = min(max(r0 + s, lo_r), hi_r), min(max(r1 - 1 - s, lo_r), hi_r)
             rows = [*range(first, last, side), last]
-            left, right = min(max(c0 + s, lo), hi_c), min(max(c1 - 1 - s, lo), hi_c)
+            left, right = min(max(c0 + s, lo_c), hi_c), min(max(c1 - 1 - s, lo_c), hi_c)
             if abs(r - rows[-1]) < abs(r - rows[0]):
                 rows = rows[::-1]
             ends = [left, right] if abs(c - left) <= abs(c - right) else [right, left]
@@ -135,7 +130,7 @@ class RegionSweep:
             self.index[b] = k
             if k < len(pts):
                 target[b] = pts[k]
-        return step_towards(w.pos, target)
+        return w.step_towards(target)
 
 
 def world_act_fn(world: World, fn: Any) -> Any:

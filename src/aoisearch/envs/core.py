@@ -236,13 +236,14 @@ class MissionStarter:
         return w.start_cells(np.array([seed]))[0]
 
     def _aoi_candidates(self) -> list[IntArray]:
-        """Per map, the flat indices of allowed cells whose detector value is AoI."""
+        """Per map, the flat indices of flyable cells whose detector value is AoI."""
         if self._aoi_cells is None:
-            w, s = self.world, self.world.config.camera_half_size
-            allowed = np.zeros((w.height, w.width), dtype=np.bool_)
-            allowed[s : w.height - s, s : w.width - s] = True
+            w = self.world
             thr = w.config.aoi_threshold
-            self._aoi_cells = [np.flatnonzero(allowed & (d > thr)) for d in w.detector]
+            self._aoi_cells = [
+                np.flatnonzero(fly & (d > thr))
+                for fly, d in zip(w.flyable, w.detector, strict=True)
+            ]
         return self._aoi_cells
 
     def _warm_up(self, missions: IntArray, rngs: Sequence[np.random.Generator]) -> None:

@@ -35,6 +35,7 @@ from aoisearch.field.detector import CameraDetector
 from aoisearch.field.geo import GeoReference
 from aoisearch.scenario.imagery import load_rgb
 from aoisearch.scenario.types import AoiMap
+from aoisearch.sim.flight import allowed_box
 
 
 def cell_px_for_footprint(footprint_m: float, metres_per_px: float, footprint_cells: int) -> int:
@@ -164,11 +165,11 @@ class ImageryScene:
             FieldError: the footprint would leave the photo.
         """
         s, (height, width) = self.half_size, self.shape
-        if not (s <= row <= height - 1 - s and s <= col <= width - 1 - s):
+        r0, r1, c0, c1 = allowed_box(height, width, s)
+        if not (r0 <= row <= r1 and c0 <= col <= c1):
             raise FieldError(
                 f"cell ({row}, {col}) is too close to the edge of the {height} x {width} scene for "
-                f"a {2 * s + 1} x {2 * s + 1} footprint; allowed rows {s}..{height - 1 - s}, "
-                f"cols {s}..{width - 1 - s}"
+                f"a {2 * s + 1} x {2 * s + 1} footprint; allowed rows {r0}..{r1}, cols {c0}..{c1}"
             )
         p = self.cell_px
         return (row - s) * p, (row + s + 1) * p, (col - s) * p, (col + s + 1) * p

@@ -190,14 +190,14 @@ class LiveMission:
         Raises:
             FieldError: the cell is outside that area.
         """
-        s, height, width = self.config.camera_half_size, self.world.height, self.world.width
         r, c = int(cell[0]), int(cell[1])
-        if not (s <= r <= height - 1 - s and s <= c <= width - 1 - s):
+        if not self.world.is_flyable(np.array([[r, c]]), [0])[0]:
+            r0, r1, c0, c1 = self.world.allowed_box
             raise FieldError(
-                f"the drone is over cell ({r}, {c}), outside the area where its footprint stays on "
-                f"the {height} x {width} map (rows {s}..{height - 1 - s}, cols "
-                f"{s}..{width - 1 - s}); fly it over the field, or check the origin, cell size "
-                "and heading"
+                f"the drone is over cell ({r}, {c}), where it may not fly: outside the area where "
+                f"its footprint stays on the {self.world.height} x {self.world.width} map (rows "
+                f"{r0}..{r1}, cols {c0}..{c1}) or in a no-fly zone; fly it over the field, or "
+                "check the origin, cell size and heading"
             )
         return r, c
 
@@ -228,11 +228,9 @@ class LiveMission:
         return self.geo.centre_latlon(*self._pending[1])
 
     def _destination(self, action: int) -> tuple[int, int]:
-        # The world's move rule (sim/kernels.step_kernel): a move off the allowed area is a hover.
-        # The waypoint is needed before the step, since the frame is taken at the destination.
-        s, height, width = self.config.camera_half_size, self.world.height, self.world.width
+        # The world's move rule (its action mask): a move onto a cell that is not flyable is a
+        # hover. The waypoint is needed before the step, since the frame is taken there.
         r, c = self.cell
-        nr, nc = r + int(ACTION_DELTAS[action, 0]), c + int(ACTION_DELTAS[action, 1])
-        if not (s <= nr <= height - 1 - s and s <= nc <= width - 1 - s):
+        if not self.world.action_mask()[0, action]:
             return r, c
-        return nr, nc
+        return r + int(ACTION_DELTAS[action, 0]), c + int(ACTION_DELTAS[action, 1])

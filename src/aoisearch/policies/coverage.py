@@ -13,8 +13,9 @@ the passes and in where they start:
   before right).
 
 Pass rows, in the frame where the start corner is the top-left one, are ``s, s + d, s + 2d, ...``
-and a last one at ``H - 1 - s`` so that the bottom rows are imaged too. After the last pass the
-whole map has been imaged (for the lawnmower) and the drone hovers: nothing is left to gain.
+and a last one at the allowed area's last row so that the bottom rows are imaged too. After the
+last pass the whole map has been imaged (for the lawnmower) and the drone hovers: nothing is
+left to gain.
 
 Steps for the lawnmower to image a whole H x W map, from a start at Manhattan distance D to the
 corner: ``D + P (W - 2s - 1) + (H - 2s - 1)`` with ``P = 1 + ceil((H - 2s - 1) / d)`` passes
@@ -49,10 +50,9 @@ class LawnmowerConfig:
         check_int("LawnmowerConfig", "side_overlap", self.side_overlap, 0)
 
 
-def pass_rows(height: int, s: int, spacing: int) -> IntArray:
-    """Drone rows of the passes, top-left frame: ``s, s + d, ...`` then ``H - 1 - s``."""
-    last = height - 1 - s
-    rows = [*range(s, last, spacing), last]
+def pass_rows(first: int, last: int, spacing: int) -> IntArray:
+    """Drone rows of passes over rows ``first..last``: ``first, first + d, ...`` then ``last``."""
+    rows = [*range(first, last, spacing), last]
     return np.asarray(rows, dtype=np.int64)
 
 
@@ -85,7 +85,6 @@ class BoustrophedonPolicy:
 
     def reset(self, world: World) -> None:
         """Pick each mission's start corner and plan the passes."""
-        s = world.config.camera_half_size
         footprint = world.config.footprint_side
         spacing = footprint - self.side_overlap if self._spacing is None else self._spacing
         if not 1 <= spacing <= footprint:
@@ -94,13 +93,14 @@ class BoustrophedonPolicy:
                 "footprint); lower LawnmowerConfig.side_overlap accordingly"
             )
         self.spacing = spacing
-        self.rows = pass_rows(world.height, s, spacing)
+        r0, r1, c0, c1 = world.allowed_box
+        self.rows = pass_rows(r0, r1, spacing)
         B = world.num_missions
         if self.nearest_corner:
             r, c = world.pos[:, 0], world.pos[:, 1]
             # ties go to the top (left) corner, hence the strict comparisons
-            self.flip_rows = (world.height - 1 - s - r) < (r - s)
-            self.flip_cols = (world.width - 1 - s - c) < (c - s)
+            self.flip_rows = (r1 - r) < (r - r0)
+            self.flip_cols = (c1 - c) < (c - c0)
         else:
             self.flip_rows = np.zeros(B, dtype=np.bool_)
             self.flip_cols = np.zeros(B, dtype=np.bool_)
@@ -109,14 +109,14 @@ class BoustrophedonPolicy:
 
     def act(self, world: World) -> IntArray:
         """One step of every mission's boustrophedon."""
-        H, W, s = world.height, world.width, world.config.camera_half_size
+        r0, r1, c0, c1 = world.allowed_box
         # work in the mirrored frame where the start corner is the top-left one
-        r = np.where(self.flip_rows, H - 1 - world.pos[:, 0], world.pos[:, 0])
-        c = np.where(self.flip_cols, W - 1 - world.pos[:, 1], world.pos[:, 1])
+        r = np.where(self.flip_rows, r0 + r1 - world.pos[:, 0], world.pos[:, 0])
+        c = np.where(self.flip_cols, c0 + c1 - world.pos[:, 1], world.pos[:, 1])
         phase, k = self.phase, self.pass_index
-        phase[(phase == _APPROACH) & (r == s) & (c == s)] = _PASSES
+        phase[(phase == _APPROACH) & (r == r0) & (c == c0)] = _PASSES
         going_right = k % 2 == 0
-        end_col = np.where(going_right, W - 1 - s, s)
+        end_col = np.where(going_right, c1, c0)
         row_k = self.rows[np.minimum(k, len(self.rows) - 1)]
         at_end = (phase == _PASSES) & (r == row_k) & (c == end_col)
         last = k + 1 >= len(self.rows)
@@ -126,8 +126,8 @@ class BoustrophedonPolicy:
         row_k = self.rows[np.minimum(k, len(self.rows) - 1)]
         act = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
         approach = phase == _APPROACH
-        act[approach & (c > s)] = int(Action.LEFT)
-        act[approach & (r > s)] = int(Action.BACK)  # rows first: this overrides LEFT
+        act[approach & (c > c0)] = int(Action.LEFT)
+        act[approach & (r > r0)] = int(Action.BACK)  # rows first: this overrides LEFT
         passing = phase == _PASSES
         act[passing] = np.where(
             r[passing] < row_k[passing],

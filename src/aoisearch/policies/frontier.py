@@ -14,7 +14,6 @@ import numpy as np
 from aoisearch.errors import ConfigError
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy
-from aoisearch.policies.moves import step_towards
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -34,8 +33,9 @@ class FrontierPolicy:
 
     def _plan(self, world: World, missions: IntArray) -> None:
         kernels.frontier_targets(
-            missions, world.pos, world.seen, world.config.camera_half_size, self.targets
-        )
+            missions, world.pos, world.seen, world.config.camera_half_size, world.flyable,
+            world.map_index, self.targets,
+        )  # fmt: skip
 
     def act(self, world: World) -> IntArray:
         """Re-plan the missions whose target is used up, then step every drone towards its own."""
@@ -50,7 +50,7 @@ class FrontierPolicy:
                 world.seen, self.targets, world.config.camera_half_size, self._live
             )
             self._finished[stale] = ~self._live[stale]
-        return step_towards(world.pos, self.targets)
+        return world.step_towards(self.targets)
 
 
 def make_frontier(**options: object) -> Policy:

@@ -3,7 +3,8 @@
 Every allowed cell is a candidate view. Its value is the expected AoI mass of the unimaged cells in
 its footprint, estimated from the detector values seen so far (a local mean, shrunk towards an
 uninformed prior: the mean detector value seen so far, or :attr:`GreedyConfig.prior`), plus a
-small bonus per unimaged cell; it is divided by the Manhattan travel + 1. The best view is chosen
+small bonus per unimaged cell; it is divided by the travel + 1 (the shortest flyable path:
+Manhattan on maps without no-fly zones). The best view is chosen
 over all candidates at once; the view values are cached and updated from summed-area tables only
 where the drone images (:mod:`aoisearch.policies.greedy_kernels`), so a plan is one scan. The drone
 flies there, and plans again on arrival or every :attr:`GreedyConfig.replan_every` steps.
@@ -20,7 +21,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import greedy_kernels
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.moves import at_target, step_towards
+from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -83,7 +84,8 @@ class GreedyPolicy:
         c = self.config
         greedy_kernels.update_terms(
             missions, lo, hi, world.seen, world.known, world.config.camera_half_size,
-            c.smoothing_radius, c.prior_count, self.terms,
+            np.array(world.allowed_box, dtype=np.int64), c.smoothing_radius, c.prior_count,
+            self.terms,
         )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
@@ -104,9 +106,10 @@ class GreedyPolicy:
         c = self.config
         if c.prior is None:
             greedy_kernels.seen_means(missions, world.seen, world.known, self._prior)
+        slot, fields = world.travel_fields(missions)
         greedy_kernels.plan_views(
-            missions, world.pos, self.terms, self._prior, c.unseen_bonus,
-            world.config.camera_half_size, self.targets, self.gains,
+            missions, world.pos, self.terms, self._prior, c.unseen_bonus, world.flyable,
+            world.map_index, slot, fields, self.targets, self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 
@@ -119,7 +122,7 @@ class GreedyPolicy:
         if due.any():
             self._plan(world, np.flatnonzero(due))
         self.since_plan += 1
-        return step_towards(world.pos, self.targets)
+        return world.step_towards(self.targets)
 
 
 def make_greedy(**options: object) -> Policy:

@@ -13,13 +13,15 @@ sums that do not depend on the prior, which changes at every plan:
 
 The (3, H, W) ``terms`` of each mission hold A, C, U for every view centre. Imaging changes them
 only near the drone (views within 2s + radius of it), so each step recomputes that window from
-summed-area tables instead of the whole map, and a plan is one scan of the allowed area.
+summed-area tables instead of the whole map, and a plan is one scan of the flyable area.
 """
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
 @nb.njit(cache=True, nogil=True)
@@ -43,7 +45,7 @@ def _box(table, r0, r1, c0, c1):  # pragma: no cover - jitted
 
 @nb.njit(cache=True, nogil=True)
 def update_terms(
-    missions, lo, hi, seen, known, s, radius, prior_count, terms
+    missions, lo, hi, seen, known, s, box, radius, prior_count, terms
 ):  # pragma: no cover - jitted
     """Recompute A, C, U of the views centred in rows lo..hi, cols lo..hi (inclusive, clipped).
 
@@ -54,6 +56,8 @@ def update_terms(
         seen: (B, H, W) imaged cells.
         known: (B, H, W) latest detector values (the allocentric map M).
         s: camera half size.
+        box: (first row, last row, first col, last col) of the views whose footprint fits
+            (:attr:`aoisearch.sim.World.allowed_box`).
         radius: neighbourhood half side of the estimate.
         prior_count: c, the weight of the prior in cells.
         terms: (B, 3, H, W) A, C, U per view centre; written in the windows.
@@ -62,8 +66,8 @@ def update_terms(
     width = seen.shape[2]
     for i in range(missions.shape[0]):
         b = missions[i]
-        vr0, vr1 = max(lo[i, 0], s), min(hi[i, 0], height - 1 - s)
-        vc0, vc1 = max(lo[i, 1], s), min(hi[i, 1], width - 1 - s)
+        vr0, vr1 = max(lo[i, 0], box[0]), min(hi[i, 0], box[1])
+        vc0, vc1 = max(lo[i, 1], box[2]), min(hi[i, 1], box[3])
         if vr0 > vr1 or vc0 > vc1:
             continue
         ur0, ur1, uc0, uc1 = vr0 - s, vr1 + s + 1, vc0 - s, vc1 + s + 1  # their cells, half-open
@@ -105,12 +109,14 @@ def update_terms(
 
 
 @nb.njit(cache=True, nogil=True)
-def plan_views(missions, pos, terms, prior, bonus, s, targets, gains):  # pragma: no cover
-    """The view maximising G(x) / (Manhattan travel + 1) for each listed mission.
+def plan_views(
+    missions, pos, terms, prior, bonus, flyable, map_index, slot, fields, targets, gains
+):  # pragma: no cover - jitted
+    """The flyable view maximising G(x) / (travel + 1) for each listed mission.
 
-    Travel is the Manhattan distance, the shortest path in the obstacle-free allowed area. Ties go
-    to the first view in row-major order. A mission with nothing left to gain gets its own cell
-    and gain 0.
+    Travel is the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`: the Manhattan
+    distance on maps without zones). Ties go to the first view in row-major order. A mission with
+    nothing left to gain gets its own cell and gain 0.
 
     Args:
         missions: (K,) missions to plan.
@@ -118,7 +124,9 @@ def plan_views(missions, pos, terms, prior, bonus, s, targets, gains):  # pragma
         terms: (B, 3, H, W) A, C, U per view centre (:func:`update_terms`).
         prior: (B,) the uninformed prior of each mission.
         bonus: value added per unimaged cell.
-        s: camera half size.
+        flyable: (M, H, W) the world's flyable cells.
+        map_index: (B,) map of each mission.
+        slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
         targets: (B, 2) written for the listed missions.
         gains: (B,) written: the chosen view's value G.
     """
@@ -126,6 +134,7 @@ def plan_views(missions, pos, terms, prior, bonus, s, targets, gains):  # pragma
     width = terms.shape[3]
     for i in range(missions.shape[0]):
         b = missions[i]
+        m = map_index[b]
         pr = pos[b, 0]
         pc = pos[b, 1]
         p = prior[b]
@@ -133,13 +142,15 @@ def plan_views(missions, pos, terms, prior, bonus, s, targets, gains):  # pragma
         best_gain = 0.0
         br = pr
         bc = pc
-        for r in range(s, height - s):
-            d_row = abs(r - pr) + 1.0
-            for c in range(s, width - s):
-                if terms[b, 2, r, c] == 0.0:
-                    continue  # nothing new in this footprint
+        for r in range(height):
+            for c in range(width):
+                if not flyable[m, r, c] or terms[b, 2, r, c] == 0.0:
+                    continue  # not a view, or nothing new in its footprint
+                travel = travel_at(fields, slot[i], pr, pc, r, c)
+                if travel == UNREACHABLE:
+                    continue
                 gain = terms[b, 0, r, c] + p * terms[b, 1, r, c] + bonus * terms[b, 2, r, c]
-                score = gain / (d_row + abs(c - pc))
+                score = gain / (travel + 1.0)
                 if score > best and gain > 1e-12:
                     best = score
                     best_gain = gain

@@ -33,12 +33,12 @@ def footprints_unseen(seen, cells, s, out):  # pragma: no cover - jitted
 
 
 @nb.njit(cache=True, nogil=True)
-def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jitted
+def frontier_targets(missions, pos, seen, s, flyable, map_index, targets):  # pragma: no cover
     """Give each listed mission a new target: the nearest frontier view, by BFS.
 
-    A frontier view is an allowed cell whose footprint holds an unimaged cell (Yamauchi's
+    A frontier view is a flyable cell whose footprint holds an unimaged cell (Yamauchi's
     frontier, in the drone's frame: standing there extends the imaged area). The BFS runs over the
-    allowed area from the drone's cell and stops at the first frontier view; a mission with none
+    flyable cells from the drone's cell and stops at the first frontier view; a mission with none
     left gets its own cell (it hovers).
 
     Args:
@@ -46,6 +46,8 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
         pos: (B, 2) drone cells.
         seen: (B, H, W) imaged cells.
         s: camera half size.
+        flyable: (M, H, W) the world's flyable cells.
+        map_index: (B,) map of each mission.
         targets: (B, 2) written for the listed missions.
     """
     height = seen.shape[1]
@@ -56,8 +58,9 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
         c0 = pos[b, 1]
         targets[b, 0] = r0
         targets[b, 1] = c0
+        fly = flyable[map_index[b]]
         visited = np.zeros((height, width), dtype=np.bool_)
-        queue = np.empty(((height - 2 * s) * (width - 2 * s), 2), dtype=np.int64)
+        queue = np.empty((height * width, 2), dtype=np.int64)
         head = 0
         tail = 1
         queue[0, 0] = r0
@@ -74,7 +77,8 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
             for j in range(4):
                 nr = r + _NEIGHBOURS[j, 0]
                 nc = c + _NEIGHBOURS[j, 1]
-                if s <= nr <= height - 1 - s and s <= nc <= width - 1 - s and not visited[nr, nc]:
+                inside = 0 <= nr < height and 0 <= nc < width
+                if inside and fly[nr, nc] and not visited[nr, nc]:
                     visited[nr, nc] = True
                     queue[tail, 0] = nr
                     queue[tail, 1] = nc

@@ -1,4 +1,8 @@
-"""Vectorised helpers shared by the planners: moving towards a cell, per-mission randomness."""
+"""Vectorised helpers shared by the planners: arrival, mirrored frames, per-mission randomness.
+
+The step towards a cell is the world's (:meth:`aoisearch.sim.World.step_towards`): a shortest
+flyable path, around no-fly zones.
+"""
 
 from __future__ import annotations
 
@@ -8,29 +12,6 @@ from aoisearch.sim.constants import Action
 from aoisearch.types import BoolArray, IntArray
 
 _FORWARD, _RIGHT, _BACK, _LEFT, _HOVER = (int(a) for a in Action)
-
-
-def step_towards(pos: IntArray, target: IntArray, *, rows_first: bool = True) -> IntArray:
-    """(B,) the action of one shortest (Manhattan) step from ``pos`` towards ``target``.
-
-    The allowed area is an obstacle-free rectangle, so any monotone staircase is a shortest path;
-    the rows are closed first (or the columns, with ``rows_first=False``) so paths are predictable.
-    A mission already on its target hovers.
-
-    Args:
-        pos: (B, 2) drone cells (row, col).
-        target: (B, 2) target cells (row, col).
-        rows_first: close the row offset before the column offset.
-    """
-    d_row = target[:, 0] - pos[:, 0]
-    d_col = target[:, 1] - pos[:, 1]
-    row_act = np.where(d_row > 0, _FORWARD, _BACK)
-    col_act = np.where(d_col > 0, _RIGHT, _LEFT)
-    if rows_first:
-        act = np.where(d_row != 0, row_act, np.where(d_col != 0, col_act, _HOVER))
-    else:
-        act = np.where(d_col != 0, col_act, np.where(d_row != 0, row_act, _HOVER))
-    return act.astype(np.int64)
 
 
 def at_target(pos: IntArray, target: IntArray) -> BoolArray:

@@ -22,7 +22,7 @@ from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.coverage import pass_rows
-from aoisearch.policies.moves import at_target, step_towards
+from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -92,11 +92,7 @@ class OraclePolicy:
         arrived = at_target(world.pos, self.targets) & ~world.done & ~self.finished
         for b in np.flatnonzero(arrived):
             self._advance(world, int(b))
-        return step_towards(world.pos, self.targets)
-
-    def _clamp(self, world: World, value: int, size: int) -> int:
-        s = world.config.camera_half_size
-        return min(max(value, s), size - 1 - s)
+        return world.step_towards(self.targets)
 
     def _advance(self, world: World, b: int) -> None:
         pos = (int(world.pos[b, 0]), int(world.pos[b, 1]))
@@ -139,19 +135,23 @@ class OraclePolicy:
         todo = np.flatnonzero(left > 0)
         if todo.size == 0:
             return False
-        s, H, W = world.config.camera_half_size, world.height, world.width
+        s = world.config.camera_half_size
+        lo_r, hi_r, lo_c, hi_c = world.allowed_box
         boxes = clusters.boxes[todo]
-        rows0 = np.clip(boxes[:, 0] + s, s, H - 1 - s)
-        rows1 = np.maximum(np.clip(boxes[:, 1] - s, s, H - 1 - s), rows0)
-        cols0 = np.clip(boxes[:, 2] + s, s, W - 1 - s)
-        cols1 = np.maximum(np.clip(boxes[:, 3] - s, s, W - 1 - s), cols0)
+        rows0 = np.clip(boxes[:, 0] + s, lo_r, hi_r)
+        rows1 = np.maximum(np.clip(boxes[:, 1] - s, lo_r, hi_r), rows0)
+        cols0 = np.clip(boxes[:, 2] + s, lo_c, hi_c)
+        cols1 = np.maximum(np.clip(boxes[:, 3] - s, lo_c, hi_c), cols0)
         d_top, d_bottom = np.abs(rows0 - pos[0]), np.abs(rows1 - pos[0])
-        d_col = np.minimum(np.abs(cols0 - pos[1]), np.abs(cols1 - pos[1]))
-        dist = np.minimum(d_top, d_bottom) + d_col
+        corners = np.stack(
+            [np.stack([rr, cc], axis=-1) for rr in (rows0, rows1) for cc in (cols0, cols1)],
+            axis=1,
+        )  # (clusters, 4, 2): the corners a tour of the box may start from
+        dist = world.travel(corners[None], [b])[0].min(axis=1)
         k = int(np.argmin(dist))  # ties: the lowest cluster label (row-major first cell)
         r0, r1, c0, c1 = int(rows0[k]), int(rows1[k]), int(cols0[k]), int(cols1[k])
         # pass rows over the box, as the lawnmower lays them over the map
-        rows = pass_rows(r1 - r0 + 1 + 2 * s, s, self.spacing) + r0 - s
+        rows = pass_rows(r0, r1, self.spacing)
         if d_bottom[k] < d_top[k]:
             rows = rows[::-1]
         self._passes[b].extend((int(r), c0, c1) for r in rows)
@@ -162,8 +162,8 @@ class OraclePolicy:
         s = world.config.camera_half_size
         values = np.where(world.seen[b], 0.0, world.truth[world.map_index[b]].astype(np.float64))
         gain = footprint_sums(values, s)  # (H - 2s, W - 2s): views centred at (s + i, s + j)
-        rows, cols = np.indices(gain.shape)
-        travel = np.abs(rows + s - world.pos[b, 0]) + np.abs(cols + s - world.pos[b, 1])
+        views = np.stack(np.indices(gain.shape), axis=-1) + s
+        travel = world.travel(views[None], [b])[0]
         score = np.where(gain > 1e-12, gain / (travel + 1.0), 0.0)
         best = int(np.argmax(score))
         if score.flat[best] <= 0.0:

@@ -3,7 +3,8 @@ r"""Robustness-driven exploration (RDE; Liu et al., ICAART 2021), vectorised ove
 The paper gives no formulas; this is the exact method implemented (also in ``docs/rde.md``).
 Notation: drone cell :math:`p`, camera half size :math:`s`, footprint :math:`F(v)` the
 :math:`(2s+1)^2` cells centred on a view :math:`v`, allowed area :math:`A` (cells whose footprint
-is on the map), travel :math:`d(v) = |v_r - p_r| + |v_c - p_c|` (the straight Manhattan path).
+is on the map, less no-fly cells), travel :math:`d(v)` the shortest flyable path from :math:`p`
+(:meth:`aoisearch.sim.World.travel`: the Manhattan distance where there are no zones).
 
 **Belief** (from what the drone has seen only): an imaged cell's AoI probability is its latest
 detector value :math:`M(x)`; an unimaged cell's is the mean of the imaged values within
@@ -54,9 +55,9 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.moves import mission_random_ints, step_towards
-from aoisearch.sim import World
-from aoisearch.types import Float64Array, IntArray
+from aoisearch.policies.moves import mission_random_ints
+from aoisearch.sim import World, flight
+from aoisearch.types import BoolArray, Float64Array, IntArray
 
 _STREAM = 0x5DE
 _UNIT = 1 << 30
@@ -210,7 +211,7 @@ def metropolis_hastings(
     log_density: Callable[[IntArray], Float64Array],
     center: IntArray,
     start: IntArray,
-    bounds: tuple[int, int, int, int],
+    flyable: Callable[[IntArray], BoolArray],
     uniforms: Callable[[int], Float64Array],
     *,
     horizon: int,
@@ -218,13 +219,13 @@ def metropolis_hastings(
     proposal_radius: int,
     jump_probability: float,
 ) -> ChainResult:
-    """Run K chains for each of M missions at once on C = {v in bounds : |v - center|_1 <= horizon}.
+    """Run K chains for each of M missions at once on C = {v flyable : |v - center|_1 <= horizon}.
 
     Args:
         log_density: (M, K, 2) cells in C -> (M, K) log target density (up to a constant).
         center: (M, 2) the centre of each mission's horizon (the drone).
         start: (M, K, 2) initial states, in C.
-        bounds: (row_lo, row_hi, col_lo, col_hi), inclusive.
+        flyable: (M, K, 2) cells -> (M, K) whether each may be stood on (the world's rule).
         uniforms: iteration i -> (M, K, 4) draws in [0, 1): jump coin, local offset, jump offset,
             acceptance.
         horizon: the Manhattan radius of C.
@@ -233,7 +234,6 @@ def metropolis_hastings(
         jump_probability: probability of a uniform proposal on the horizon's diamond.
     """
     local, jumps = box_offsets(proposal_radius), diamond_offsets(horizon)
-    lo_r, hi_r, lo_c, hi_c = bounds
     state = start.copy()
     logp = log_density(state)
     cells = [state.copy()]
@@ -245,13 +245,7 @@ def metropolis_hastings(
         step = local[np.minimum((u[..., 1] * len(local)).astype(np.int64), len(local) - 1)]
         hop = jumps[np.minimum((u[..., 2] * len(jumps)).astype(np.int64), len(jumps) - 1)]
         proposal = np.where(jump[..., None], center[:, None, :] + hop, state + step)
-        inside = (
-            (proposal[..., 0] >= lo_r)
-            & (proposal[..., 0] <= hi_r)
-            & (proposal[..., 1] >= lo_c)
-            & (proposal[..., 1] <= hi_c)
-            & (np.abs(proposal - center[:, None, :]).sum(axis=-1) <= horizon)
-        )
+        inside = flyable(proposal) & (np.abs(proposal - center[:, None, :]).sum(axis=-1) <= horizon)
         safe = np.where(inside[..., None], proposal, state)  # evaluate only cells of C
         log_prop = np.where(inside, log_density(safe), -np.inf)
         take = inside & (u[..., 3] < acceptance_probability(logp, log_prop))
@@ -325,10 +319,11 @@ class RdePolicy:
         c, s = self.config, world.config.camera_half_size
         table, corner = self._window(world, missions)
         pos = world.pos[missions]
-        bounds = (s, world.height - 1 - s, s, world.width - 1 - s)
+        bounds = world.allowed_box
+        slot, fields = world.travel_fields(missions)
 
         def log_density(cells: IntArray) -> Float64Array:
-            travel = np.abs(cells - pos[:, None, :]).sum(axis=-1)
+            travel = flight.lookup_travel(slot, fields, pos, cells)
             prob = footprint_probability(table, cells - corner[:, None, :], s)
             return robustness(prob, travel, c.threshold, c.discount) / c.temperature
 
@@ -339,7 +334,8 @@ class RdePolicy:
         start[..., 0] = np.clip(start[..., 0], bounds[0], bounds[1])
         start[..., 1] = np.clip(start[..., 1], bounds[2], bounds[3])
         chains = metropolis_hastings(
-            log_density, pos, start, bounds, lambda i: draws[i + 1], horizon=c.horizon,
+            log_density, pos, start, lambda cells: world.is_flyable(cells, missions),
+            lambda i: draws[i + 1], horizon=c.horizon,
             num_iterations=c.num_iterations, proposal_radius=c.proposal_radius,
             jump_probability=c.jump_probability,
         )  # fmt: skip
@@ -354,7 +350,9 @@ class RdePolicy:
         empty = ~self._live[missions]  # exact (box sums of zeros may round to +1e-16)
         if empty.any():  # nothing unimaged in any sampled view: nearest unimaged view (BFS)
             fallback = missions[empty]
-            kernels.frontier_targets(fallback, world.pos, world.seen, s, self.targets)
+            kernels.frontier_targets(
+                fallback, world.pos, world.seen, s, world.flyable, world.map_index, self.targets
+            )
             self.num_fallbacks[fallback] += 1
 
     def act(self, world: World) -> IntArray:
@@ -366,7 +364,7 @@ class RdePolicy:
             self._plan(world, stale)
             kernels.footprints_unseen(world.seen, self.targets, s, self._live)
             self._finished[stale] = ~self._live[stale]  # no unimaged view left anywhere
-        return step_towards(world.pos, self.targets)
+        return world.step_towards(self.targets)
 
 
 def make_rde(**options: object) -> Policy:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from aoisearch.sim.reference import distance_field
+
 
 def _box_sum(grid: np.ndarray, half: int) -> np.ndarray:
     """Sum over the (2 half + 1)^2 window around every cell, clipped at the map's edges."""
@@ -30,28 +32,31 @@ def greedy_cell_values(
     return np.where(seen, 0.0, estimate)
 
 
-def view_scores(cell_values: np.ndarray, pos: tuple[int, int], s: int) -> np.ndarray:
-    """(H, W) score of every view: footprint value / (Manhattan travel + 1); -inf off the area.
+def view_gains(cell_values: np.ndarray, s: int, flyable: np.ndarray) -> np.ndarray:
+    """(H, W) value of every view's footprint; -inf where the drone may not stand."""
+    return np.where(flyable, _box_sum(cell_values, s), -np.inf)
+
+
+def view_scores(
+    cell_values: np.ndarray, pos: tuple[int, int], s: int, flyable: np.ndarray
+) -> np.ndarray:
+    """(H, W) score of every view: footprint value / (flyable travel + 1); -inf where unreachable.
 
     Views worth nothing score 0.
     """
-    H, W = cell_values.shape
-    gain = _box_sum(cell_values, s)
-    rows, cols = np.indices((H, W))
-    travel = np.abs(rows - pos[0]) + np.abs(cols - pos[1])
+    gain = view_gains(cell_values, s, flyable)
+    travel = distance_field(flyable, pos)
     score = np.where(gain > 1e-12, gain / (travel + 1.0), 0.0)
-    allowed = (rows >= s) & (rows <= H - 1 - s) & (cols >= s) & (cols <= W - 1 - s)
-    return np.where(allowed, score, -np.inf)
+    return np.where(travel >= 0, score, -np.inf)
 
 
-def frontier_distance(seen: np.ndarray, pos: tuple[int, int], s: int) -> int | None:
-    """Manhattan distance to the nearest allowed cell whose footprint holds an unimaged cell."""
-    H, W = seen.shape
+def frontier_distance(
+    seen: np.ndarray, pos: tuple[int, int], s: int, flyable: np.ndarray
+) -> int | None:
+    """Flyable travel to the nearest reachable view whose footprint holds an unimaged cell."""
     unseen_in_view = _box_sum(~seen, s) > 0
-    rows, cols = np.indices((H, W))
-    allowed = (rows >= s) & (rows <= H - 1 - s) & (cols >= s) & (cols <= W - 1 - s)
-    frontier = unseen_in_view & allowed
+    travel = distance_field(flyable, pos)
+    frontier = unseen_in_view & (travel >= 0)
     if not frontier.any():
         return None
-    travel = np.abs(rows - pos[0]) + np.abs(cols - pos[1])
     return int(travel[frontier].min())

@@ -42,6 +42,12 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 
 
 @nb.njit(**_JIT)
+def _flyable(flyable, m, r, c, height, width):  # pragma: no cover - jitted
+    """Whether (r, c) is on the map and flyable on map m (:mod:`aoisearch.sim.flight`)."""
+    return 0 <= r < height and 0 <= c < width and flyable[m, r, c]
+
+
+@nb.njit(**_JIT)
 def _local_target(cr, cc, tr, tc, ego_half, s, height, width):  # pragma: no cover - jitted
     """The cell of the window centred at (cr, cc), inside the allowed area, closest to (tr, tc)."""
     lo_r = max(cr - ego_half, s)
@@ -178,6 +184,7 @@ def reset_kernel(
 def step_kernel(
     actions,
     map_index,
+    flyable,
     s,
     ego_half,
     budget,
@@ -239,7 +246,7 @@ def step_kernel(
         c = pos[b, 1]
         nr = r + ACTION_DELTAS[a, 0]
         nc = c + ACTION_DELTAS[a, 1]
-        if nr < s or nr > height - 1 - s or nc < s or nc > width - 1 - s:
+        if not _flyable(flyable, m, nr, nc, height, width):
             nr = r
             nc = c
         moved = nr != r or nc != c
@@ -313,6 +320,7 @@ def step_kernel(
 @nb.njit(parallel=True, **_JIT)
 def observe_kernel(
     map_index,
+    flyable,
     s,
     ego_half,
     binary_visits,
@@ -342,7 +350,7 @@ def observe_kernel(
         for j in range(4):
             nr = r + NEIGHBOUR_DELTAS[j, 0]
             nc = c + NEIGHBOUR_DELTAS[j, 1]
-            if nr < s or nr > height - 1 - s or nc < s or nc > width - 1 - s:
+            if not _flyable(flyable, m, nr, nc, height, width):
                 out_state[b, k] = _BLOCKED_V
             else:
                 n = visits[b, nr, nc]

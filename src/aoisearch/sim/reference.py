@@ -23,10 +23,17 @@ class ReferenceMission:
     start: tuple[int, int]
     camera_half_size: int = 2
     budget_steps: int = 18_000
+    nofly: np.ndarray | None = None
     path: list[tuple[int, int]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.path = [tuple(self.start)]
+
+    def flyable(self, r: int, c: int) -> bool:
+        """The footprint around (r, c) lies on the map and (r, c) is not a no-fly cell."""
+        s = self.camera_half_size
+        inside = s <= r < self.height - s and s <= c < self.width - s
+        return inside and (self.nofly is None or not bool(self.nofly[r, c]))
 
     @property
     def height(self) -> int:
@@ -42,10 +49,9 @@ class ReferenceMission:
         """Apply one action (a move off the allowed area is a hover)."""
         if len(self.path) - 1 >= self.budget_steps:
             return
-        s = self.camera_half_size
         r, c = self.path[-1]
         nr, nc = r + int(ACTION_DELTAS[action, 0]), c + int(ACTION_DELTAS[action, 1])
-        if not (s <= nr <= self.height - 1 - s and s <= nc <= self.width - 1 - s):
+        if not self.flyable(nr, nc):
             nr, nc = r, c
         self.path.append((nr, nc))
 
@@ -73,3 +79,28 @@ class ReferenceMission:
         for r, c in self.path:
             counts[r, c] += 1
         return counts
+
+
+def distance_field(flyable: np.ndarray, source: tuple[int, int]) -> np.ndarray:
+    """(H, W) int64 shortest 4-move path length over ``flyable`` cells to ``source``; -1: none.
+
+    A wavefront grown one ring at a time with whole-array shifts, not a queue: a different
+    algorithm from the compiled breadth-first search it checks.
+    """
+    flyable = np.asarray(flyable, dtype=bool)
+    dist = np.full(flyable.shape, -1, dtype=np.int64)
+    if not flyable[source]:
+        return dist
+    front = np.zeros(flyable.shape, dtype=bool)
+    front[source] = True
+    d = 0
+    while front.any():
+        dist[front] = d
+        grown = np.zeros_like(front)
+        grown[1:, :] |= front[:-1, :]
+        grown[:-1, :] |= front[1:, :]
+        grown[:, 1:] |= front[:, :-1]
+        grown[:, :-1] |= front[:, 1:]
+        front = grown & flyable & (dist < 0)
+        d += 1
+    return dist

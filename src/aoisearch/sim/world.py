@@ -15,11 +15,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from aoisearch.errors import ConfigError, MapFormatError
-from aoisearch.sim import kernels
+from aoisearch.sim import flight, kernels, paths
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, EgoMode
 from aoisearch.sim.regions import measured_features, region_features, region_scores, segment
-from aoisearch.types import BoolArray, Float64Array, FloatArray, IntArray
+from aoisearch.types import BoolArray, Float64Array, FloatArray, Int32Array, IntArray
 
 
 class MapLike(Protocol):
@@ -112,6 +112,18 @@ class World:
         self.num_missions = int(num_missions)
         self.height, self.width = height, width
         self.segmentation = segment(height, width, self.config.region_rows, self.config.region_cols)
+        s = self.config.camera_half_size
+        layers = [getattr(m, "nofly", None) for m in maps]
+        nofly = (
+            None
+            if all(z is None for z in layers)
+            else np.stack([np.zeros((height, width), bool) if z is None else z for z in layers])
+        )
+        flyable = flight.flyable_masks(height, width, s, nofly)
+        self.flyable = np.ascontiguousarray(np.broadcast_to(flyable, self.truth.shape))
+        """(M, H, W) cells a drone may stand on (:mod:`aoisearch.sim.flight`)."""
+        self.zoned = flight.has_zones(self.flyable, s)
+        """(M,) maps whose flyable area has no-fly zones (paths there are searched)."""
         self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
         self._allocate()
 
@@ -137,6 +149,8 @@ class World:
         self.local_target = np.zeros((B, 2), dtype=np.int64)  # (B, 2) T_L (row, col)
         self.target_region = np.zeros(B, dtype=np.int64)  # (B,) target region index
         self.ego_mode = np.full(B, int(EgoMode.FOLLOW), dtype=np.int64)  # (B,) EgoMode
+        self._path_target = np.full((B, 2), -1, dtype=np.int64)  # (B, 2) target of a cached field
+        self._path_fields: Int32Array | None = None  # (B, H, W) fields of those targets (lazy)
         T = self.config.budget_steps + 1 if self.config.record_history else 1
         self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
         self.hist_flown = np.zeros((B, T), dtype=np.float32)  # (B, T+1) flown coverage
@@ -200,12 +214,77 @@ class World:
         """(B,) the region each drone stands in."""
         return self.segmentation.region_id[self.pos[:, 0], self.pos[:, 1]].astype(np.int64)
 
+    # ------------------------------------------------------------------ flight rules
+    @property
+    def allowed_box(self) -> tuple[int, int, int, int]:
+        """(first row, last row, first col, last col) of the cells whose footprint fits."""
+        return flight.allowed_box(self.height, self.width, self.config.camera_half_size)
+
+    def _missions(self, missions: ArrayLike | None) -> IntArray:
+        if missions is None:
+            return np.arange(self.num_missions, dtype=np.int64)
+        return np.asarray(missions, dtype=np.int64).reshape(-1)
+
+    def action_mask(self) -> BoolArray:
+        """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed."""
+        return flight.action_mask(self.flyable, self.map_index, self.pos)
+
+    def is_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> BoolArray:
+        """(K, ...) whether cells (K, ..., 2) are flyable on the maps of the listed missions."""
+        idx = self._missions(missions)
+        cells = np.asarray(cells, dtype=np.int64)
+        lead = (idx.size,) + (1,) * (cells.ndim - 2)
+        return flight.cells_flyable(self.flyable, self.map_index[idx].reshape(lead), cells)
+
+    def travel(self, cells: ArrayLike, missions: ArrayLike | None = None) -> IntArray:
+        """(K, ...) shortest flyable path steps from each listed drone to ``cells`` (K, ..., 2)."""
+        idx = self._missions(missions)
+        slot, fields = self.travel_fields(idx)
+        return flight.lookup_travel(slot, fields, self.pos[idx], np.asarray(cells))
+
+    def distance_fields(self, sources: ArrayLike, missions: ArrayLike | None = None) -> Int32Array:
+        """(K, H, W) flyable-path distance to each source (K, 2) on the listed missions' maps."""
+        idx = self._missions(missions)
+        return flight.distance_fields(self.flyable, self.map_index[idx], np.asarray(sources))
+
+    def travel_fields(self, missions: ArrayLike) -> tuple[IntArray, Int32Array]:
+        """Distance fields from the listed drones, searched only on maps with zones.
+
+        Returns ``(slot, fields)``: ``fields[slot[k]]`` (H, W) is mission k's field when
+        ``slot[k] >= 0``; ``slot[k] == -1`` means the map has no zones and the travel is the
+        Manhattan distance (:func:`aoisearch.sim.paths.travel_at` reads either in a kernel,
+        :func:`aoisearch.sim.flight.lookup_travel` in NumPy).
+        """
+        idx = self._missions(missions)
+        zoned = self.zoned[self.map_index[idx]]
+        slot = np.where(zoned, np.cumsum(zoned) - 1, -1).astype(np.int64)
+        pick = idx[zoned]
+        return slot, self.distance_fields(self.pos[pick], pick)
+
+    def step_towards(self, targets: ArrayLike, *, rows_first: bool = True) -> IntArray:
+        """(B,) one step of each drone along a shortest flyable path to its target (B, 2).
+
+        On a map without zones this is the monotone staircase that closes the rows first (or the
+        columns); a drone on its target, or with no path to it, hovers.
+        """
+        goal = np.asarray(targets, dtype=np.int64).reshape(self.num_missions, 2)
+        actions = paths.staircase(self.pos, goal, rows_first)
+        zoned = np.flatnonzero(self.zoned[self.map_index] & ~self.done)
+        if zoned.size:
+            if self._path_fields is None:
+                shape = (self.num_missions, self.height, self.width)
+                self._path_fields = np.empty(shape, dtype=np.int32)
+            stale = zoned[np.any(self._path_target[zoned] != goal[zoned], axis=1)]
+            if stale.size:
+                self._path_fields[stale] = self.distance_fields(goal[stale], stale)
+                self._path_target[stale] = goal[stale]
+            paths.steps_along(zoned, self._path_fields, self.pos, goal, rows_first, actions)
+        return actions
+
     # ------------------------------------------------------------------ reset
     def start_cells(self, seeds: IntArray) -> IntArray:
         """(len(seeds), 2) start cells drawn from each mission's own seed (BRIEF §2)."""
-        s = self.config.camera_half_size
-        lo_r, hi_r = s, self.height - 1 - s
-        lo_c, hi_c = s, self.width - 1 - s
+        lo_r, hi_r, lo_c, hi_c = self.allowed_box
         low_r = min(max(self.config.start_low, lo_r), hi_r)
         high_r = min(max(self.config.start_high, low_r), hi_r)
         low_c = min(max(self.config.start_low, lo_c), hi_c)
@@ -250,19 +329,15 @@ class World:
             start_arr = self.start_cells(seeds_arr)
         else:
             start_arr = np.asarray(starts, dtype=np.int64).reshape(idx.size, 2)
-            s = self.config.camera_half_size
-            ok = (
-                (start_arr[:, 0] >= s)
-                & (start_arr[:, 0] <= self.height - 1 - s)
-                & (start_arr[:, 1] >= s)
-                & (start_arr[:, 1] <= self.width - 1 - s)
-            )
+            ok = flight.cells_flyable(self.flyable, maps, start_arr)
             if not ok.all():
+                r0, r1, c0, c1 = self.allowed_box
                 raise ConfigError(
-                    f"start cells must lie in [{s}, {self.height - 1 - s}] x "
-                    f"[{s}, {self.width - 1 - s}] so the footprint stays on the map; "
+                    f"start cells must be flyable: in [{r0}, {r1}] x [{c0}, {c1}] so the "
+                    f"footprint stays on the map, and outside no-fly zones; "
                     f"got {start_arr[~ok].tolist()}"
                 )
+        self._path_target[idx] = -1
         self.seeds[idx] = seeds_arr
         self.map_index[idx] = maps
         self.ego_mode[idx] = int(EgoMode.FOLLOW)
@@ -305,7 +380,7 @@ class World:
         c, o = self.config, self._out
         self._run(
             kernels.step_kernel,
-            acts, self.map_index, c.camera_half_size, c.ego_half_size, c.budget_steps,
+            acts, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size, c.budget_steps,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
             self.pos, self.steps, self.done, self.seen, self.visits, self.known,
@@ -345,7 +420,7 @@ class World:
             o = out
         self._run(
             kernels.observe_kernel,
-            self.map_index, c.camera_half_size, c.ego_half_size,
+            self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
             c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
             self.local_target, o.state, o.ego,
