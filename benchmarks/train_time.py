@@ -34,10 +34,10 @@ def main() -> None:
     import numba
     import torch
 
-    from aoisearch.agents.exploit_trainer import ExploitTrainer
-    from aoisearch.agents.navigate_trainer import NavigateTrainer
-    from aoisearch.agents.presets import get_preset
-    from aoisearch.agents.train import load_run_maps, run_training
+    from aoisearch.training.driver import load_run_maps, run_training
+    from aoisearch.training.exploit import ExploitTrainer
+    from aoisearch.training.navigate import NavigateTrainer
+    from aoisearch.training.presets import get_preset
 
     torch.set_num_threads(args.threads)
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from aoisearch.agents.a2c import A2C_PRESETS, A2CConfig, sample_actions
-from aoisearch.agents.td import gae
+from aoisearch.agents.algorithms.a2c import A2C_PRESETS, A2CConfig, sample_actions
+from aoisearch.agents.algorithms.td import gae
 from aoisearch.errors import ConfigError
 
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from aoisearch.agents.presets import get_preset, load_preset_file
 from aoisearch.cli.train import ABLATION_VARIANTS, _with_ablation
 from aoisearch.errors import ConfigError
+from aoisearch.training.presets import get_preset, load_preset_file
 
 SWITCHES = {"no_V": "no_visits", "binary_V": "binary_visits", "no_m": "no_ego_map"}
 

@@ -11,6 +11,7 @@ import pytest
 import torch
 
 from aoisearch.agents import checkpoint as ckpt_mod
+from aoisearch.agents.algorithms.ddqn import DDQN_PRESETS, DDQNLearner
 from aoisearch.agents.checkpoint import (
     load_checkpoint,
     load_optimizer_tensors,
@@ -20,10 +21,9 @@ from aoisearch.agents.checkpoint import (
     rng_tensors,
     save_checkpoint,
 )
-from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNLearner
 from aoisearch.agents.networks import NetworkConfig
-from aoisearch.agents.policy import LearnedSubPolicy
 from aoisearch.errors import CheckpointError
+from aoisearch.policies.learned import LearnedSubPolicy
 from aoisearch.sim import EgoMode, World
 
 

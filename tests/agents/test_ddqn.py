@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNConfig, DDQNLearner
-from aoisearch.agents.td import double_dqn_targets, n_step_double_dqn_targets
+from aoisearch.agents.algorithms.ddqn import DDQN_PRESETS, DDQNConfig, DDQNLearner
+from aoisearch.agents.algorithms.td import double_dqn_targets, n_step_double_dqn_targets
 from aoisearch.errors import ConfigError
 
 

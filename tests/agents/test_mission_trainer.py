@@ -12,16 +12,16 @@ import torch
 from safetensors.torch import load_file
 from typer.testing import CliRunner
 
-from aoisearch.agents.logger import read_scalars
-from aoisearch.agents.mission_config import MissionTrainConfig
-from aoisearch.agents.mission_finetune import evaluate_adaptive, finetune_missions, mission_seeds
-from aoisearch.agents.mission_trainer import MissionTrainer
-from aoisearch.agents.policy import weights_dir
-from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies import Phase, RegionController, make_policy
 from aoisearch.policies.adaptive import AdaptiveConfig
+from aoisearch.policies.learned import weights_dir
 from aoisearch.sim import World, WorldConfig
+from aoisearch.training.driver import RunConfig, run_training
+from aoisearch.training.finetune.config import MissionTrainConfig
+from aoisearch.training.finetune.run import evaluate_adaptive, finetune_missions, mission_seeds
+from aoisearch.training.finetune.trainer import MissionTrainer
+from aoisearch.training.logger import read_scalars
 
 SMALL = {"navigate_learning_starts": 40, "navigate_update_every": 16}
 

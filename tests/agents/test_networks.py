@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 import torch
 
-from aoisearch.agents.a2c import EXPLOIT_NETWORK, ActorCritic
+from aoisearch.agents.algorithms.a2c import EXPLOIT_NETWORK, ActorCritic
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet, reset_state
 from aoisearch.errors import ConfigError
 

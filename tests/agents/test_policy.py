@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 import torch
 
-from aoisearch.agents.a2c import A2C_PRESETS, ActorCritic
+from aoisearch.agents.algorithms.a2c import A2C_PRESETS, ActorCritic
+from aoisearch.agents.algorithms.ddqn import DDQN_PRESETS
 from aoisearch.agents.checkpoint import load_checkpoint, save_checkpoint
-from aoisearch.agents.ddqn import DDQN_PRESETS
 from aoisearch.agents.networks import TwoStreamNet
-from aoisearch.agents.policy import LearnedSubPolicy, load_default_exploiter
 from aoisearch.errors import CheckpointError
+from aoisearch.policies.learned import LearnedSubPolicy, load_default_exploiter
 from aoisearch.sim import EgoMode, World
 
 ABLATION = {"no_visits": False, "binary_visits": False, "no_ego_map": False}
@@ -90,7 +90,7 @@ def test_exploit_checkpoint_refused_as_navigator(tmp_path: Path) -> None:
 
 
 def test_comparisons_run_on_tiny_maps(tmp_path: Path, tiny_maps: list) -> None:
-    from aoisearch.agents.compare import compare_exploitation, compare_navigation
+    from aoisearch.training.compare import compare_exploitation, compare_navigation
 
     nav = compare_navigation(
         LearnedSubPolicy.load(make_checkpoint(tmp_path, "navigate")), tiny_maps,

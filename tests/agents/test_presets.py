@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from aoisearch.agents.presets import (
+from aoisearch.envs.navigate import NavigateVectorEnv
+from aoisearch.errors import ConfigError
+from aoisearch.sim import World
+from aoisearch.training.presets import (
     CONFIG_DIR,
     PRESET_NAMES,
     TASKS,
@@ -16,11 +19,8 @@ from aoisearch.agents.presets import (
     load_preset_file,
     preset_to_toml,
 )
-from aoisearch.agents.shaping import ImagedMass, ShapedVectorEnv, region_distance
-from aoisearch.agents.targets import RandomTargetVectorEnv
-from aoisearch.envs.navigate import NavigateVectorEnv
-from aoisearch.errors import ConfigError
-from aoisearch.sim import World
+from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
+from aoisearch.training.wrappers.shaping import ImagedMass, ShapedVectorEnv, region_distance
 
 
 @pytest.mark.parametrize("task", TASKS)

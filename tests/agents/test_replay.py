@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from aoisearch.agents.replay import SequenceReplay
+from aoisearch.agents.buffers import SequenceReplay
 from aoisearch.errors import ConfigError
 
 

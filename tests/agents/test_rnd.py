@@ -9,14 +9,7 @@ pytest.importorskip("stable_baselines3")
 
 import torch
 
-from aoisearch.agents.curiosity_train import (
-    CuriosityTrainConfig,
-    PpoConfig,
-    Sb3MissionVecEnv,
-    export_policy,
-    train_curiosity,
-)
-from aoisearch.agents.rnd import (
+from aoisearch.agents.algorithms.rnd import (
     RandomNetworkDistillation,
     RndConfig,
     RndRewardWrapper,
@@ -26,6 +19,13 @@ from aoisearch.errors import ConfigError
 from aoisearch.policies.curiosity import CuriosityActor, CuriosityConfig, CuriosityPolicy
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import check_policy, random_map
+from aoisearch.training.curiosity import (
+    CuriosityTrainConfig,
+    PpoConfig,
+    Sb3MissionVecEnv,
+    export_policy,
+    train_curiosity,
+)
 
 
 @pytest.fixture

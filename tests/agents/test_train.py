@@ -9,16 +9,16 @@ import pytest
 import torch
 from safetensors.torch import load_file
 
-from aoisearch.agents.a2c import A2CConfig
-from aoisearch.agents.baselines import random_actions, world_act_fn
-from aoisearch.agents.ddqn import DDQNConfig
-from aoisearch.agents.evaluate import run_episodes
-from aoisearch.agents.exploit_trainer import ExploitTrainer
-from aoisearch.agents.logger import read_scalars
-from aoisearch.agents.navigate_trainer import NavigateTrainer
-from aoisearch.agents.train import RunConfig, run_training
+from aoisearch.agents.algorithms.a2c import A2CConfig
+from aoisearch.agents.algorithms.ddqn import DDQNConfig
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
 from aoisearch.sim import HandoverConfig
+from aoisearch.training.driver import RunConfig, run_training
+from aoisearch.training.evaluate import run_episodes
+from aoisearch.training.exploit import ExploitTrainer
+from aoisearch.training.logger import read_scalars
+from aoisearch.training.navigate import NavigateTrainer
+from aoisearch.training.references import random_actions, world_act_fn
 
 NAV_ENV = NavigateEnvConfig(
     handover=HandoverConfig(navigate_max_steps=60),
@@ -127,8 +127,8 @@ def test_cli_resume_after_sigkill_equals_uninterrupted(tmp_path: Path, tiny_maps
     import sys
     import time
 
-    from aoisearch.agents.presets import get_preset, preset_to_toml
     from aoisearch.scenario.io import save_map
+    from aoisearch.training.presets import get_preset, preset_to_toml
 
     folder = tmp_path / "maps"
     folder.mkdir()

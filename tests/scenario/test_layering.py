@@ -8,7 +8,14 @@ from pathlib import Path
 import aoisearch.scenario
 
 SCENARIO_DIR = Path(aoisearch.scenario.__file__).parent
-FORBIDDEN = ("aoisearch.sim", "aoisearch.envs", "aoisearch.agents", "gymnasium", "torch")
+FORBIDDEN = (
+    "aoisearch.sim",
+    "aoisearch.envs",
+    "aoisearch.agents",
+    "aoisearch.training",
+    "gymnasium",
+    "torch",
+)
 OPTIONAL = ("rasterio", "shapely", "pyproj", "matplotlib", "cv2", "tqdm")
 
 

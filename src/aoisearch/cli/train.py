@@ -65,8 +65,8 @@ def _train(
     import numba
     import torch
 
-    from aoisearch.agents import presets
-    from aoisearch.agents.train import load_run_maps, run_training
+    from aoisearch.training import presets
+    from aoisearch.training.driver import load_run_maps, run_training
 
     torch.set_num_threads(threads)
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -89,14 +89,14 @@ def _train(
         chosen = _with_ablation(chosen, ablation)
     train_maps, held_out = load_run_maps(run)
     if task == "navigate":
-        from aoisearch.agents.navigate_trainer import NavigateTrainer
+        from aoisearch.training.navigate import NavigateTrainer
 
         assert isinstance(chosen, presets.NavigatePreset)
         trainer = NavigateTrainer(
             chosen.ddqn, chosen.env, train_maps, held_out, run.seed, run.eval_episodes
         )
     else:
-        from aoisearch.agents.exploit_trainer import ExploitTrainer
+        from aoisearch.training.exploit import ExploitTrainer
 
         assert isinstance(chosen, presets.ExploitPreset)
         trainer = ExploitTrainer(
@@ -176,8 +176,8 @@ def curiosity(
 ) -> None:
     """Train the curiosity baseline: SB3 PPO on Mission-v0 rewarded by the RND bonus."""
     try:
-        from aoisearch.agents.curiosity_train import CuriosityTrainConfig, train_curiosity
-        from aoisearch.agents.rnd import RndConfig
+        from aoisearch.agents.algorithms.rnd import RndConfig
+        from aoisearch.training.curiosity import CuriosityTrainConfig, train_curiosity
     except ModuleNotFoundError as exc:
         typer.echo(f"error: {exc}; install the RL extra: pip install 'aoisearch[rl]'", err=True)
         raise typer.Exit(2) from exc
@@ -233,13 +233,13 @@ def mission(
     import numba
     import torch
 
-    from aoisearch.agents.mission_config import MissionTrainConfig, check_weights
-    from aoisearch.agents.mission_finetune import finetune_missions
-    from aoisearch.agents.policy import weights_dir
     from aoisearch.config import check_int
     from aoisearch.errors import ConfigError
     from aoisearch.policies.adaptive import AdaptiveConfig
+    from aoisearch.policies.learned import weights_dir
     from aoisearch.scenario import load_maps
+    from aoisearch.training.finetune.config import MissionTrainConfig, check_weights
+    from aoisearch.training.finetune.run import finetune_missions
 
     owner = "train mission"
     for name, value, low in (("episodes", episodes, 1), ("num_maps", num_maps, 1),

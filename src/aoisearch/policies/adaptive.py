@@ -2,7 +2,7 @@
 
 The :class:`~aoisearch.policies.framework.RegionController` runs the hand-over (paper §IV, the
 rules of :mod:`aoisearch.sim.handover`); its two slots hold the trained recurrent double-DQN
-navigator and the recurrent A2C exploiter (:class:`aoisearch.agents.policy.LearnedSubPolicy`),
+navigator and the recurrent A2C exploiter (:class:`aoisearch.policies.learned.LearnedSubPolicy`),
 each keeping one recurrent state per mission, batched over the whole world.
 
 Methods registered here:
@@ -90,14 +90,14 @@ class AdaptiveConfig:
 
 def variant_weights(variant: str) -> Path:
     """The folder of a variant's shipped weights."""
-    from aoisearch.agents.policy import weights_dir
+    from aoisearch.policies.learned import weights_dir
 
     return weights_dir() if variant == "full" else weights_dir() / "ablations" / variant
 
 
 def make_adaptive(**options: object) -> Policy:
     """The adaptive controller; options: :class:`AdaptiveConfig` fields."""
-    from aoisearch.agents.policy import load_default_exploiter, load_default_navigator
+    from aoisearch.policies.learned import load_default_exploiter, load_default_navigator
 
     config = from_options(AdaptiveConfig, options)
     folder = Path(config.weights) if config.weights is not None else variant_weights(config.variant)

@@ -1,7 +1,7 @@
 """The curiosity baseline (paper §V, Burda et al. 2018): a PPO agent trained on RND novelty alone.
 
 At act time this is the trained actor of ``aoisearch train curiosity`` (see
-:mod:`aoisearch.agents.curiosity_train`), run batched over the world's missions. Its input is
+:mod:`aoisearch.training.curiosity`), run batched over the world's missions. Its input is
 exactly the ``aoisearch/Mission-v0`` observation, built by :class:`MissionObserver` with the
 environment's own functions (:func:`aoisearch.envs.observations.observe_fresh` for ``state`` and
 ``ego``; the coarse ``global`` view kept up to date by the environment's kernels) rather than a

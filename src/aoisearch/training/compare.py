@@ -1,6 +1,6 @@
 """Held-out measurement of the trained sub-policies against their scripted references.
 
-``python -m aoisearch.agents.compare [--weights DIR] [--maps paper] [--count 20] [--seed 0]``
+``python -m aoisearch.training.compare [--weights DIR] [--maps paper] [--count 20] [--seed 0]``
 (the 20 ``paper`` test maps by default, never used for training) prints and writes JSON of:
 
 - **pi_n** against the straight line to the target region: success (the region reached within
@@ -24,19 +24,19 @@ from typing import Any
 import numpy as np
 import torch
 
-from aoisearch.agents.baselines import (
+from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
+from aoisearch.envs.exploit import ExploitVectorEnv
+from aoisearch.envs.navigate import NavigateVectorEnv
+from aoisearch.policies.learned import LearnedSubPolicy, weights_dir
+from aoisearch.sim import HandoverConfig
+from aoisearch.sim.world import MapLike
+from aoisearch.training.evaluate import run_episodes
+from aoisearch.training.references import (
     random_actions,
     straight_line_actions,
     sweep_act_fn,
     world_act_fn,
 )
-from aoisearch.agents.evaluate import run_episodes
-from aoisearch.agents.policy import LearnedSubPolicy, weights_dir
-from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
-from aoisearch.envs.exploit import ExploitVectorEnv
-from aoisearch.envs.navigate import NavigateVectorEnv
-from aoisearch.sim import HandoverConfig
-from aoisearch.sim.world import MapLike
 
 
 def policy_act_fn(policy: LearnedSubPolicy, world: Any) -> Any:

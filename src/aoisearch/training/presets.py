@@ -10,14 +10,14 @@ What ``fast`` changes, and why (measured; see the agents' report):
 - navigation: 64 missions at once, one update per vector step on 10-step windows (burn-in 2),
   5-step double-DQN targets, gamma 0.97, a linear epsilon schedule over 250k steps; the map input
   centred on the drone (``NetworkConfig.center_on_drone``); a reward per cell of progress towards
-  T_L (:mod:`aoisearch.agents.shaping`) and random targets for half of the legs
-  (:mod:`aoisearch.agents.targets`); R_n with a new AoI cell worth 60 p (not 100 p) and the region
-  1000 (not 100). With the paper's setting the greedy policy hunted AoI and missed its region
-  within kappa_1 in about 40 % of the legs, and it could not tell a T_L it had passed from the way
-  to the region.
+  T_L (:mod:`aoisearch.training.wrappers.shaping`) and random targets for half of the legs
+  (:mod:`aoisearch.training.wrappers.random_targets`); R_n with a new AoI cell worth 60 p (not
+  100 p) and the region 1000 (not 100). With the paper's setting the greedy policy hunted AoI and
+  missed its region within kappa_1 in about 40 % of the legs, and it could not tell a T_L it had
+  passed from the way to the region.
 - exploitation: 16 missions, 8-step rollouts, GAE (gamma 0.95, lambda 0.9), normalised
   advantages, Adam 2.5e-4 on a shared trunk, the centred map; the first 400k steps imitate the
-  edge-follower heuristic (:func:`aoisearch.agents.baselines.edge_follower_actions`), then A2C;
+  edge-follower heuristic (:func:`aoisearch.training.references.edge_follower_actions`), then A2C;
   R_e with a new AoI cell flown over worth 50 p (not 400 p) plus 200 per unit of detector mass
   newly imaged and 10 per newly imaged cell of the region, because pi_r is judged by the AoI it
   images. From scratch, A2C stayed at the level of a random walk within the time budget.
@@ -30,13 +30,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from aoisearch.agents.a2c import A2C_PRESETS, A2CConfig
-from aoisearch.agents.ddqn import DDQN_PRESETS, DDQNConfig
-from aoisearch.agents.train import RunConfig
+from aoisearch.agents.algorithms.a2c import A2C_PRESETS, A2CConfig
+from aoisearch.agents.algorithms.ddqn import DDQN_PRESETS, DDQNConfig
 from aoisearch.config import load_toml
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
 from aoisearch.envs.rewards import ExploitRewardConfig, NavigateRewardConfig
 from aoisearch.errors import ConfigError
+from aoisearch.training.driver import RunConfig
 
 PRESET_NAMES = ("fast", "paper")
 TASKS = ("navigate", "exploit")

@@ -1,9 +1,9 @@
 """Recurrent double DQN for the target-directed navigation policy pi_n (paper §V-A).
 
 :class:`DDQNConfig` holds every hyper-parameter (two presets, ``paper`` and ``fast``);
-the target math is in :mod:`aoisearch.agents.td`; :class:`DDQNLearner` owns the online and target
-networks and the optimizer, acts epsilon-greedily on a batch of missions and learns from
-:class:`~aoisearch.agents.replay.SequenceBatch` windows.
+the target math is in :mod:`aoisearch.agents.algorithms.td`; :class:`DDQNLearner` owns the online
+and target networks and the optimizer, acts epsilon-greedily on a batch of missions and learns from
+:class:`~aoisearch.agents.buffers.SequenceBatch` windows.
 """
 
 from __future__ import annotations
@@ -17,10 +17,10 @@ import torch
 from torch import Tensor
 from torch.nn import functional
 
+from aoisearch.agents.algorithms.td import n_step_double_dqn_targets
+from aoisearch.agents.buffers import SequenceBatch
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet
-from aoisearch.agents.replay import SequenceBatch
-from aoisearch.agents.td import n_step_double_dqn_targets
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.sim.constants import NUM_ACTIONS
@@ -77,10 +77,10 @@ class DDQNConfig:
     """Huber (smooth L1) loss rather than squared error."""
     progress_reward: float = 30.0
     """Reward per cell of progress towards the local target T_L (0: the paper's R_n only; see
-    :mod:`aoisearch.agents.shaping`)."""
+    :mod:`aoisearch.training.wrappers.shaping`)."""
     random_target_fraction: float = 0.5
     """Share of training legs whose target region is drawn at random instead of by the
-    selector (see :mod:`aoisearch.agents.targets`); 0 for the paper."""
+    selector (see :mod:`aoisearch.training.wrappers.random_targets`); 0 for the paper."""
 
     def __post_init__(self) -> None:
         owner = "DDQNConfig"

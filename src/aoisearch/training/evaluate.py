@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 from torch import Tensor
 
-from aoisearch.agents.collect import Lanes
+from aoisearch.training.collectors import Lanes
 from aoisearch.types import IntArray
 
 ActFn = Callable[[Tensor, Tensor, Tensor, Any], tuple[IntArray, Any]]

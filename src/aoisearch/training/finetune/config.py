@@ -1,7 +1,7 @@
 """Settings of the joint fine-tuning inside full missions and the checks on its inputs.
 
 :class:`MissionTrainConfig` is the one frozen config of
-:class:`~aoisearch.agents.mission_trainer.MissionTrainer` (budget, batch of missions, learning
+:class:`~aoisearch.training.finetune.trainer.MissionTrainer` (budget, batch of missions, learning
 rates, exploration, replay, shaping and, in ``adaptive``, the controller trained under and the
 folder of the starting weights); :func:`check_weights` refuses a weights folder that lacks one of
 the two sub-policies (:data:`TASKS`) before any training starts; :data:`ControllerFactory` is the

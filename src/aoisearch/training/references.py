@@ -11,7 +11,7 @@
   move whose new footprint images the most unseen cells next to seen AoI (plus a small weight
   per unseen cell); the ``fast`` preset's teacher for pi_r's imitation warm start.
 
-Each is an act function of :func:`aoisearch.agents.evaluate.run_episodes` (``world`` is read
+Each is an act function of :func:`aoisearch.training.evaluate.run_episodes` (``world`` is read
 from the env, never the ground truth).
 """
 

@@ -59,7 +59,7 @@ class EpisodeStats:
 
 
 class Lanes:
-    """A vector env with the bookkeeping of :mod:`aoisearch.agents.collect`.
+    """A vector env with the bookkeeping of :mod:`aoisearch.training.collectors`.
 
     Args:
         env: a Gymnasium vector env with next-step autoreset and Dict(state, ego) observations.

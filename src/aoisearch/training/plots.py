@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from aoisearch.agents.logger import read_scalars
+from aoisearch.training.logger import read_scalars
 
 _TITLES = {
     "navigate": "Target-directed navigation (pi_n)",

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from aoisearch.agents.a2c import ActorCritic
+from aoisearch.agents.algorithms.a2c import ActorCritic
 from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig

@@ -8,29 +8,30 @@ with the selector, region grid, hand-over and stall rules of an
 - steps flown in the NAVIGATE phase are pi_n's: R_n with the navigate checkpoint's reward
   constants; a leg is an episode (terminated on reaching the region, truncated at kappa_1 or at
   the end of the budget); each mission's legs go to its own single-lane
-  :class:`~aoisearch.agents.replay.SequenceReplay` (so windows hold no other phase's steps) and
-  the :class:`~aoisearch.agents.ddqn.DDQNLearner` learns from them, acting epsilon-greedily;
+  :class:`~aoisearch.agents.buffers.SequenceReplay` (so windows hold no other phase's steps) and
+  the :class:`~aoisearch.agents.algorithms.ddqn.DDQNLearner` learns from them, acting
+  epsilon-greedily;
 - steps flown in the EXPLOIT phase are pi_r's: R_e plus the region-coverage bonus on a leg's last
   step (terminated by the kappa_2 rule, truncated at ``exploit_max_steps`` or the budget); they
-  form :class:`~aoisearch.agents.a2c.Rollout` s of all B missions in which the other missions'
-  steps are masked out (``valid`` False), and the :class:`~aoisearch.agents.a2c.A2CLearner`
-  takes one step per rollout.
+  form :class:`~aoisearch.agents.algorithms.a2c.Rollout` s of all B missions in which the other
+  missions' steps are masked out (``valid`` False), and the
+  :class:`~aoisearch.agents.algorithms.a2c.A2CLearner` takes one step per rollout.
 
 Both learners keep their checkpoint's config (from its JSON), with the learning rates scaled
 down and, by default, the shaping terms they were trained with (so their value estimates stay
 consistent). A leg ends where the controller hands over (or, truncated, where its stall rule
 stops the mission); its final observation (bootstrapping a truncated leg) is taken before the
 hand-over re-targets m_t. The recurrent state restarts where
-:class:`~aoisearch.agents.policy.LearnedSubPolicy` restarts it when flying, so the networks learn
+:class:`~aoisearch.policies.learned.LearnedSubPolicy` restarts it when flying, so the networks learn
 on the sequences they will see.
 
-One round of :func:`~aoisearch.agents.train.run_training` is one batch of full missions (the last
+One round of :func:`~aoisearch.training.driver.run_training` is one batch of full missions (the last
 batch may be smaller), so checkpoints fall between missions and ``--resume`` is exact.
-:func:`~aoisearch.agents.mission_finetune.finetune_missions` wraps it: held-out evaluation of the
+:func:`~aoisearch.training.finetune.run.finetune_missions` wraps it: held-out evaluation of the
 starting weights, training, ``OUT/navigate.*`` and ``OUT/exploit.*`` (loadable by
 ``make_policy("adaptive", weights=OUT)``), evaluation of those, ``OUT/mission_report.json``.
-The settings live in :mod:`~aoisearch.agents.mission_config`, the per-phase actors, replays and
-leg statistics in :mod:`~aoisearch.agents.mission_parts`.
+The settings live in :mod:`~aoisearch.training.finetune.config`, the per-phase actors, replays and
+leg statistics in :mod:`~aoisearch.training.finetune.rollout`.
 """
 
 from __future__ import annotations
@@ -44,22 +45,14 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from aoisearch.agents.a2c import A2CConfig, A2CLearner, Rollout
+from aoisearch.agents.algorithms.a2c import A2CConfig, A2CLearner, Rollout
+from aoisearch.agents.algorithms.ddqn import DDQNConfig, DDQNLearner
 from aoisearch.agents.checkpoint import (
     Checkpoint,
     load_checkpoint,
     load_rng_tensors,
     rng_tensors,
 )
-from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
-from aoisearch.agents.mission_config import (
-    TASKS,
-    ControllerFactory,
-    MissionTrainConfig,
-    check_weights,
-)
-from aoisearch.agents.mission_parts import HOVER, LaneReplays, LegStats, PhaseActor
-from aoisearch.agents.shaping import ImagedMass, target_distance
 from aoisearch.config import check_int, from_mapping
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig
 from aoisearch.envs.observations import observe_fresh
@@ -74,6 +67,14 @@ from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.framework import Phase, RegionController, SubPolicyFn
 from aoisearch.sim import NUM_ACTIONS, World, WorldConfig
 from aoisearch.sim.world import MapLike
+from aoisearch.training.finetune.config import (
+    TASKS,
+    ControllerFactory,
+    MissionTrainConfig,
+    check_weights,
+)
+from aoisearch.training.finetune.rollout import HOVER, LaneReplays, LegStats, PhaseActor
+from aoisearch.training.wrappers.shaping import ImagedMass, target_distance
 from aoisearch.types import BoolArray, IntArray
 
 NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
@@ -87,7 +88,7 @@ def _jsonable(value: Any) -> Any:
 class MissionTrainer:
     """Fine-tunes pi_n and pi_r inside full missions (see the module docstring).
 
-    Implements the :class:`~aoisearch.agents.train.Trainer` protocol: one :meth:`step` is one
+    Implements the :class:`~aoisearch.training.driver.Trainer` protocol: one :meth:`step` is one
     step of every mission, one round is one batch of full missions.
 
     Args:
@@ -246,8 +247,8 @@ class MissionTrainer:
 
     def evaluate(self) -> dict[str, float]:
         """Metrics of the round's training missions at their end (the held-out evaluation is
-        :func:`~aoisearch.agents.mission_finetune.evaluate_adaptive`, run before and after
-        training by :func:`~aoisearch.agents.mission_finetune.finetune_missions`)."""
+        :func:`~aoisearch.training.finetune.run.evaluate_adaptive`, run before and after
+        training by :func:`~aoisearch.training.finetune.run.finetune_missions`)."""
         k, w = self.round_missions, self.world
         return {
             "aoi_coverage": float(w.aoi_coverage[:k].mean()),

@@ -2,9 +2,10 @@
 
 Why Stable-Baselines3: its PPO is well kept and tested, takes ``Dict`` observations
 (``MultiInputPolicy``), and needs nothing changed inside it for RND: the bonus is a reward
-transformation of whole vector steps (:class:`~aoisearch.agents.rnd.RndRewardWrapper`, one
-batched forward pass per step) and the predictor's training is synchronised with PPO's rollouts
-by a callback (:class:`~aoisearch.agents.rnd.RndCallback`), SB3's documented extension points; no
+transformation of whole vector steps
+(:class:`~aoisearch.agents.algorithms.rnd.RndRewardWrapper`, one batched forward pass per step)
+and the predictor's training is synchronised with PPO's rollouts by a callback
+(:class:`~aoisearch.agents.algorithms.rnd.RndCallback`), SB3's documented extension points; no
 subclass of PPO depends on its private internals.
 
 Simplifications against Burda et al., stated so that results are read correctly: one value head
@@ -33,8 +34,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import VecEnv
 
+from aoisearch.agents.algorithms.rnd import RndCallback, RndConfig, RndRewardWrapper
 from aoisearch.agents.checkpoint import save_checkpoint
-from aoisearch.agents.rnd import RndCallback, RndConfig, RndRewardWrapper
 from aoisearch.config import check_int, check_range
 from aoisearch.envs import MissionEnvConfig, MissionVectorEnv
 from aoisearch.policies.curiosity import ALGORITHM, TASK, WEIGHTS_STEM

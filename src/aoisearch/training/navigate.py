@@ -10,17 +10,17 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from aoisearch.agents.algorithms.ddqn import DDQNConfig, DDQNLearner
+from aoisearch.agents.buffers import SequenceReplay
 from aoisearch.agents.checkpoint import Checkpoint, load_rng_tensors, rng_tensors
-from aoisearch.agents.collect import Lanes
-from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
-from aoisearch.agents.evaluate import run_episodes
-from aoisearch.agents.replay import SequenceReplay
-from aoisearch.agents.shaping import ShapedVectorEnv
-from aoisearch.agents.targets import RandomTargetVectorEnv
 from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
+from aoisearch.training.collectors import Lanes
+from aoisearch.training.evaluate import run_episodes
+from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
+from aoisearch.training.wrappers.shaping import ShapedVectorEnv
 from aoisearch.types import IntArray
 
 

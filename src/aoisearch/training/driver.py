@@ -24,11 +24,11 @@ from torch import Tensor
 from tqdm.auto import tqdm
 
 from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint, paths, save_checkpoint
-from aoisearch.agents.collect import Lanes
-from aoisearch.agents.logger import RunLogger
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
+from aoisearch.training.collectors import Lanes
+from aoisearch.training.logger import RunLogger
 
 LAST = "last"
 
@@ -223,7 +223,7 @@ def run_training(
          "run": run.__dict__, "train_seconds": wall},
     )  # fmt: skip
     try:
-        from aoisearch.agents.plots import plot_training_curves
+        from aoisearch.training.plots import plot_training_curves
 
         plot_training_curves({trainer.algorithm: out}, out / "training_curve.png", trainer.task)
     except Exception as exc:  # a plot must never lose a finished training

@@ -2,8 +2,8 @@
 
 :class:`A2CConfig` holds the hyper-parameters (presets ``paper`` and ``fast``);
 :class:`ActorCritic` is the paper's pair of two-stream networks (separate actor and critic, or one
-shared trunk with two heads); :func:`aoisearch.agents.td.gae` computes advantages and returns;
-:class:`A2CLearner` acts on a batch of missions and updates from a :class:`Rollout`."""
+shared trunk with two heads); :func:`aoisearch.agents.algorithms.td.gae` computes advantages and
+returns; :class:`A2CLearner` acts on a batch of missions and updates from a :class:`Rollout`."""
 
 from __future__ import annotations
 
@@ -15,9 +15,9 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from aoisearch.agents.algorithms.td import gae
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet, TwoStreamTrunk
-from aoisearch.agents.td import gae
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.sim.constants import NUM_ACTIONS
@@ -59,12 +59,12 @@ class A2CConfig:
     """Normalize the advantages of each rollout to zero mean and unit variance."""
     imaged_reward: float = 200.0
     """Adds this times the detector mass a step newly images to R_e (0: the paper's R_e; see
-    :mod:`aoisearch.agents.shaping`)."""
+    :mod:`aoisearch.training.wrappers.shaping`)."""
     imaged_cell_reward: float = 10.0
     """Adds this per cell of the exploited region a step newly images to R_e (0: the paper's)."""
     imitation_steps: int = 400_000
     """Environment steps at the start during which the edge-follower heuristic
-    (:func:`aoisearch.agents.baselines.edge_follower_actions`) flies and the actor learns to
+    (:func:`aoisearch.training.references.edge_follower_actions`) flies and the actor learns to
     imitate it (cross-entropy) while the critic learns its values; A2C goes on from there."""
 
     def __post_init__(self) -> None:

@@ -1,8 +1,8 @@
 """The per-phase recording pieces of the joint fine-tuning inside full missions.
 
-:class:`~aoisearch.agents.mission_trainer.MissionTrainer` flies both sub-policies through
+:class:`~aoisearch.training.finetune.trainer.MissionTrainer` flies both sub-policies through
 :class:`PhaseActor` s (a ``navigate_fn`` / ``exploit_fn`` that acts with a learner, restarts its
-recurrent state as :class:`~aoisearch.agents.policy.LearnedSubPolicy` does and records what it
+recurrent state as :class:`~aoisearch.policies.learned.LearnedSubPolicy` does and records what it
 saw), stores each mission's navigate legs in its own lane of a :class:`LaneReplays` (so replay
 windows hold no other phase's steps) and counts the finished legs of both phases in a
 :class:`LegStats` (the ``lanes.stats`` of the Trainer protocol).
@@ -17,13 +17,13 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from aoisearch.agents.collect import EpisodeStats
-from aoisearch.agents.mission_config import TASKS
-from aoisearch.agents.policy import leg_memory, leg_starts, remember_legs
-from aoisearch.agents.replay import SequenceBatch, SequenceReplay
+from aoisearch.agents.buffers import SequenceBatch, SequenceReplay
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
+from aoisearch.policies.learned import leg_memory, leg_starts, remember_legs
 from aoisearch.sim import Action, World
+from aoisearch.training.collectors import EpisodeStats
+from aoisearch.training.finetune.config import TASKS
 from aoisearch.types import BoolArray, IntArray
 
 HOVER = int(Action.HOVER)

@@ -4,8 +4,8 @@
 held-out missions (the evaluation harness's missions and seeds, so its numbers equal
 ``aoisearch evaluate --methods adaptive``). :func:`finetune_missions` is ``aoisearch train
 mission``: held-out evaluation of the starting weights, training with a
-:class:`~aoisearch.agents.mission_trainer.MissionTrainer` under
-:func:`~aoisearch.agents.train.run_training`, ``OUT/navigate.*`` and ``OUT/exploit.*`` (loadable
+:class:`~aoisearch.training.finetune.trainer.MissionTrainer` under
+:func:`~aoisearch.training.driver.run_training`, ``OUT/navigate.*`` and ``OUT/exploit.*`` (loadable
 by ``make_policy("adaptive", weights=OUT)``), evaluation of those, ``OUT/mission_report.json``.
 """
 
@@ -24,13 +24,13 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from aoisearch.agents.checkpoint import paths, save_checkpoint
-from aoisearch.agents.mission_config import TASKS, ControllerFactory, MissionTrainConfig
-from aoisearch.agents.mission_trainer import MissionTrainer
-from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.config import check_int
 from aoisearch.policies.adaptive import AdaptiveConfig
 from aoisearch.sim import World, WorldConfig
 from aoisearch.sim.world import MapLike
+from aoisearch.training.driver import RunConfig, run_training
+from aoisearch.training.finetune.config import TASKS, ControllerFactory, MissionTrainConfig
+from aoisearch.training.finetune.trainer import MissionTrainer
 from aoisearch.types import IntArray
 
 
@@ -148,7 +148,7 @@ def finetune_missions(
         }  # fmt: skip
         save_checkpoint(out / task, dict(net.state_dict()), meta)
     try:
-        from aoisearch.agents.plots import plot_training_curves
+        from aoisearch.training.plots import plot_training_curves
 
         tags = ("eval/aoi_coverage", "eval/flown_coverage")
         plot_training_curves({"mission": out}, out / "training_curve.png", "mission", tags)

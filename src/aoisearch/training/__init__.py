@@ -1,0 +1,43 @@
+"""How the agents are trained: the driver, a trainer per task, wrappers, fine-tuning, references.
+
+- :class:`RunConfig`, :func:`run_training` — the driver: logs, evaluation, checkpoints, resume;
+- :class:`NavigateTrainer` (DDQN on the navigation task, pi_n), :class:`ExploitTrainer` (A2C on the
+  exploitation task, pi_r) — each collects from the native vector envs through
+  :mod:`~aoisearch.training.collectors`;
+- :mod:`~aoisearch.training.wrappers` — training-only env wrappers (reward shaping, random targets);
+- :mod:`~aoisearch.training.finetune` — joint fine-tuning of both sub-policies on whole missions;
+- :mod:`~aoisearch.training.references` and :mod:`~aoisearch.training.compare` — the scripted
+  references the sub-policies are measured against;
+- :class:`NavigatePreset`, :class:`ExploitPreset`, :func:`get_preset` — named training settings.
+
+``training/`` sits above ``agents/`` and ``policies/`` (the fine-tuner drives the region
+controller).
+Names are imported lazily, so ``import aoisearch.training`` does not import torch.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "RunConfig": "aoisearch.training.driver",
+    "run_training": "aoisearch.training.driver",
+    "NavigateTrainer": "aoisearch.training.navigate",
+    "ExploitTrainer": "aoisearch.training.exploit",
+    "NavigatePreset": "aoisearch.training.presets",
+    "ExploitPreset": "aoisearch.training.presets",
+    "get_preset": "aoisearch.training.presets",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'aoisearch.training' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -1,0 +1,1 @@
+"""Training-only vector-env wrappers: reward shaping and random navigation targets."""
