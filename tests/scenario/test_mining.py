@@ -19,17 +19,21 @@ pyproj = pytest.importorskip("pyproj")
 pytest.importorskip("rasterio")
 
 
-def test_cache_equals_a_rebuild() -> None:
-    cached = load_mining_maps()
-    rebuilt = build_mining_preset(write=False)
+@pytest.mark.parametrize("selection", ["stratified", "dense"])
+def test_cache_equals_a_rebuild(selection: str) -> None:
+    cached = load_mining_maps(selection=selection)
+    rebuilt = build_mining_preset(write=False, selection=selection)
     assert len(cached) == len(rebuilt) == NUM_WINDOWS
     for old, new in zip(cached, rebuilt, strict=True):
         assert np.array_equal(old.truth, new.truth)
         assert old.meta == new.meta
 
 
-def test_windows_are_dense_ordered_and_disjoint() -> None:
-    maps = load_maps("mining")
+@pytest.mark.parametrize(
+    ("preset", "low", "high"), [("mining", 0.03, 0.30), ("mining-dense", 0.3, 0.8)]
+)
+def test_windows_are_in_range_ordered_and_disjoint(preset: str, low: float, high: float) -> None:
+    maps = load_maps(preset)
     for rank, m in enumerate(maps, start=1):
         print(
             f"{m.meta['name']}: lon {m.meta['window']['lon']}, lat {m.meta['window']['lat']}, "
@@ -38,9 +42,12 @@ def test_windows_are_dense_ordered_and_disjoint() -> None:
         assert m.shape == (180, 180) and m.meta["rank"] == rank
         assert np.array_equal(m.detector, m.truth)
         assert m.meta["window"]["km"] == WINDOW_KM
-        assert 0.3 < m.aoi_fraction() < 0.8
+        assert low < m.aoi_fraction() < high
     covered = [float(m.truth.mean()) for m in maps]
     assert covered == sorted(covered, reverse=True)
+    if preset == "mining":  # one window per log-spaced stratum of 3-30 %
+        strata = np.digitize(covered, np.geomspace(0.03, 0.30, NUM_WINDOWS + 1))
+        assert sorted(strata.tolist()) == list(range(1, NUM_WINDOWS + 1))
     # The windows' outlines in lon/lat (each from its own projection) must not overlap.
     outlines = []
     for m in maps:
@@ -58,5 +65,8 @@ def test_mining_count_and_bad_cache(tmp_path) -> None:
     assert len(load_maps("mining", count=2)) == 2
     with pytest.raises(ConfigError, match="has 5 maps; asked for 6"):
         load_maps("mining", count=6)
+    assert len(load_maps("mining-dense", count=1)) == 1
     with pytest.raises(MapFormatError, match=r"missing or corrupt.*build_mining_preset"):
         load_mining_maps(tmp_path / "none.npz")
+    with pytest.raises(ConfigError, match="selection must be one of stratified, dense"):
+        load_mining_maps(selection="sparse")

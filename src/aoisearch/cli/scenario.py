@@ -91,7 +91,7 @@ def generate(
 
     from aoisearch.scenario.generator import generate_map, map_seed
     from aoisearch.scenario.io import save_map
-    from aoisearch.scenario.presets import default_count, get_preset, preset_maps
+    from aoisearch.scenario.presets import REAL_PRESETS, default_count, get_preset, preset_maps
 
     num = default_count(preset) if count is None else count
     if num < 0:
@@ -100,7 +100,7 @@ def generate(
         raise ConfigError(f"--seed must be a non-negative integer, got {seed}")
     width = max(3, len(str(max(num - 1, 0))))
     fractions = []
-    if preset == "mining":
+    if preset in REAL_PRESETS:
         maps = iter(preset_maps(preset, count=num))
         make = lambda index: next(maps)  # noqa: E731
     else:
@@ -110,7 +110,7 @@ def generate(
         )
     for index in tqdm(range(num), desc=f"{preset} maps", unit="map"):
         aoi_map = make(index)
-        if preset != "mining":
+        if preset not in REAL_PRESETS:
             aoi_map.meta.update(base_seed=seed, index=index, preset=preset)
         save_map(out / f"map_{index:0{width}d}.npz", aoi_map)
         fractions.append(aoi_map.aoi_fraction())

@@ -70,7 +70,7 @@ def _label(name: str, info: dict[str, Any]) -> str:
 
 def paper_task(source: str) -> str:
     """The paper's task whose numbers compare with a map source."""
-    return "mining" if source == "mining" else "simulated"
+    return "mining" if source in ("mining", "mining-dense") else "simulated"
 
 
 def table_one(summary: dict[str, Any]) -> str:

@@ -1,20 +1,30 @@
-"""The ``mining`` preset: the densest windows of the packaged Madre de Dios 2024 mining polygons.
+"""The ``mining`` presets: 8 × 8 km windows of the packaged Madre de Dios 2024 mining polygons.
 
 The paper's Task 2 flies over five Peruvian regions of illegal gold mining. We stand in for them
-with the five densest non-overlapping 8 × 8 km windows of Earth Genome's 2024 Amazon Mining Watch
-polygons (``madre_de_dios_2024.geojson``, CC BY 4.0), found deterministically:
+with five non-overlapping 8 × 8 km windows of Earth Genome's 2024 Amazon Mining Watch polygons
+(``madre_de_dios_2024.geojson``, CC BY 4.0), found deterministically:
 
 1. project every polygon to UTM zone 19S (EPSG:32719, which holds the whole data set) and
    rasterise it at ``SEARCH_RESOLUTION_M``;
 2. score every candidate window centre on a ``CANDIDATE_STEP_KM`` grid by the mined fraction of its
    window (an integral image makes each score O(1));
-3. take the best candidate, drop every candidate whose window would overlap it (with a
-   ``SEPARATION_MARGIN_KM`` margin for the small difference between UTM and each window's own
-   projection), and repeat until five are chosen;
+3. choose five windows, dropping after each choice every candidate whose window would overlap it
+   (with a ``SEPARATION_MARGIN_KM`` margin for the small difference between UTM and each window's
+   own projection):
+
+   - ``mining`` (selection ``"stratified"``, the default): real survey areas hold far less mining
+     than the densest spots, so the windows are stratified across mined fractions of
+     ``STRATA_RANGE`` = 3–30 %: the range is cut into ``NUM_WINDOWS`` log-spaced strata and each
+     stratum takes, densest stratum first, the candidate whose fraction is nearest the stratum's
+     geometric centre (about 3.8, 6, 9.5, 15 and 24 %; ties by position);
+   - ``mining-dense`` (selection ``"dense"``, the first round's preset): the five densest
+     windows (45–64 % AoI cells), where every method's job is full coverage;
+
 4. rasterise each chosen window with :func:`aoisearch.scenario.geo.import_geojson` (180 × 180).
 
-The result is cached in ``data/mining_windows.npz`` so that loading needs neither rasterio nor the
-search; :func:`build_mining_preset` rebuilds it (a test checks the cache equals a rebuild).
+The results are cached in ``data/mining_windows.npz`` (stratified) and
+``data/mining_dense_windows.npz`` so that loading needs neither rasterio nor the search;
+:func:`build_mining_preset` rebuilds them (a test checks each cache equals a rebuild).
 """
 
 from __future__ import annotations
@@ -25,14 +35,18 @@ from typing import Any
 
 import numpy as np
 
-from aoisearch.errors import MapFormatError
+from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.scenario.io import atomic_savez
 from aoisearch.scenario.resources import data_dir, data_path
 from aoisearch.scenario.types import AoiMap
 
 MINING_GEOJSON = "madre_de_dios_2024.geojson"
 MINING_CACHE = "mining_windows.npz"
+SELECTIONS: dict[str, str] = {"stratified": MINING_CACHE, "dense": "mining_dense_windows.npz"}
+"""Window selection -> its cache file in ``data/``."""
 NUM_WINDOWS = 5
+STRATA_RANGE = (0.03, 0.30)
+"""Mined fractions (of the coarse search raster) the stratified windows are spread over."""
 WINDOW_KM = 8.0
 GRID = (180, 180)
 SUPERSAMPLE = 8
@@ -43,8 +57,34 @@ SEPARATION_MARGIN_KM = 0.2
 CITATION = "Earth Genome, Amazon Mining Watch 2024 (CC BY 4.0)"
 
 
-def find_mining_windows(geojson: str | Path | None = None) -> list[dict[str, float]]:
-    """The centres of the ``NUM_WINDOWS`` densest non-overlapping windows, densest first.
+def _check_selection(selection: str) -> None:
+    if selection not in SELECTIONS:
+        raise ConfigError(
+            f"mining window selection must be one of {', '.join(SELECTIONS)}; got {selection!r}"
+        )
+
+
+def _stratum_order(fractions: np.ndarray) -> list[np.ndarray]:
+    """Candidate order of each log-spaced stratum of STRATA_RANGE, densest stratum first."""
+    low, high = np.log(STRATA_RANGE[0]), np.log(STRATA_RANGE[1])
+    edges = np.exp(np.linspace(low, high, NUM_WINDOWS + 1))
+    orders = []
+    for k in range(NUM_WINDOWS - 1, -1, -1):
+        centre = np.sqrt(edges[k] * edges[k + 1])
+        inside = np.flatnonzero((fractions >= edges[k]) & (fractions < edges[k + 1]))
+        gap = np.abs(np.log(np.maximum(fractions[inside], 1e-9)) - np.log(centre))
+        orders.append(inside[np.lexsort((inside, gap))])  # nearest the centre, ties by position
+    return orders
+
+
+def find_mining_windows(
+    geojson: str | Path | None = None, *, selection: str = "stratified"
+) -> list[dict[str, float]]:
+    """The centres of ``NUM_WINDOWS`` non-overlapping windows, densest first.
+
+    Args:
+        geojson: the polygons (default: the packaged file).
+        selection: ``"stratified"`` (across STRATA_RANGE) or ``"dense"`` (the densest windows).
 
     Returns:
         One dict per window: ``lon``, ``lat`` (centre, degrees) and ``search_fraction`` (the mined
@@ -85,18 +125,29 @@ def find_mining_windows(geojson: str | Path | None = None) -> list[dict[str, flo
     # Window centres in UTM metres (row 0 is the northern edge of the raster).
     centre_x = west + (left.ravel() + window_px / 2) * res
     centre_y = north - (t.ravel() + window_px / 2) * res
-    order = np.lexsort((np.arange(sums.size), -sums))  # densest first, ties by position
     min_gap = (WINDOW_KM + SEPARATION_MARGIN_KM) * 1000.0
     chosen: list[int] = []
-    for index in order:
-        if all(
+
+    def free(index: int) -> bool:
+        return all(
             abs(centre_x[index] - centre_x[c]) >= min_gap
             or abs(centre_y[index] - centre_y[c]) >= min_gap
             for c in chosen
-        ):
-            chosen.append(int(index))
-            if len(chosen) == NUM_WINDOWS:
-                break
+        )
+
+    if selection == "dense":
+        order = np.lexsort((np.arange(sums.size), -sums))  # densest first, ties by position
+        for index in order:
+            if free(int(index)):
+                chosen.append(int(index))
+                if len(chosen) == NUM_WINDOWS:
+                    break
+    else:
+        for order in _stratum_order(sums / window_px**2):
+            pick = next((int(i) for i in order if free(int(i))), None)
+            if pick is None:
+                raise MapFormatError("a mining stratum has no free window; widen STRATA_RANGE")
+            chosen.append(pick)
     to_lonlat = pyproj.Transformer.from_crs(SEARCH_CRS, "EPSG:4326", always_xy=True)
     windows = []
     for index in chosen:
@@ -112,23 +163,30 @@ def find_mining_windows(geojson: str | Path | None = None) -> list[dict[str, flo
 
 
 def build_mining_preset(
-    *, write: bool = True, geojson: str | Path | None = None, out: str | Path | None = None
+    *,
+    write: bool = True,
+    geojson: str | Path | None = None,
+    out: str | Path | None = None,
+    selection: str = "stratified",
 ) -> list[AoiMap]:
     """Search the windows, rasterise them, and (by default) rewrite the packaged cache.
 
     Args:
-        write: write the cache (``out``, default ``data/mining_windows.npz``).
+        write: write the cache (``out``, default ``data/`` + ``SELECTIONS[selection]``).
         geojson: the polygons (default: the packaged file).
         out: where to write the cache.
+        selection: ``"stratified"`` (the ``mining`` preset) or ``"dense"`` (``mining-dense``).
 
     Returns:
         The ``NUM_WINDOWS`` maps, densest first.
     """
     from aoisearch.scenario.geo import import_geojson
 
+    _check_selection(selection)
     source = Path(geojson) if geojson is not None else data_path(MINING_GEOJSON)
+    prefix = "mining" if selection == "stratified" else "mining_dense"
     maps = []
-    for rank, window in enumerate(find_mining_windows(source), start=1):
+    for rank, window in enumerate(find_mining_windows(source, selection=selection), start=1):
         aoi_map = import_geojson(
             source,
             window=(window["lon"], window["lat"], WINDOW_KM),
@@ -138,7 +196,8 @@ def build_mining_preset(
         meta = dict(aoi_map.meta)
         meta.update(
             source="mining",
-            name=f"mining_{rank}",
+            name=f"{prefix}_{rank}",
+            selection=selection,
             path=source.name,  # the packaged file name, so the cache does not depend on the tree
             rank=rank,
             search_fraction=window["search_fraction"],
@@ -146,7 +205,7 @@ def build_mining_preset(
         )
         maps.append(AoiMap(truth=aoi_map.truth, detector=aoi_map.detector, meta=meta))
     if write:
-        target = Path(out) if out is not None else data_dir() / MINING_CACHE
+        target = Path(out) if out is not None else data_dir() / SELECTIONS[selection]
         atomic_savez(
             target,
             truth=np.stack([m.truth for m in maps]),
@@ -155,13 +214,20 @@ def build_mining_preset(
     return maps
 
 
-def load_mining_maps(path: str | Path | None = None) -> list[AoiMap]:
+def load_mining_maps(
+    path: str | Path | None = None, *, selection: str = "stratified"
+) -> list[AoiMap]:
     """The cached mining maps (densest first); ``detector == truth``.
+
+    Args:
+        path: a cache file (default: the packaged cache of ``selection``).
+        selection: ``"stratified"`` (the ``mining`` preset) or ``"dense"`` (``mining-dense``).
 
     Raises:
         MapFormatError: the cache is missing or corrupt (rebuild it with ``build_mining_preset()``).
     """
-    path = Path(path) if path is not None else data_dir() / MINING_CACHE
+    _check_selection(selection)
+    path = Path(path) if path is not None else data_dir() / SELECTIONS[selection]
     try:
         with np.load(path, allow_pickle=False) as archive:
             truth = archive["truth"]

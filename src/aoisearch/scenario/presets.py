@@ -16,10 +16,13 @@ Generator presets (AoI fractions = cells with truth > 0.5, mean over 20 maps fro
 
 Real-data preset:
 
-- ``mining`` — the five densest non-overlapping 8 × 8 km windows of the packaged Madre de Dios 2024
-  mining polygons (Earth Genome, CC BY 4.0), rasterised to 180 × 180 cells (≈ 44 m) as stand-ins for
-  the paper's five Peruvian regions; cell value = fraction of the cell that is mined; detector =
-  truth. See :mod:`aoisearch.scenario.mining`.
+- ``mining`` — five non-overlapping 8 × 8 km windows of the packaged Madre de Dios 2024 mining
+  polygons (Earth Genome, CC BY 4.0), stratified across mined fractions of 3–30 % (24, 15, 9.4, 6.0
+  and 3.9 % of the area: real survey areas hold far less mining than its densest spots), rasterised
+  to 180 × 180 cells (≈ 44 m) as stand-ins for the paper's five Peruvian regions; cell value =
+  fraction of the cell that is mined; detector = truth. See :mod:`aoisearch.scenario.mining`.
+- ``mining-dense`` — the first round's ``mining``: the five densest windows (46–64 % mined), where
+  every method's job is close to full coverage.
 """
 
 from __future__ import annotations
@@ -54,11 +57,15 @@ PRESET_SUMMARIES: dict[str, str] = {
     "clustered": "paper with 2 tight clusters (AoI more concentrated)",
     "sparse": "paper with 5 features instead of 15 (about a third of the AoI)",
     "clean": "paper without detector errors (detector = sigmoid of truth)",
-    "mining": "5 densest 8 x 8 km windows of Madre de Dios 2024 mining (Earth Genome, CC BY 4.0)",
+    "mining": "5 8 x 8 km windows of Madre de Dios 2024 mining, 3-30 % mined (Earth Genome)",
+    "mining-dense": "the 5 densest 8 x 8 km windows of Madre de Dios 2024 mining (46-64 % mined)",
 }
 
 #: Presets built from real data rather than the generator.
-REAL_PRESETS: tuple[str, ...] = ("mining",)
+REAL_PRESETS: tuple[str, ...] = ("mining", "mining-dense")
+
+#: Real-data preset -> its window selection (:data:`aoisearch.scenario.mining.SELECTIONS`).
+_SELECTION = {"mining": "stratified", "mining-dense": "dense"}
 
 #: How many maps a preset gives when no count is asked for (20 = the paper's test maps).
 DEFAULT_COUNT = 20
@@ -89,7 +96,7 @@ def get_preset(name: str) -> GeneratorConfig:
 
 def default_count(name: str) -> int:
     """How many maps preset ``name`` gives by default (all 5 windows for ``mining``)."""
-    if name == "mining":
+    if name in REAL_PRESETS:
         from aoisearch.scenario.mining import NUM_WINDOWS
 
         return NUM_WINDOWS
@@ -106,10 +113,10 @@ def preset_maps(name: str, *, count: int | None = None, seed: int = 0) -> list[A
     if count is None:
         count = default_count(name)
     check_int("preset_maps", "count", count, 0, 1_000_000)
-    if name == "mining":
+    if name in REAL_PRESETS:
         from aoisearch.scenario.mining import NUM_WINDOWS, load_mining_maps
 
         if count > NUM_WINDOWS:
-            raise ConfigError(f"preset 'mining' has {NUM_WINDOWS} maps; asked for {count}")
-        return load_mining_maps()[:count]
+            raise ConfigError(f"preset {name!r} has {NUM_WINDOWS} maps; asked for {count}")
+        return load_mining_maps(selection=_SELECTION[name])[:count]
     return generate_maps(get_preset(name), count, seed, prefix=name)
