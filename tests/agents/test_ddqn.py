@@ -6,17 +6,21 @@ import pytest
 import torch
 
 from aoisearch.agents.algorithms.ddqn import DDQN_PRESETS, DDQNConfig, DDQNLearner
-from aoisearch.agents.algorithms.td import double_dqn_targets, n_step_double_dqn_targets
+from aoisearch.agents.algorithms.td import n_step_double_dqn_targets
 from aoisearch.errors import ConfigError
 
 
 def test_double_dqn_targets_on_a_hand_made_batch() -> None:
     # Online picks the action, the target network values it (not the target's own max).
-    q_online = torch.tensor([[1.0, 5.0, 2.0], [3.0, 0.0, 4.0], [0.0, 9.0, 1.0]])
-    q_target = torch.tensor([[10.0, 20.0, 30.0], [7.0, 8.0, 6.0], [1.0, 2.0, 3.0]])
-    reward = torch.tensor([1.0, -2.0, 5.0])
-    terminal = torch.tensor([False, False, True])
-    out = double_dqn_targets(q_online, q_target, reward, terminal, gamma=0.5)
+    # One-step windows (n = 1): the bootstrap is the second observation of each window.
+    q_next_online = torch.tensor([[1.0, 5.0, 2.0], [3.0, 0.0, 4.0], [0.0, 9.0, 1.0]])
+    q_next_target = torch.tensor([[10.0, 20.0, 30.0], [7.0, 8.0, 6.0], [1.0, 2.0, 3.0]])
+    q_online = torch.stack([torch.zeros_like(q_next_online), q_next_online], dim=1)
+    q_target = torch.stack([torch.zeros_like(q_next_target), q_next_target], dim=1)
+    reward = torch.tensor([[1.0], [-2.0], [5.0]])
+    terminal = torch.tensor([[False], [False], [True]])
+    truncated = torch.zeros_like(terminal)
+    out = n_step_double_dqn_targets(q_online, q_target, reward, terminal, truncated, 0.5, 1)[:, 0]
     # row 0: argmax online = 1 -> 20 -> 1 + 0.5 * 20 = 11
     # row 1: argmax online = 2 -> 6 -> -2 + 0.5 * 6 = 1
     # row 2: terminal -> 5

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from aoisearch.agents.algorithms.a2c import EXPLOIT_NETWORK, ActorCritic
-from aoisearch.agents.networks import NetworkConfig, TwoStreamNet, reset_state
+from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.errors import ConfigError
 
 NAV = NetworkConfig()
@@ -74,10 +74,6 @@ def test_starts_reset_the_recurrent_state() -> None:
     # Before its own start a lane is unaffected by the other lane's start.
     plain, _ = net(state[1:, :6], ego[1:, :6])
     torch.testing.assert_close(out[1, :6], plain[0])
-    h = net.initial_state(2)
-    h = (h[0] + 1, h[1] + 1)
-    h0, c0 = reset_state(h, torch.tensor([True, False]))
-    assert float(h0[0, 0].abs().sum()) == 0 and float(c0[0, 1].min()) == 1
 
 
 @pytest.mark.parametrize("shared", [True, False])

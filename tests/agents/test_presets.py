@@ -20,7 +20,7 @@ from aoisearch.training.presets import (
     preset_to_toml,
 )
 from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
-from aoisearch.training.wrappers.shaping import ImagedMass, ShapedVectorEnv, region_distance
+from aoisearch.training.wrappers.shaping import ImagedMass, ShapedVectorEnv
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -65,11 +65,11 @@ def test_progress_shaping_and_random_targets(tiny_maps: list) -> None:
     plain = NavigateVectorEnv(6, maps=tiny_maps)
     plain.reset(seed=3)
     assert not np.array_equal(world.target_region, plain.world.target_region)
-    before = region_distance(world)
+    before = world.pos.copy()
     _, shaped, _, _, _ = env.step(np.full(6, 4))  # hover: no progress, hover penalty only
     _, reward, _, _, _ = plain.step(np.full(6, 4))
     np.testing.assert_allclose(shaped, reward)
-    assert np.array_equal(region_distance(world), before)
+    assert np.array_equal(world.pos, before)  # hovered: no progress to reward
 
 
 def test_cli_trains_and_resumes(tmp_path: Path, tiny_maps: list) -> None:

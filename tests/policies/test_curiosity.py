@@ -42,6 +42,17 @@ def test_observer_builds_the_environment_observation() -> None:
         obs, *_ = env.step(actions)
 
 
+def test_the_weights_folder_moves_with_the_environment_variable(tmp_path, monkeypatch) -> None:
+    shipped = default_weights()
+    monkeypatch.setenv("AOISEARCH_WEIGHTS", str(tmp_path))
+    assert default_weights() == tmp_path / "curiosity"
+    with pytest.raises(CheckpointError):
+        make_policy("curiosity")  # an empty folder: nothing to load
+    for suffix in (".json", ".safetensors"):
+        (tmp_path / f"curiosity{suffix}").write_bytes(shipped.with_suffix(suffix).read_bytes())
+    assert make_policy("curiosity").meta == CuriosityPolicy().meta
+
+
 def test_shipped_weights_obey_the_world_rules(paper_maps) -> None:
     assert default_weights().with_suffix(".safetensors").is_file()
     policy = make_policy("curiosity")

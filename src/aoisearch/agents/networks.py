@@ -235,14 +235,3 @@ def center_on_drone(ego: Tensor) -> Tensor:
     base = (offs[:, None] * padded_side + offs[None, :]).reshape(1, -1)  # the unshifted window
     index = base + (d_row * padded_side + d_col)[:, None]
     return padded.gather(1, index).reshape(shape)
-
-
-def reset_state(hidden: RecurrentState, starts: Tensor) -> RecurrentState:
-    """Zero the recurrent state of the lanes where ``starts`` (B,) is True."""
-    keep = (~starts.bool()).to(hidden[0].dtype).view(1, -1, 1)
-    return hidden[0] * keep, hidden[1] * keep
-
-
-def select_state(hidden: RecurrentState, lanes: Tensor) -> RecurrentState:
-    """The recurrent state of some lanes (index or bool mask over B)."""
-    return hidden[0][:, lanes], hidden[1][:, lanes]

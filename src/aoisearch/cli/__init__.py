@@ -18,7 +18,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
-# (module, attribute, name): a sub-app mounted as a command group, or None to register the
+# (module, group): a sub-app mounted as a command group, or None to register the
 # module's own commands on the root app through its ``register(app)`` function.
 _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
     ("aoisearch.cli.scenario", "scenario"),
@@ -32,12 +32,7 @@ _SUBCOMMANDS: tuple[tuple[str, str | None], ...] = (
 
 def _mount() -> None:
     for module_name, group in _SUBCOMMANDS:
-        try:
-            module = importlib.import_module(module_name)
-        except ModuleNotFoundError as exc:
-            if exc.name == module_name:
-                continue  # the sub-command has not been written yet
-            raise
+        module = importlib.import_module(module_name)
         if group is None:
             module.register(app)
         else:

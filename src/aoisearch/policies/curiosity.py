@@ -36,6 +36,7 @@ from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.learned import weights_dir
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
 from aoisearch.sim.constants import ACTION_DELTAS
@@ -50,8 +51,8 @@ _UNIT = 1 << 24
 
 
 def default_weights() -> Path:
-    """The shipped weights: ``weights/curiosity.*`` at the root of the source tree."""
-    return Path(__file__).resolve().parents[3] / "weights" / WEIGHTS_STEM
+    """The shipped weights: ``curiosity.*`` in :func:`~aoisearch.policies.learned.weights_dir`."""
+    return weights_dir() / WEIGHTS_STEM
 
 
 @contextmanager

@@ -94,10 +94,6 @@ class OraclePolicy:
             self._advance(world, int(b))
         return step_towards(world.pos, self.targets)
 
-    def _clamp(self, world: World, value: int, size: int) -> int:
-        s = world.config.camera_half_size
-        return min(max(value, s), size - 1 - s)
-
     def _advance(self, world: World, b: int) -> None:
         pos = (int(world.pos[b, 0]), int(world.pos[b, 1]))
         while True:

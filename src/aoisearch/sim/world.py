@@ -441,12 +441,3 @@ class World:
             "flown_coverage": self.hist_flown[mission, :t].copy(),
             "imaged_area": self.hist_imaged[mission, :t].copy(),
         }
-
-    def metrics(self) -> dict[str, Any]:
-        """The current metrics of every mission, as (B,) arrays."""
-        return {
-            "aoi_coverage": self.aoi_coverage,
-            "flown_coverage": self.flown_coverage,
-            "imaged_area": self.imaged_area,
-            "step": self.steps.copy(),
-        }

@@ -1,30 +1,9 @@
-"""Temporal-difference targets as pure tensor functions: double-DQN (one and n steps) and GAE."""
+"""Temporal-difference targets as pure tensor functions: n-step double DQN and GAE."""
 
 from __future__ import annotations
 
 import torch
 from torch import Tensor
-
-
-def double_dqn_targets(
-    q_next_online: Tensor,
-    q_next_target: Tensor,
-    reward: Tensor,
-    terminal: Tensor,
-    gamma: float,
-) -> Tensor:
-    """r + gamma * (1 - terminal) * Q_target(s', argmax_a Q_online(s', a)) (van Hasselt 2016).
-
-    Args:
-        q_next_online: (..., A) online-network Q-values of the next observations.
-        q_next_target: (..., A) target-network Q-values of the same observations.
-        reward: (...) rewards.
-        terminal: (...) bool, the episode terminated (no bootstrap; truncation does bootstrap).
-        gamma: discount factor.
-    """
-    best = q_next_online.argmax(dim=-1, keepdim=True)
-    value = q_next_target.gather(-1, best).squeeze(-1)
-    return reward + gamma * (~terminal.bool()).to(value.dtype) * value
 
 
 def n_step_double_dqn_targets(

@@ -78,19 +78,6 @@ def target_distance(pos: np.ndarray, target: np.ndarray, s: int) -> Float64Array
     return d.sum(axis=1).astype(np.float64)
 
 
-def region_distance(world: World) -> Float64Array:
-    """(B,) Manhattan distance, in cells, from each drone to its target region's nearest cell."""
-    seg = world.segmentation
-    cols = seg.col_edges.shape[0] - 1
-    i, j = np.divmod(world.target_region, cols)
-    r0, r1 = seg.row_edges[i], seg.row_edges[i + 1] - 1
-    c0, c1 = seg.col_edges[j], seg.col_edges[j + 1] - 1
-    r, c = world.pos[:, 0], world.pos[:, 1]
-    d_row = np.maximum(np.maximum(r0 - r, r - r1), 0)
-    d_col = np.maximum(np.maximum(c0 - c, c - c1), 0)
-    return (d_row + d_col).astype(np.float64)
-
-
 class ShapedVectorEnv(VectorWrapper):
     """Adds a shaping term to a native vector env's reward (next-step autoreset aware).
 
