@@ -188,7 +188,7 @@ def test_resume_after_a_kill_equals_an_uninterrupted_run(tmp_path: Path, tiny_ma
     other = MissionTrainer(
         small_config(num_missions=2, budget_steps=240, lr_scale=0.5), tiny_maps, episodes=4
     )
-    with pytest.raises(ConfigError, match="another configuration"):
+    with pytest.raises(ConfigError, match=r"other settings .*lr_scale = 0.3 in the checkpoint"):
         run_training(other, run, tmp_path / "cut", resume=True)
 
 

@@ -86,7 +86,7 @@ def test_resume_refuses_another_configuration(
     run = RunConfig(steps=400, round_steps=400, progress=False, eval_episodes=16)
     run_training(nav_trainer(tiny_maps, tiny_eval_maps), run, tmp_path)
     longer = dataclasses.replace(run, steps=800)
-    with pytest.raises(ConfigError, match="another configuration"):
+    with pytest.raises(ConfigError, match=r"other settings \(config.lr = 0.0005 in the checkp"):
         run_training(nav_trainer(tiny_maps, tiny_eval_maps, lr=1e-4), longer, tmp_path, resume=True)
 
 
@@ -153,7 +153,7 @@ def test_cli_resume_after_sigkill_equals_uninterrupted(tmp_path: Path, tiny_maps
     cut = tmp_path / "cut"
     proc = subprocess.Popen([*base, "--out", str(cut)], env=env)
     deadline = time.time() + 300
-    while not (cut / "last.json").is_file() and time.time() < deadline:
+    while not (cut / "checkpoints").is_dir() and time.time() < deadline:
         time.sleep(0.05)
     time.sleep(0.3)  # let it run into the next round
     proc.send_signal(signal.SIGKILL)

@@ -1,24 +1,37 @@
 """Checkpoints: weights as safetensors, everything else as JSON; never a pickle.
 
 A checkpoint ``STEM`` is up to three files, each written atomically (temporary file in the same
-folder, then ``os.replace``):
+folder, ``fsync``, then ``os.replace``: see :mod:`aoisearch.fileio`):
 
 - ``STEM.safetensors`` — the network weights (what a user loads to act);
 - ``STEM.state.safetensors`` — optional training state for an exact ``--resume``: optimizer
   moments, target network, replay buffer, RNG states (plain tensors);
-- ``STEM.json`` — written last, so it commits the checkpoint: format version, task, algorithm,
-  observation sizes, actions, network shape, the algorithm's config, the step, the metrics, and
-  small training counters.
+- ``STEM.json`` — written last: format version, task, algorithm, observation sizes, actions,
+  network shape, the algorithm's config, the step, the metrics, and small training counters.
 
 Loading checks the JSON against what the caller expects (task, observation sizes, actions,
 network shape) and refuses a mismatch with :class:`~aoisearch.errors.CheckpointError`.
+
+**Resumable checkpoints are one atomic unit.** :func:`save_resumable` writes the three files into
+a fresh hidden folder ``RUN/checkpoints/.step-N.*.tmp``, ``fsync``-s them and the folder, and
+commits the whole checkpoint with one ``rename`` to ``RUN/checkpoints/step-N`` (zero-padded
+``N``); only then are older checkpoints pruned (the newest ``keep`` stay). A kill at any moment
+leaves the previous complete checkpoint untouched, and :func:`latest_resumable` (what
+``--resume`` reads) picks the newest complete one. Any trainer can reuse this with
+:func:`prepare_run` (refuse to overwrite a run silently; check a resume's settings) and
+:func:`save_resumable` / :func:`load_resumable`.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import shutil
+import signal
 import tempfile
+import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +43,8 @@ from safetensors.torch import load_file, save_file
 from torch import Tensor
 
 from aoisearch.agents.networks import NetworkConfig
-from aoisearch.errors import CheckpointError
+from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.fileio import atomic_write_via, fsync_dir, umask
 
 FORMAT = "aoisearch-checkpoint"
 VERSION = 1
@@ -71,17 +85,26 @@ def paths(stem: str | Path) -> tuple[Path, Path, Path]:
     )
 
 
+#: Test hook: the process SIGKILLs itself at the K-th file boundary of its checkpoint writes
+#: (K counted over the whole process, from 1), so a test can kill a trainer deterministically
+#: at every point of a write instead of racing a timer.
+KILL_AT_BOUNDARY_ENV = "AOISEARCH_KILL_AT_CHECKPOINT_BOUNDARY"
+_boundaries_passed = 0
+
+
+def _boundary() -> None:
+    global _boundaries_passed
+    spec = os.environ.get(KILL_AT_BOUNDARY_ENV)
+    if not spec:
+        return
+    _boundaries_passed += 1
+    if _boundaries_passed == int(spec):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
 def _atomic_write(path: Path, write: Any) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)  # mkstemp makes the file private; a checkpoint is shared data
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_via(path, write)
+    _boundary()
 
 
 def _contiguous(tensors: dict[str, Tensor]) -> dict[str, Tensor]:
@@ -210,6 +233,197 @@ def load_checkpoint(
             )
         state = _read_tensors(s_path, step)
     return Checkpoint(weights=weights, meta=meta, state=state)
+
+
+# ---------------------------------------------------------------------- resumable checkpoints
+CHECKPOINTS_DIR = "checkpoints"
+"""Folder of a run that holds its resumable checkpoints, one complete ``step-N`` folder each."""
+LEGACY_LAST = "last"
+"""The single-slot ``RUN/last.*`` checkpoint of older versions (still read by ``--resume``)."""
+_STEM = "checkpoint"
+_STEP_DIR = re.compile(r"^step-(\d+)$")
+
+
+def checkpoint_dirs(run_dir: str | Path) -> list[Path]:
+    """The complete checkpoint folders of a run, oldest first (hidden temporaries excluded)."""
+    root = Path(run_dir) / CHECKPOINTS_DIR
+    if not root.is_dir():
+        return []
+    found = [(int(m.group(1)), p) for p in root.iterdir() if (m := _STEP_DIR.match(p.name))]
+    return [p for _, p in sorted(found)]
+
+
+def resumable_stems(run_dir: str | Path) -> list[Path]:
+    """Checkpoint stems ``--resume`` may read, newest first (a legacy ``last.*`` comes last)."""
+    stems = [d / _STEM for d in reversed(checkpoint_dirs(run_dir))]
+    legacy = Path(run_dir) / LEGACY_LAST
+    if paths(legacy)[2].is_file():
+        stems.append(legacy)
+    return stems
+
+
+def save_resumable(
+    run_dir: str | Path,
+    weights: dict[str, Tensor],
+    meta: dict[str, Any],
+    state: dict[str, Tensor],
+    *,
+    keep: int = 2,
+) -> Path:
+    """Write a resumable checkpoint as one atomic unit; returns its stem.
+
+    The files go into a hidden temporary folder, are ``fsync``-ed with it, and one ``rename``
+    commits them as ``RUN/checkpoints/step-N``; then all but the newest ``keep`` complete
+    checkpoints are deleted (so the previous one survives until the new one is complete).
+
+    Args:
+        run_dir: the run's folder.
+        weights, meta, state: as for :func:`save_checkpoint` (``meta["step"]`` names the folder).
+        keep: complete checkpoints to keep (at least 1).
+    """
+    root = Path(run_dir) / CHECKPOINTS_DIR
+    root.mkdir(parents=True, exist_ok=True)
+    final = root / f"step-{int(meta['step']):012d}"
+    tmp = Path(tempfile.mkdtemp(dir=root, prefix=f".{final.name}.", suffix=".tmp"))
+    try:
+        os.chmod(tmp, 0o777 & ~umask())  # mkdtemp makes it private
+        save_checkpoint(tmp / _STEM, weights, meta, state)
+        fsync_dir(tmp)
+        if final.exists():  # the same step written again (after a corrupt newer one): replace
+            shutil.rmtree(final)
+        os.rename(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    fsync_dir(root)
+    _boundary()
+    for old in checkpoint_dirs(run_dir)[: -max(keep, 1)]:
+        shutil.rmtree(old, ignore_errors=True)
+    for junk in root.glob(".step-*.tmp"):  # left by a write that was killed
+        shutil.rmtree(junk, ignore_errors=True)
+    _boundary()
+    return final / _STEM
+
+
+def load_resumable(run_dir: str | Path, **expect: Any) -> Checkpoint | None:
+    """The newest complete, readable checkpoint of a run (with its state), or None if none.
+
+    A newer checkpoint that cannot be read is skipped with a warning for the one before it.
+
+    Args:
+        run_dir: the run's folder.
+        expect: the expected values of :func:`load_checkpoint` (task, state_size, ...).
+
+    Raises:
+        CheckpointError: checkpoints exist but none of them can be read or matches.
+    """
+    first_error: CheckpointError | None = None
+    for stem in resumable_stems(run_dir):
+        try:
+            return load_checkpoint(stem, with_state=True, **expect)
+        except CheckpointError as exc:
+            first_error = first_error or exc
+            warnings.warn(f"skipping checkpoint {str(stem)!r}: {exc}", stacklevel=2)
+    if first_error is not None:
+        raise first_error
+    return None
+
+
+def prepare_run(
+    run_dir: str | Path,
+    *,
+    resume: bool,
+    overwrite: bool,
+    outputs: tuple[str, ...] = (),
+) -> bool:
+    """Refuse to overwrite a run silently; clear it on ``overwrite``. Returns: a run exists.
+
+    Args:
+        run_dir: the run's folder.
+        resume: the user asked to continue the run.
+        overwrite: the user asked to start afresh, deleting the run's checkpoints and outputs.
+        outputs: names (files or folders) in ``run_dir`` that the run writes besides its
+            checkpoints (final weights' stems get their three suffixes): they mark a run too,
+            and ``overwrite`` deletes them.
+
+    Raises:
+        ConfigError: both ``resume`` and ``overwrite``; or ``run_dir`` holds a run and neither.
+    """
+    run_dir = Path(run_dir)
+    if resume and overwrite:
+        raise ConfigError("--resume and --overwrite exclude each other: choose one")
+    found = [p for p in (run_dir / CHECKPOINTS_DIR, *paths(run_dir / LEGACY_LAST)) if p.exists()]
+    for name in outputs:
+        for p in (run_dir / name, *paths(run_dir / name)):
+            if p.exists() and p not in found:
+                found.append(p)
+    if not found:
+        return False
+    if not resume and not overwrite:
+        stems = resumable_stems(run_dir)
+        where = f"a checkpoint at step {_step_of(stems[0])}" if stems else "its outputs"
+        raise ConfigError(
+            f"--out {str(run_dir)!r} already holds a training run ({where}; "
+            f"{', '.join(p.name for p in found[:4])}): pass --resume to continue it, or "
+            "--overwrite to delete it and start afresh, or choose another --out"
+        )
+    if overwrite:
+        for p in found:
+            if p.is_dir():
+                shutil.rmtree(p)
+            else:
+                p.unlink(missing_ok=True)
+        return False
+    return True
+
+
+def _step_of(stem: Path) -> str:
+    try:
+        return str(json.loads(paths(stem)[2].read_text())["step"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return "?"
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(value, Mapping):
+        out: dict[str, Any] = {}
+        for key, sub in value.items():
+            out.update(_flat(sub, f"{prefix}{key}."))
+        return out
+    return {prefix[:-1]: value}
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as it reads back from a checkpoint's JSON (tuples become lists, ...)."""
+    return json.loads(json.dumps(value, sort_keys=True, default=_json_default))
+
+
+def check_resume_settings(
+    run_dir: str | Path, saved: Mapping[str, Any], current: Mapping[str, Any]
+) -> None:
+    """Refuse a resume whose settings differ from the checkpoint's, naming every difference.
+
+    Args:
+        run_dir: the run's folder (for the message).
+        saved: the settings recorded in the checkpoint (nested mappings are compared key by key).
+        current: the settings of this command, in the same layout.
+
+    Raises:
+        ConfigError: a setting differs.
+    """
+    a, b = _flat(jsonable(saved)), _flat(jsonable(current))
+    diffs = [
+        f"{key} = {a.get(key, '(unset)')!r} in the checkpoint, {b.get(key, '(unset)')!r} now"
+        for key in sorted(set(a) | set(b))
+        if a.get(key) != b.get(key)
+    ]
+    if diffs:
+        shown = "; ".join(diffs[:8]) + (f"; and {len(diffs) - 8} more" if len(diffs) > 8 else "")
+        raise ConfigError(
+            f"cannot resume {str(run_dir)!r}: the run was started with other settings ({shown}); "
+            "resume with the original settings, or pass --overwrite (or another --out) to start "
+            "afresh"
+        )
 
 
 # ---------------------------------------------------------------------- optimizer / RNG state

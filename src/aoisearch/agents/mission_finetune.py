@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -23,11 +21,12 @@ from typing import Any
 import numpy as np
 from tqdm.auto import tqdm
 
-from aoisearch.agents.checkpoint import paths, save_checkpoint
+from aoisearch.agents.checkpoint import paths, prepare_run, save_checkpoint
 from aoisearch.agents.mission_config import TASKS, ControllerFactory, MissionTrainConfig
 from aoisearch.agents.mission_trainer import MissionTrainer
 from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.config import check_int
+from aoisearch.fileio import atomic_write_text
 from aoisearch.policies.adaptive import AdaptiveConfig
 from aoisearch.sim import World, WorldConfig
 from aoisearch.sim.world import MapLike
@@ -81,12 +80,7 @@ def evaluate_adaptive(
 
 
 def _write_json(path: Path, doc: dict[str, Any]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(doc, fh, indent=2, sort_keys=True)
-        fh.write("\n")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(doc, indent=2, sort_keys=True) + "\n")
 
 
 def finetune_missions(
@@ -98,6 +92,7 @@ def finetune_missions(
     episodes: int = 100,
     seed: int = 0,
     resume: bool = False,
+    overwrite: bool = False,
     eval_seeds: int = 5,
     progress: bool = True,
     on_round_end: Callable[[int], None] | None = None,
@@ -111,8 +106,11 @@ def finetune_missions(
     (held-out AoI / flown coverage before and after). Returns the report.
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     check_int("finetune_missions", "eval_seeds", eval_seeds, 1, 100_000)
+    # before the held-out evaluation: refuse (or clear) a run held in OUT at once
+    outputs = (*TASKS, "mission", "mission_report.json", "eval_before.json")
+    prepare_run(out, resume=resume, overwrite=overwrite, outputs=outputs)
+    out.mkdir(parents=True, exist_ok=True)
     trainer = MissionTrainer(
         config, maps, episodes=episodes, seed=seed, controller_factory=controller_factory
     )
@@ -132,7 +130,9 @@ def finetune_missions(
     )  # fmt: skip
     with warnings.catch_warnings():  # run_training's own curve has no panel for this task
         warnings.filterwarnings("ignore", "No artists with labels", UserWarning)
-        summary = run_training(trainer, run, out, resume=resume, on_round_end=on_round_end)
+        summary = run_training(
+            trainer, run, out, resume=resume, overwrite=overwrite, on_round_end=on_round_end
+        )
     history = json.loads((out / f"{trainer.task}.json").read_text())["history"]
     counts = {"navigate": (trainer.nav_transitions, trainer.ddqn.num_updates),
               "exploit": (trainer.exp_transitions, trainer.a2c.num_updates)}  # fmt: skip

@@ -179,6 +179,11 @@ class MissionTrainer:
 
     # ------------------------------------------------------------------ protocol
     @property
+    def num_updates(self) -> int:
+        """Gradient updates of both networks so far."""
+        return self.ddqn.num_updates + self.a2c.num_updates
+
+    @property
     def num_envs(self) -> int:
         """Missions flown in the current round."""
         return self.round_missions

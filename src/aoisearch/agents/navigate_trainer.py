@@ -83,6 +83,16 @@ class NavigateTrainer:
         """Missions stepped per vector step."""
         return self.config.num_envs
 
+    @property
+    def num_updates(self) -> int:
+        """Gradient updates made so far."""
+        return self.learner.num_updates
+
+    @property
+    def first_update_step(self) -> int:
+        """Environment steps before the first update (``learning_starts``)."""
+        return self.config.learning_starts
+
     def begin_round(self, seed: int) -> None:
         """Start every mission afresh (rounds make a checkpoint an exact restart point)."""
         self.lanes.reset(seed)

@@ -2,11 +2,16 @@
 
 Training runs in *rounds* of ``RunConfig.round_steps`` environment steps. A round starts every
 mission afresh from a seed derived from the run's seed and the round's index, and ends with an
-evaluation on held-out maps and a checkpoint (``OUT/last.*``, with the full training state).
-Because a round boundary holds no environment state, a run killed at any point and resumed with
-``--resume`` restarts from its last checkpoint and gives the same final weights, bit for bit, as
-an uninterrupted run with the same seed (on the same machine and thread count: float results of
-CPU kernels may differ across CPUs). The final weights (no training state) go to
+evaluation on held-out maps and a checkpoint (``OUT/checkpoints/step-N/``, with the full training
+state, committed as one unit: :func:`~aoisearch.agents.checkpoint.save_resumable`). Because a
+round boundary holds no environment state, a run killed at any point (even inside a checkpoint
+write) and resumed with ``--resume`` restarts from its newest complete checkpoint and gives the
+same final weights, bit for bit, as an uninterrupted run with the same seed (on the same machine
+and thread count: float results of CPU kernels may differ across CPUs). An ``OUT`` that holds a
+run is never overwritten silently: it needs ``resume`` or ``overwrite``, and a resume refuses
+settings that differ from the checkpoint's (seed, maps, periods, configuration) or ``steps``
+below the checkpoint's step. A run that made no update refuses to write final weights (its
+``learning_starts`` was not reached). The final weights (no training state) go to
 ``OUT/<task>.safetensors`` + ``OUT/<task>.json``; the scalars to ``OUT/tb`` and
 ``OUT/scalars.csv``; the training curve to ``OUT/training_curve.png``.
 """
@@ -23,14 +28,23 @@ import numpy as np
 from torch import Tensor
 from tqdm.auto import tqdm
 
-from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint, paths, save_checkpoint
+from aoisearch.agents.checkpoint import (
+    Checkpoint,
+    check_resume_settings,
+    load_resumable,
+    paths,
+    prepare_run,
+    save_checkpoint,
+    save_resumable,
+)
 from aoisearch.agents.collect import Lanes
 from aoisearch.agents.logger import RunLogger
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
 
-LAST = "last"
+#: RunConfig fields that do not change a run's result (a resume may change them).
+FREE_RUN_FIELDS = ("steps", "progress")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -91,6 +105,9 @@ class Trainer(Protocol):
     def train_state(self) -> dict[str, Tensor]: ...
     def load(self, checkpoint: Checkpoint) -> None: ...
 
+    # optional: ``num_updates`` (int; 0 at the end refuses to write final weights) and
+    # ``first_update_step`` (env steps before the first update, e.g. ``learning_starts``)
+
     @property
     def lanes(self) -> Lanes: ...
 
@@ -138,6 +155,7 @@ def run_training(
     out: str | Path,
     *,
     resume: bool = False,
+    overwrite: bool = False,
     on_round_end: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Train ``trainer`` for ``run.steps`` environment steps (see the module docstring).
@@ -146,29 +164,47 @@ def run_training(
         trainer: the algorithm's trainer.
         run: steps, seeds, maps, periods.
         out: the run's folder.
-        resume: continue from ``OUT/last.*`` if it exists (else start afresh).
+        resume: continue from the newest complete checkpoint of ``OUT`` if any (else start
+            afresh).
+        overwrite: delete the run held in ``OUT`` (checkpoints, final weights, logs) first.
         on_round_end: called with the number of env steps after each checkpoint (tests use it
             to simulate a kill).
 
     Returns:
         A summary: steps, wall time, steps/s, final evaluation, checkpoint paths.
+
+    Raises:
+        ConfigError: ``OUT`` holds a run and neither ``resume`` nor ``overwrite`` is given; a
+            resume with other settings or fewer steps than its checkpoint; steps too few for
+            the trainer to make one update.
     """
     out = Path(out)
+    _check_learning_starts(trainer, run)
+    outputs = (trainer.task, "scalars.csv", "tb", "training_curve.png")
+    prepare_run(out, resume=resume, overwrite=overwrite, outputs=outputs)
     out.mkdir(parents=True, exist_ok=True)
     meta = trainer.meta()
     start_round, history = 0, []
     evaluation: dict[str, float] = {}
-    resumed = resume and paths(out / LAST)[2].is_file()
-    if resumed:
-        ckpt = load_checkpoint(
-            out / LAST, task=trainer.task, state_size=meta["state_size"],
+    ckpt = None
+    if resume:
+        ckpt = load_resumable(
+            out, task=trainer.task, state_size=meta["state_size"],
             map_side=meta["map_side"], num_actions=meta["num_actions"],
-            network=None, with_state=True,
         )  # fmt: skip
-        if ckpt.meta["network"] != meta["network"] or ckpt.meta["config"] != meta["config"]:
+    resumed = ckpt is not None
+    if ckpt is not None:
+        saved_run = {k: v for k, v in ckpt.meta.get("run", {}).items() if k not in FREE_RUN_FIELDS}
+        current_run = {k: v for k, v in run.__dict__.items() if k not in FREE_RUN_FIELDS}
+        check_resume_settings(
+            out,
+            {"run": saved_run, "network": ckpt.meta["network"], "config": ckpt.meta["config"]},
+            {"run": current_run, "network": meta["network"], "config": meta["config"]},
+        )
+        if run.steps < ckpt.step:
             raise ConfigError(
-                f"cannot resume {str(out)!r}: it was trained with another configuration; "
-                "use the same --preset/--config or another --out"
+                f"cannot resume {str(out)!r} with --steps {run.steps}: its checkpoint is at step "
+                f"{ckpt.step}; pass --steps {ckpt.step} or more (or --overwrite to start afresh)"
             )
         trainer.load(ckpt)
         start_round, history = int(ckpt.meta["round"]) + 1, list(ckpt.meta["history"])
@@ -203,11 +239,11 @@ def run_training(
         evaluation = trainer.evaluate()
         logger.log(trainer.env_steps, {f"eval/{k}": v for k, v in evaluation.items()})
         history.append({"step": trainer.env_steps, **evaluation})
-        save_checkpoint(
-            out / LAST, trainer.weights(),
+        save_resumable(
+            out, trainer.weights(),
             {**meta, "step": trainer.env_steps, "round": index, "metrics": evaluation,
              "history": history, "run": run.__dict__},
-            state=trainer.train_state(),
+            trainer.train_state(),
         )  # fmt: skip
         logger.flush()
         index += 1
@@ -216,6 +252,14 @@ def run_training(
     bar.close()
     logger.close()
     wall = time.perf_counter() - t0
+    updates = getattr(trainer, "num_updates", None)
+    if updates == 0:
+        raise ConfigError(
+            f"the run in {str(out)!r} made no update in {trainer.env_steps} steps, so it has no "
+            "trained weights to write (its checkpoints are kept): raise --steps above the "
+            f"trainer's learning_starts{_learning_starts_text(trainer)}, or lower learning_starts "
+            "in the preset"
+        )
     final = out / trainer.task
     save_checkpoint(
         final, trainer.weights(),
@@ -236,6 +280,22 @@ def run_training(
         "weights": str(paths(final)[0]),
         "resumed": resumed,
     }
+
+
+def _learning_starts_text(trainer: Trainer) -> str:
+    starts = getattr(trainer, "first_update_step", None)
+    return "" if starts is None else f" ({starts} steps)"
+
+
+def _check_learning_starts(trainer: Trainer, run: RunConfig) -> None:
+    """Refuse at once a run whose steps cannot reach the trainer's first update."""
+    starts = getattr(trainer, "first_update_step", None)
+    if starts is not None and run.steps <= starts:
+        raise ConfigError(
+            f"--steps {run.steps} is not above learning_starts = {starts}: the run would make no "
+            f"update and write untrained weights; pass --steps above {starts} or lower "
+            "learning_starts in the preset"
+        )
 
 
 def _train_scalars(running: _Running, trainer: Trainer) -> dict[str, float]:

@@ -29,7 +29,12 @@ _NUM_EVAL = typer.Option(None, "--num-eval-maps", help="Held-out maps to use (de
 _STEPS = typer.Option(None, "--steps", help="Environment steps (default: the preset's).")
 _SEED = typer.Option(0, "--seed", help="Seed of initialisation, exploration and missions.")
 _OUT = typer.Option(..., "--out", help="Run folder: checkpoints, logs, curves, final weights.")
-_RESUME = typer.Option(False, "--resume", help="Continue from OUT/last.* if it exists.")
+_RESUME = typer.Option(
+    False, "--resume", help="Continue the run in OUT from its newest complete checkpoint."
+)
+_OVERWRITE = typer.Option(
+    False, "--overwrite", "--force", help="Delete the run held in OUT and start afresh."
+)
 _THREADS = typer.Option(1, "--threads", help="CPU threads for torch and numba (1 is best shared).")
 _ROUND = typer.Option(None, "--round-steps", help="Steps between checkpoints/evaluations.")
 _PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar.")
@@ -61,12 +66,16 @@ def _train(
     progress: bool,
     no_lstm: bool,
     ablation: str | None = None,
+    overwrite: bool = False,
 ) -> None:
     import numba
     import torch
 
     from aoisearch.agents import presets
     from aoisearch.agents.train import load_run_maps, run_training
+    from aoisearch.fileio import check_out_dir
+
+    check_out_dir(out)
 
     torch.set_num_threads(threads)
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
@@ -102,7 +111,7 @@ def _train(
         trainer = ExploitTrainer(
             chosen.a2c, chosen.env, train_maps, held_out, run.seed, run.eval_episodes
         )
-    summary = run_training(trainer, run, out, resume=resume)  # type: ignore[arg-type]
+    summary = run_training(trainer, run, out, resume=resume, overwrite=overwrite)  # type: ignore[arg-type]
     typer.echo(json.dumps(summary, indent=2, default=str))
 
 
@@ -145,10 +154,11 @@ def _sub_policy_command(task: str, doc: str) -> Callable[..., None]:
         progress: bool = _PROGRESS,
         no_lstm: bool = _NO_LSTM,
         ablation: str | None = _ABLATION,
+        overwrite: bool = _OVERWRITE,
     ) -> None:
         _train(
             task, preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
-            resume, threads, round_steps, progress, no_lstm, ablation,
+            resume, threads, round_steps, progress, no_lstm, ablation, overwrite,
         )  # fmt: skip
 
     command.__doc__ = doc
@@ -173,8 +183,12 @@ def curiosity(
     ),
     budget: int = typer.Option(18_000, "--budget", help="Budget T of every training mission."),
     threads: int = _THREADS,
+    overwrite: bool = _OVERWRITE,
 ) -> None:
     """Train the curiosity baseline: SB3 PPO on Mission-v0 rewarded by the RND bonus."""
+    from aoisearch.fileio import check_out_dir
+
+    check_out_dir(out)
     try:
         from aoisearch.agents.curiosity_train import CuriosityTrainConfig, train_curiosity
         from aoisearch.agents.rnd import RndConfig
@@ -188,6 +202,11 @@ def curiosity(
         steps=steps, seed=seed, budget_steps=budget, threads=threads,
         rnd=RndConfig(extrinsic_coef=extrinsic_coef), **changes,  # type: ignore[arg-type]
     )  # fmt: skip
+    from aoisearch.agents.checkpoint import prepare_run
+    from aoisearch.policies.curiosity import WEIGHTS_STEM
+
+    # SB3's PPO has no exact resume here: an existing run is kept unless --overwrite
+    prepare_run(out, resume=False, overwrite=overwrite, outputs=(WEIGHTS_STEM, "progress.csv"))
     stem = train_curiosity(config, out)
     typer.echo(f"wrote {stem}.safetensors, {stem}.json and {out / 'progress.csv'}")
 
@@ -227,6 +246,7 @@ def mission(
     resume: bool = _RESUME,
     threads: int = _THREADS,
     progress: bool = _PROGRESS,
+    overwrite: bool = _OVERWRITE,
 ) -> None:
     """Fine-tune pi_n and pi_r jointly inside full adaptive missions, then evaluate on held-out
     maps before and after (OUT/navigate.*, OUT/exploit.*, OUT/mission_report.json)."""
@@ -238,9 +258,11 @@ def mission(
     from aoisearch.agents.policy import weights_dir
     from aoisearch.config import check_int
     from aoisearch.errors import ConfigError
+    from aoisearch.fileio import check_out_dir
     from aoisearch.policies.adaptive import AdaptiveConfig
     from aoisearch.scenario import load_maps
 
+    check_out_dir(out)
     owner = "train mission"
     for name, value, low in (("episodes", episodes, 1), ("num_maps", num_maps, 1),
                              ("num_eval_maps", num_eval_maps, 1), ("eval_seeds", eval_seeds, 1),
@@ -271,6 +293,7 @@ def mission(
     report = finetune_missions(
         config, get(maps, num_maps, maps_seed), get(eval_maps, num_eval_maps, eval_seed), out,
         episodes=episodes, seed=seed, resume=resume, eval_seeds=eval_seeds, progress=progress,
+        overwrite=overwrite,
     )  # fmt: skip
     held_out = report["held_out"]
     lines = {

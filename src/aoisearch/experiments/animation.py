@@ -7,9 +7,7 @@ the loop) and written with Pillow, so a whole 18,000-step mission animates in a 
 from __future__ import annotations
 
 import contextlib
-import os
 import sys
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -17,6 +15,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from aoisearch.fileio import atomic_write
 from aoisearch.sim import World, WorldConfig
 
 _GROUND = np.array([238, 232, 214], dtype=np.float32)  # bare ground
@@ -96,17 +95,10 @@ def animate_mission(
     images = [
         Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames
     ]
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".gif.tmp")
-    os.close(fd)
-    try:
-        durations = [frame_ms] * (len(images) - 1) + [frame_ms * 25]  # hold the last frame
-        images[0].save(
-            tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0
-        )
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
+    durations = [frame_ms] * (len(images) - 1) + [frame_ms * 25]  # hold the last frame
+    return atomic_write(
+        out,
+        lambda f: images[0].save(
+            f, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0
+        ),
+    )

@@ -10,10 +10,6 @@ mission 0's map).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable
-from contextlib import suppress
 from pathlib import Path
 from typing import IO, Any
 
@@ -22,25 +18,10 @@ import numpy as np
 from aoisearch.errors import ConfigError
 from aoisearch.experiments.metrics import CURVE_NAMES
 from aoisearch.experiments.runner import EvalResult
+from aoisearch.fileio import atomic_write
 
 SUMMARY_FILE = "summary.json"
 CURVES_FILE = "curves.npz"
-
-
-def atomic_write(path: Path, write: Callable[[IO[bytes]], object]) -> None:
-    """Write via a temporary sibling and ``os.replace``, so readers never see half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
 
 
 def save_results(result: EvalResult, out_dir: str | Path) -> tuple[Path, Path]:

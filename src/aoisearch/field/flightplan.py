@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +24,7 @@ from numpy.typing import ArrayLike
 from aoisearch.config import check_range
 from aoisearch.errors import FieldError
 from aoisearch.field.geo import GeoReference
+from aoisearch.fileio import atomic_write_text
 from aoisearch.types import IntArray
 
 MAV_CMD_NAV_WAYPOINT = 16
@@ -193,23 +192,6 @@ def wpl_text(plan: FlightPlan) -> str:
             + f"\t{p[4]:.8f}\t{p[5]:.8f}\t{p[6]:.6f}\t1"
         )
     return "\n".join(lines) + "\n"
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file beside it and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_plan(path: str | Path, plan: FlightPlan, *, waypoints: bool = True) -> list[Path]:

@@ -8,8 +8,6 @@ unicode array) describing where the map came from. Files are written atomically 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -17,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from aoisearch.errors import ConfigError, MapFormatError
+from aoisearch.fileio import atomic_write
 from aoisearch.scenario.types import AoiMap
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
@@ -46,17 +45,7 @@ def save_map(path: str | Path, aoi_map: AoiMap) -> None:
 
 def atomic_savez(path: Path, **arrays: Any) -> None:
     """``np.savez_compressed`` to a temporary file beside ``path``, then ``os.replace`` it."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".npz.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            np.savez_compressed(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, path)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
+    atomic_write(path, lambda handle: np.savez_compressed(handle, **arrays))
 
 
 def load_map(path: str | Path) -> AoiMap:
