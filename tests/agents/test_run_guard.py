@@ -103,7 +103,7 @@ def test_a_run_without_an_update_writes_no_final_weights(
     # A2C updates every rollout (8 lanes x 8 steps = 64 env steps): 32 steps make none
     trainer = exp_trainer(tiny_maps, tiny_eval_maps)
     short = dataclasses.replace(RUN, steps=32, round_steps=32)
-    with pytest.raises(ConfigError, match="made no update in 32 steps.*learning_starts"):
+    with pytest.raises(ConfigError, match=r"made no update in 32 steps.*learning_starts"):
         run_training(trainer, short, tmp_path)
     assert not (tmp_path / "exploit.safetensors").exists()
     assert checkpoint_dirs(tmp_path)  # the resumable checkpoint is kept
