@@ -20,7 +20,7 @@ from safetensors.torch import load_file
 
 from aoisearch.agents import checkpoint as ckpt_mod
 from aoisearch.agents.checkpoint import KILL_AT_BOUNDARY_ENV, checkpoint_dirs
-from aoisearch.agents.train import RunConfig, run_training
+from aoisearch.training.driver import RunConfig, run_training
 
 from .test_train import exp_trainer
 

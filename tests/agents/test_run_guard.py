@@ -10,8 +10,8 @@ import pytest
 from safetensors.torch import load_file
 
 from aoisearch.agents.checkpoint import checkpoint_dirs
-from aoisearch.agents.train import RunConfig, run_training
 from aoisearch.errors import ConfigError
+from aoisearch.training.driver import RunConfig, run_training
 
 from .test_train import exp_trainer, nav_trainer
 

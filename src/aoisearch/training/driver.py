@@ -37,11 +37,11 @@ from aoisearch.agents.checkpoint import (
     save_checkpoint,
     save_resumable,
 )
-from aoisearch.agents.collect import Lanes
-from aoisearch.agents.logger import RunLogger
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
+from aoisearch.training.collectors import Lanes
+from aoisearch.training.logger import RunLogger
 
 #: RunConfig fields that do not change a run's result (a resume may change them).
 FREE_RUN_FIELDS = ("steps", "progress")
@@ -267,7 +267,7 @@ def run_training(
          "run": run.__dict__, "train_seconds": wall},
     )  # fmt: skip
     try:
-        from aoisearch.agents.plots import plot_training_curves
+        from aoisearch.training.plots import plot_training_curves
 
         plot_training_curves({trainer.algorithm: out}, out / "training_curve.png", trainer.task)
     except Exception as exc:  # a plot must never lose a finished training
