@@ -10,17 +10,17 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from aoisearch.agents.algorithms.ddqn import DDQNConfig, DDQNLearner
+from aoisearch.agents.buffers import SequenceReplay
 from aoisearch.agents.checkpoint import Checkpoint, load_rng_tensors, rng_tensors
-from aoisearch.agents.collect import Lanes
-from aoisearch.agents.ddqn import DDQNConfig, DDQNLearner
-from aoisearch.agents.evaluate import run_episodes
-from aoisearch.agents.replay import SequenceReplay
-from aoisearch.agents.shaping import ShapedVectorEnv
-from aoisearch.agents.targets import RandomTargetVectorEnv
 from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
+from aoisearch.training.collectors import Lanes
+from aoisearch.training.evaluate import run_episodes
+from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
+from aoisearch.training.wrappers.shaping import ShapedVectorEnv
 from aoisearch.types import IntArray
 
 
@@ -82,6 +82,16 @@ class NavigateTrainer:
     def num_envs(self) -> int:
         """Missions stepped per vector step."""
         return self.config.num_envs
+
+    @property
+    def num_updates(self) -> int:
+        """Gradient updates made so far."""
+        return self.learner.num_updates
+
+    @property
+    def first_update_step(self) -> int:
+        """Environment steps before the first update (``learning_starts``)."""
+        return self.config.learning_starts
 
     def begin_round(self, seed: int) -> None:
         """Start every mission afresh (rounds make a checkpoint an exact restart point)."""
