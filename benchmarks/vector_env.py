@@ -68,9 +68,9 @@ def _steppers(maps: list, batch: int, world: WorldConfig) -> dict[str, Callable]
         raw.observe()
 
     envs = {
-        "Navigate-v0": NavigateVectorEnv(batch, NavigateEnvConfig(world=world), maps=maps),
-        "Exploit-v0": ExploitVectorEnv(batch, ExploitEnvConfig(world=world), maps=maps),
-        "Mission-v0": MissionVectorEnv(batch, MissionEnvConfig(world=world), maps=maps),
+        "Navigate-v1": NavigateVectorEnv(batch, NavigateEnvConfig(world=world), maps=maps),
+        "Exploit-v1": ExploitVectorEnv(batch, ExploitEnvConfig(world=world), maps=maps),
+        "Mission-v1": MissionVectorEnv(batch, MissionEnvConfig(world=world), maps=maps),
     }
     steppers: dict[str, Callable] = {"raw world": raw_step}
     for name, env in envs.items():

@@ -1,4 +1,4 @@
-"""Train a Stable-Baselines3 agent end to end on ``aoisearch/Mission-v0``, then evaluate it.
+"""Train a Stable-Baselines3 agent end to end on ``aoisearch/Mission-v1``, then evaluate it.
 
 The agent sees the 29-number state, the 25 x 25 egocentric map, the coarse global view and the
 remaining budget, and is rewarded with the AoI coverage it gains each step. Training maps and
@@ -68,7 +68,7 @@ def evaluate(policy: Any, maps: list, config: MissionEnvConfig, history: int) ->
     """One mission per test map; ``policy(obs, state, start) -> (action, state)``."""
     results = []
     for index in range(len(maps)):
-        env = gym.make("aoisearch/Mission-v0", config=config, maps=maps)
+        env = gym.make("aoisearch/Mission-v1", config=config, maps=maps)
         if history:
             env = HistoryStack(env, history)
         obs, _ = env.reset(seed=1000 + index, options={"map_index": index})
@@ -108,7 +108,7 @@ def main() -> None:
     test = make_maps(args.preset, args.map_size, args.test_maps, seed=0)
     wrapper = (lambda env: HistoryStack(env, args.history)) if args.history else None
     envs = make_vec_env(
-        "aoisearch/Mission-v0",
+        "aoisearch/Mission-v1",
         n_envs=args.n_envs,
         seed=args.seed,
         env_kwargs={"config": config, "maps": train},

@@ -1,7 +1,7 @@
 """aoisearch: drones searching unknown areas for areas of interest.
 
-Importing the package registers the Gymnasium environments (``aoisearch/Navigate-v0``,
-``aoisearch/Exploit-v0``, ``aoisearch/Mission-v0``).
+Importing the package registers the Gymnasium environments (``aoisearch/Navigate-v1``,
+``aoisearch/Exploit-v1``, ``aoisearch/Mission-v1``).
 """
 
 from __future__ import annotations

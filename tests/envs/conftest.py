@@ -50,9 +50,9 @@ def small_configs() -> dict[str, object]:
     """A small configuration of every environment id (short limits so episodes end often)."""
     handover = HandoverConfig(navigate_max_steps=40, check_every=10, exploit_max_steps=60)
     return {
-        "aoisearch/Navigate-v0": NavigateEnvConfig(world=SMALL_WORLD, handover=handover),
-        "aoisearch/Exploit-v0": ExploitEnvConfig(world=SMALL_WORLD, handover=handover),
-        "aoisearch/Mission-v0": MissionEnvConfig(
+        "aoisearch/Navigate-v1": NavigateEnvConfig(world=SMALL_WORLD, handover=handover),
+        "aoisearch/Exploit-v1": ExploitEnvConfig(world=SMALL_WORLD, handover=handover),
+        "aoisearch/Mission-v1": MissionEnvConfig(
             world=WorldConfig(budget_steps=120, start_low=2, start_high=20)
         ),
     }

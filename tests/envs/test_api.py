@@ -99,7 +99,7 @@ def test_make_vec_uses_the_native_vector_env(env_id: str) -> None:
 
 
 def test_bad_inputs_are_refused() -> None:
-    env = make("aoisearch/Navigate-v0")
+    env = make("aoisearch/Navigate-v1")
     with pytest.raises(ConfigError, match="unknown reset option"):
         env.reset(options={"bogus": 1})
     with pytest.raises(ConfigError, match="map_index"):
@@ -108,6 +108,6 @@ def test_bad_inputs_are_refused() -> None:
     with pytest.raises(ConfigError, match="action"):
         env.unwrapped.step(7)
     with pytest.raises(ConfigError, match="NavigateEnvConfig"):
-        gym.make("aoisearch/Navigate-v0", config="nope", maps=blob_maps())
+        gym.make("aoisearch/Navigate-v1", config="nope", maps=blob_maps())
     with pytest.raises(ConfigError, match="render_mode"):
         NavigateEnv(maps=blob_maps(), render_mode="video")

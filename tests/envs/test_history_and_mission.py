@@ -1,4 +1,4 @@
-"""The history wrappers, Mission-v0's global view and the configuration's validation."""
+"""The history wrappers, Mission-v1's global view and the configuration's validation."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ from .conftest import blob_maps, small_configs
 
 
 def test_history_stack_shapes_padding_and_shift() -> None:
-    env = HistoryStack(NavigateEnv(small_configs()["aoisearch/Navigate-v0"], maps=blob_maps()))
+    env = HistoryStack(NavigateEnv(small_configs()["aoisearch/Navigate-v1"], maps=blob_maps()))
     assert env.observation_space["state"].shape == (5, 31)
     assert env.observation_space["ego"].shape == (5, 625)
     obs, _ = env.reset(seed=0)

@@ -1,4 +1,4 @@
-"""The kappa_2 hand-over rule in Exploit-v0 and each ablation switch of the paper."""
+"""The kappa_2 hand-over rule in Exploit-v1 and each ablation switch of the paper."""
 
 from __future__ import annotations
 

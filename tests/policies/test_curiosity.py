@@ -1,4 +1,4 @@
-"""The curiosity policy: Mission-v0's observation rebuilt at act time, the shipped weights fly."""
+"""The curiosity policy: Mission-v1's observation rebuilt at act time, the shipped weights fly."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from aoisearch.errors import ConfigError
+from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.sim import Action, World, WorldConfig
 from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.sim.reference import ReferenceMission, distance_field
@@ -30,7 +30,9 @@ class ZonedMap:
 def _zoned(height: int, width: int, seed: int, density: float) -> ZonedMap:
     base = random_map(height, width, seed)
     rng = np.random.default_rng(seed + 1)
-    return ZonedMap(base.truth, base.detector, rng.random((height, width)) < density)
+    nofly = rng.random((height, width)) < density
+    nofly[height // 2, width // 2] = False  # the world refuses maps with no flyable cell
+    return ZonedMap(base.truth, base.detector, nofly)
 
 
 def _world(zmap, s=1, budget=200, num_missions=1) -> World:
@@ -150,6 +152,33 @@ def test_a_path_around_a_wall_goes_through_its_gap() -> None:
         path.append(tuple(world.pos[0]))
         assert not nofly[path[-1]]
     assert len(path) == 12
+
+
+def test_zones_over_the_whole_area_are_refused() -> None:
+    base = random_map(9, 9, 0)
+    with pytest.raises(MapFormatError, match="no flyable cell"):
+        _world(ZonedMap(base.truth, base.detector, np.ones((9, 9), dtype=bool)))
+
+
+def test_a_drawn_start_in_a_zone_moves_to_the_nearest_flyable_cell() -> None:
+    base = random_map(12, 12, 0)
+    nofly = np.zeros((12, 12), dtype=bool)
+    nofly[1:11, 1:6] = True
+    config = WorldConfig(camera_half_size=1, start_low=2, start_high=4, budget_steps=10)
+    world = World([ZonedMap(base.truth, base.detector, nofly)], 3, config)
+    world.reset([0, 1, 2])
+    assert world.is_flyable(world.pos).all()
+    assert (world.pos[:, 1] == 6).all()  # the nearest flyable column
+
+
+def test_a_start_cut_off_from_the_aoi_warns() -> None:
+    truth = np.zeros((12, 12), dtype=np.float32)
+    truth[8:11, 8:11] = 1.0
+    nofly = np.zeros((12, 12), dtype=bool)
+    nofly[5, :] = True  # a wall across the map: the AoI lies beyond it
+    world = _world(ZonedMap(truth, truth, nofly), s=1)
+    with pytest.warns(UserWarning, match="image only"):
+        world.reset([0], starts=[[2, 2]])
 
 
 def test_a_start_in_a_zone_is_refused() -> None:

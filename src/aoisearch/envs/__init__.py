@@ -1,10 +1,10 @@
 """Gymnasium environments over the batched world: navigation, exploitation, the whole mission.
 
-- ``aoisearch/Navigate-v0``: :class:`NavigateEnv`, :class:`NavigateVectorEnv`,
+- ``aoisearch/Navigate-v1``: :class:`NavigateEnv`, :class:`NavigateVectorEnv`,
   :class:`NavigateEnvConfig` (target-directed navigation, pi_n's task);
-- ``aoisearch/Exploit-v0``: :class:`ExploitEnv`, :class:`ExploitVectorEnv`,
+- ``aoisearch/Exploit-v1``: :class:`ExploitEnv`, :class:`ExploitVectorEnv`,
   :class:`ExploitEnvConfig` (AoI exploitation, pi_r's task);
-- ``aoisearch/Mission-v0``: :class:`MissionEnv`, :class:`MissionVectorEnv`,
+- ``aoisearch/Mission-v1``: :class:`MissionEnv`, :class:`MissionVectorEnv`,
   :class:`MissionEnvConfig` (the whole search; reward = AoI coverage gained).
 
 :class:`HistoryStack` / :class:`HistoryStackVector` stack the last 5 observations (the paper's

@@ -97,6 +97,11 @@ class TaskEnv(gym.Env[dict[str, Any], Any]):
         info = self._first(self.task.info())
         return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
+    def action_masks(self) -> np.ndarray:
+        """(5,) bool: the actions that move onto a flyable cell (hover always); also in
+        ``info["action_mask"]``. sb3-contrib's MaskablePPO calls this method."""
+        return self.task.world.action_mask()[0]
+
     def render(self) -> np.ndarray | None:  # type: ignore[override]
         """An (H*k, W*k, 3) uint8 image of the mission, or None without a render mode."""
         if self.render_mode is None:
@@ -139,6 +144,10 @@ class TaskVectorEnv(VectorEnv):
     def world(self) -> Any:
         """The batched world."""
         return self.task.world
+
+    def action_masks(self) -> np.ndarray:
+        """(num_envs, 5) bool: the actions that move onto a flyable cell (hover always)."""
+        return self.task.world.action_mask()
 
     def reset(
         self,

@@ -123,7 +123,7 @@ def _check_leg(config: NavigateEnvConfig | ExploitEnvConfig) -> None:
 
 @dataclass(frozen=True, kw_only=True)
 class NavigateEnvConfig(_TaskConfig):
-    """Configuration of ``aoisearch/Navigate-v0`` (target-directed navigation, pi_n)."""
+    """Configuration of ``aoisearch/Navigate-v1`` (target-directed navigation, pi_n)."""
 
     selector: SelectorConfig = field(default_factory=SelectorConfig)
     """Weights of the region selector (paper Eq. 5) that picks each episode's target."""
@@ -155,7 +155,7 @@ class NavigateEnvConfig(_TaskConfig):
 
 @dataclass(frozen=True, kw_only=True)
 class ExploitEnvConfig(_TaskConfig):
-    """Configuration of ``aoisearch/Exploit-v0`` (AoI exploitation, pi_r)."""
+    """Configuration of ``aoisearch/Exploit-v1`` (AoI exploitation, pi_r)."""
 
     selector: SelectorConfig = field(default_factory=SelectorConfig)
     """Weights of the region selector, re-evaluated every kappa_2 steps."""
@@ -180,7 +180,7 @@ class ExploitEnvConfig(_TaskConfig):
 
 @dataclass(frozen=True, kw_only=True)
 class MissionEnvConfig(_TaskConfig):
-    """Configuration of ``aoisearch/Mission-v0`` (the whole search with its budget)."""
+    """Configuration of ``aoisearch/Mission-v1`` (the whole search with its budget)."""
 
     global_block: int = 10
     """Side, in cells, of one block of the coarse global view (18 x 18 blocks on 180 x 180)."""

@@ -147,12 +147,14 @@ def best_regions(
 
 
 def metrics_info(world: World) -> dict[str, np.ndarray]:
-    """(B,) fresh arrays of the world's metrics (BRIEF §4) and the mission step."""
+    """(B,) fresh arrays of the world's metrics (BRIEF §4), the mission step, and the (B, 5)
+    action mask (the moves onto flyable cells; hover always), read by e.g. MaskablePPO."""
     return {
         "aoi_coverage": world.aoi_coverage,
         "flown_coverage": world.flown_coverage,
         "imaged_area": world.imaged_area,
         "step": world.steps.copy(),
+        "action_mask": world.action_mask(),
     }
 
 

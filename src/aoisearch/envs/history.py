@@ -3,7 +3,7 @@
 Gymnasium's ``FrameStackObservation`` stacks every key of a Dict space with its original shape;
 the paper's networks want the egocentric map flattened and only some keys stacked, so these
 wrappers stack the chosen keys flattened to one row per step, oldest first, zero-padded at the
-start of an episode, and pass the other keys (Mission-v0's ``global`` and ``budget``) through.
+start of an episode, and pass the other keys (Mission-v1's ``global`` and ``budget``) through.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class HistoryStack(gym.Wrapper):
 
     Observation:
         For each key in ``keys``: ``(length, n)`` with n the key's size (state (5, 31), ego
-        (5, 625) for Navigate-v0), oldest row first, rows before the episode's first step zero;
+        (5, 625) for Navigate-v1), oldest row first, rows before the episode's first step zero;
         other keys unchanged.
 
     Args:

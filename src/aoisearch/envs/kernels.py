@@ -1,6 +1,6 @@
 """Compiled helpers of the environments: the coarse global view and the T_L mark.
 
-The coarse global view of Mission-v0 holds, per block of ``k x k`` cells, three fractions: the
+The coarse global view of Mission-v1 holds, per block of ``k x k`` cells, three fractions: the
 known AoI mass (sum of the allocentric map's values over imaged cells / block cells), the imaged
 cells and the flown cells. Recomputing it every step would read every block near the drone, so it
 is kept up to date incrementally: before a step :func:`snapshot_edges` records whether the cells

@@ -1,4 +1,4 @@
-"""``aoisearch/Mission-v0``: the whole search with its budget, one action per step."""
+"""``aoisearch/Mission-v1``: the whole search with its budget, one action per step."""
 
 from __future__ import annotations
 

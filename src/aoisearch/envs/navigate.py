@@ -1,4 +1,4 @@
-"""``aoisearch/Navigate-v0``: target-directed navigation, the task of pi_n (BRIEF §3)."""
+"""``aoisearch/Navigate-v1``: target-directed navigation, the task of pi_n (BRIEF §3)."""
 
 from __future__ import annotations
 

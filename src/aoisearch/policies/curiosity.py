@@ -2,7 +2,7 @@
 
 At act time this is the trained actor of ``aoisearch train curiosity`` (see
 :mod:`aoisearch.training.curiosity`), run batched over the world's missions. Its input is
-exactly the ``aoisearch/Mission-v0`` observation, built by :class:`MissionObserver` with the
+exactly the ``aoisearch/Mission-v1`` observation, built by :class:`MissionObserver` with the
 environment's own functions (:func:`aoisearch.envs.observations.observe_fresh` for ``state`` and
 ``ego``; the coarse ``global`` view kept up to date by the environment's kernels) rather than a
 second copy of them.
@@ -72,7 +72,7 @@ def _single_threaded(num_missions: int) -> Iterator[None]:
 
 
 class MissionObserver:
-    """The ``Mission-v0`` observation of every mission of a world, built incrementally.
+    """The ``Mission-v1`` observation of every mission of a world, built incrementally.
 
     ``state`` and ``ego`` come from :func:`~aoisearch.envs.observations.observe_fresh` as in the
     environment; ``global`` is rebuilt with :func:`aoisearch.envs.kernels.full_view` for new

@@ -31,7 +31,7 @@ import numpy as np
 
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.errors import ConfigError
-from aoisearch.scenario import noise, shapes
+from aoisearch.scenario import noise, shapes, zones
 from aoisearch.scenario.types import AoiMap
 
 PLACEMENTS: tuple[str, ...] = ("uniform", "clustered")
@@ -96,6 +96,14 @@ class GeneratorConfig:
     """Slope of the sigmoid that maps the raw detector score into (0, 1)."""
     sigmoid_midpoint: float = 0.5
     """Raw detector score that the sigmoid maps to 0.5."""
+    num_nofly_zones: int = 0
+    """Rectangular no-fly zones (0: none, and the other draws are unchanged)."""
+    nofly_size_min: float = 15.0
+    """Smallest side of a no-fly zone, in reference cells."""
+    nofly_size_max: float = 40.0
+    """Largest side of a no-fly zone, in reference cells."""
+    nofly_keep_clear: float = 55.0
+    """Side of the top-left square kept flyable (the default start area), in reference cells."""
 
     def __post_init__(self) -> None:
         check_int(_OWNER, "height", self.height, 5, 4096)
@@ -127,6 +135,10 @@ class GeneratorConfig:
         check_range(_OWNER, "blur_sigma", self.blur_sigma, 0.0, 50.0)
         check_range(_OWNER, "sigmoid_gain", self.sigmoid_gain, 0.0, 1000.0, low_open=True)
         check_range(_OWNER, "sigmoid_midpoint", self.sigmoid_midpoint, -10.0, 10.0)
+        check_int(_OWNER, "num_nofly_zones", self.num_nofly_zones, 0, 1000)
+        check_range(_OWNER, "nofly_size_min", self.nofly_size_min, 0.0, low_open=True)
+        check_range(_OWNER, "nofly_size_max", self.nofly_size_max, self.nofly_size_min)
+        check_range(_OWNER, "nofly_keep_clear", self.nofly_keep_clear, 0.0)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -223,10 +235,16 @@ def generate_map(config: GeneratorConfig, seed: int, *, name: str | None = None)
         "seed": int(seed),
         "generator": config.to_dict(),
     }
+    nofly = None
+    if config.num_nofly_zones:  # drawn last, so maps without zones keep every draw above
+        sizes = (config.nofly_size_min * scale, config.nofly_size_max * scale)
+        clear = round(config.nofly_keep_clear * scale)
+        nofly = zones.random_zones(rng, shape, config.num_nofly_zones, sizes, clear)
     return AoiMap(
         truth=np.clip(truth, 0.0, 1.0).astype(np.float32),
         detector=np.clip(detector, 0.0, 1.0).astype(np.float32),
         meta=meta,
+        nofly=nofly,
     )
 
 

@@ -1,8 +1,9 @@
 """The map file format: one ``.npz`` per map holding ``truth``, ``detector`` and ``meta``.
 
 ``truth`` and ``detector`` are float32 (H, W) grids in [0, 1]; ``meta`` is a JSON string (a 0-d
-unicode array) describing where the map came from. Files are written atomically and read with
-``allow_pickle=False``, so loading a map never executes code.
+unicode array) describing where the map came from; an optional bool ``nofly`` (H, W) marks the
+cells a drone may not enter (older files have none: everything is flyable). Files are written
+atomically and read with ``allow_pickle=False``, so loading a map never executes code.
 """
 
 from __future__ import annotations
@@ -19,6 +20,8 @@ from aoisearch.fileio import atomic_write
 from aoisearch.scenario.types import AoiMap
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
+NOFLY_KEY = "nofly"
+"""Optional bool (H, W) layer of no-fly cells; files without it load with every cell flyable."""
 
 
 def save_map(path: str | Path, aoi_map: AoiMap) -> None:
@@ -35,11 +38,13 @@ def save_map(path: str | Path, aoi_map: AoiMap) -> None:
         raise MapFormatError(f"map files must end in .npz, got {str(path)!r}")
     if not isinstance(aoi_map, AoiMap):
         raise MapFormatError(f"save_map needs an AoiMap, got {type(aoi_map).__name__}")
+    layers = {} if aoi_map.nofly is None else {NOFLY_KEY: aoi_map.nofly}
     atomic_savez(
         path,
         truth=aoi_map.truth,
         detector=aoi_map.detector,
         meta=np.array(json.dumps(aoi_map.meta, sort_keys=True)),
+        **layers,
     )
 
 
@@ -78,11 +83,12 @@ def load_map(path: str | Path) -> AoiMap:
             )
         try:
             truth, detector, meta_raw = (archive[key] for key in MAP_KEYS)
+            nofly = archive[NOFLY_KEY] if NOFLY_KEY in archive.files else None
         except (ValueError, OSError, zipfile.BadZipFile) as exc:  # e.g. an object array
             raise MapFormatError(f"{str(path)!r} has an unreadable array: {exc}") from exc
     meta = _parse_meta(path, meta_raw)
     try:
-        return AoiMap(truth=truth, detector=detector, meta=meta)
+        return AoiMap(truth=truth, detector=detector, meta=meta, nofly=nofly)
     except MapFormatError as exc:
         raise MapFormatError(f"{str(path)!r}: {exc}") from exc
 

@@ -11,6 +11,9 @@ Generator presets (AoI fractions = cells with truth > 0.5, mean over 20 maps fro
   out, where adaptive search has little to exploit.
 - ``clustered`` — ``paper`` with 2 tight clusters (σ = 5 % of the side): AoI is more concentrated.
 - ``sparse`` — ``paper`` with 5 real features instead of 15: about a third of the AoI.
+- ``nofly`` — ``paper`` with 8 rectangular no-fly zones (sides 15–40 reference cells, the
+  top-left start square kept clear, pockets they cut off filled in): about 15 % of the map is
+  closed to flight, and every method has to route around it.
 - ``clean`` — ``paper`` without any detector error (no false positives, occluders, noise or blur):
   the detector equals the truth up to the sigmoid; for debugging and learning tests.
 
@@ -41,6 +44,7 @@ PRESETS: dict[str, GeneratorConfig] = {
     "uniform": dataclasses.replace(_PAPER, placement="uniform"),
     "clustered": dataclasses.replace(_PAPER, num_clusters=2, cluster_spread=0.05),
     "sparse": dataclasses.replace(_PAPER, num_objects=5),
+    "nofly": dataclasses.replace(_PAPER, num_nofly_zones=8),
     "clean": dataclasses.replace(
         _PAPER,
         num_false_positives=0,
@@ -56,6 +60,7 @@ PRESET_SUMMARIES: dict[str, str] = {
     "uniform": "paper with features placed uniformly (same AoI, spread out)",
     "clustered": "paper with 2 tight clusters (AoI more concentrated)",
     "sparse": "paper with 5 features instead of 15 (about a third of the AoI)",
+    "nofly": "paper with 8 rectangular no-fly zones (~15 % of the map closed to flight)",
     "clean": "paper without detector errors (detector = sigmoid of truth)",
     "mining": "5 8 x 8 km windows of Madre de Dios 2024 mining, 3-30 % mined (Earth Genome)",
     "mining-dense": "the 5 densest 8 x 8 km windows of Madre de Dios 2024 mining (46-64 % mined)",

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from aoisearch.errors import MapFormatError
-from aoisearch.types import FloatArray
+from aoisearch.types import BoolArray, FloatArray
 
 #: A cell holds AoI when its ground truth exceeds this value (used for AoI fractions in reports).
 AOI_THRESHOLD = 0.5
@@ -27,6 +27,8 @@ class AoiMap:
             generated maps, equal to ``truth`` for imported imagery); the only thing an agent sees.
         meta: JSON-able description: ``source``, ``name`` and, as they apply, ``rule``, ``window``,
             ``grid``, ``generator`` (the parameters), ``seed``.
+        nofly: (H, W) bool, the cells a drone may not enter (no-fly zones, obstacles), or None for
+            none. The camera still images the ground of a zone from outside it.
 
     Treat the arrays as read-only: maps are shared between missions.
 
@@ -38,10 +40,13 @@ class AoiMap:
     truth: FloatArray
     detector: FloatArray
     meta: dict[str, Any] = field(default_factory=dict)
+    nofly: BoolArray | None = None
 
     def __post_init__(self) -> None:
         for name in ("truth", "detector"):
             _check_grid(name, getattr(self, name))
+        if self.nofly is not None:
+            _check_nofly(self.nofly, self.truth.shape)
         if self.truth.shape != self.detector.shape:
             raise MapFormatError(
                 f"truth has shape {self.truth.shape} but detector has shape "
@@ -94,6 +99,16 @@ def _check_grid(name: str, array: Any) -> None:
     if low < 0.0 or high > 1.0:
         raise MapFormatError(
             f"{name} holds values out of range: min {low:g}, max {high:g}; expected [0, 1]"
+        )
+
+
+def _check_nofly(nofly: Any, shape: tuple[int, ...]) -> None:
+    if not isinstance(nofly, np.ndarray) or nofly.dtype != np.bool_:
+        got = type(nofly).__name__ if not isinstance(nofly, np.ndarray) else nofly.dtype
+        raise MapFormatError(f"nofly must be a bool numpy array (True: no-fly), got {got}")
+    if nofly.shape != shape:
+        raise MapFormatError(
+            f"nofly has shape {nofly.shape} but the map is {shape}; both grids must be (H, W)"
         )
 
 

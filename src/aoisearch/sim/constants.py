@@ -30,10 +30,12 @@ OFF_MAP_VALUE = -1.0
 """Value of an egocentric-map cell that lies outside the map."""
 TARGET_VALUE = 2.0
 """Value marking the local target T_L in the egocentric map."""
+NOFLY_VALUE = -0.75
+"""Value of an egocentric-map cell in a no-fly zone (the drone cannot stand there)."""
 DRONE_VALUE = 3.0
 """Value marking the drone's own cell in the egocentric map (when enabled)."""
 BLOCKED_NEIGHBOUR_V = 1.0
-"""V reported for a neighbour outside the allowed area (the drone cannot go there)."""
+"""V reported for a neighbour the drone cannot enter (off the allowed area or in a no-fly zone)."""
 
 # Order of the neighbours in the V vector: left, right, top, bottom (BRIEF §3).
 NEIGHBOUR_DELTAS = np.array([[0, -1], [0, 1], [-1, 0], [1, 0]], dtype=np.int64)

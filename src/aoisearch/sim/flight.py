@@ -111,3 +111,42 @@ def lookup_travel(slot: IntArray, fields: Int32Array, pos: IntArray, cells: IntA
         got = np.take_along_axis(fields[slot[pick]].reshape(pick.size, -1), flat, axis=1)
         out[pick] = np.where(inside, got, paths.UNREACHABLE).reshape(out[pick].shape)
     return out.astype(np.int64)
+
+
+def check_maps_flyable(flyable: BoolArray) -> None:
+    """Refuse maps whose no-fly zones leave no cell a drone may stand on."""
+    empty = np.flatnonzero(~flyable.reshape(flyable.shape[0], -1).any(axis=1))
+    if empty.size:
+        raise MapFormatError(
+            f"map(s) {empty.tolist()} have no flyable cell: their no-fly zones cover the whole "
+            "area where the camera footprint fits; shrink the zones or use larger maps"
+        )
+
+
+def nearest_flyable(flyable: BoolArray, map_index: IntArray, cells: IntArray) -> IntArray:
+    """(K, 2) each cell, or where it is not flyable the nearest flyable one (Manhattan; ties: the
+    first in row-major order): how a drawn start or home cell leaves a no-fly zone."""
+    out = np.array(cells, dtype=np.int64).reshape(-1, 2)
+    bad = np.flatnonzero(~cells_flyable(flyable, map_index, out))
+    for k in bad:
+        options = np.argwhere(flyable[map_index[k]])
+        out[k] = options[int(np.argmin(np.abs(options - out[k]).sum(axis=1)))]
+    return out
+
+
+def imageable_share(
+    flyable: BoolArray, truth: np.ndarray, map_index: IntArray, starts: IntArray, s: int
+) -> np.ndarray:
+    """(K,) share of each map's AoI mass that a drone can image from cells reachable from start."""
+    fields = distance_fields(flyable, map_index, starts)
+    shares = np.ones(len(starts), dtype=np.float64)
+    side = 2 * s + 1
+    for k, field in enumerate(fields):
+        reach = np.pad(field != paths.UNREACHABLE, s).astype(np.int64)
+        table = np.pad(reach.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+        seen = (table[side:, side:] - table[:-side, side:] - table[side:, :-side]
+                + table[:-side, :-side]) > 0  # fmt: skip
+        mass = truth[map_index[k]]
+        total = float(mass.sum(dtype=np.float64))
+        shares[k] = float(mass[seen].sum(dtype=np.float64)) / total if total > 0 else 1.0
+    return shares

@@ -1,6 +1,6 @@
 """The hand-over rules between target-directed navigation (pi_n) and AoI exploitation (pi_r).
 
-Shared by the Exploit-v0 environment and every controller of the selector / navigate / exploit
+Shared by the Exploit-v1 environment and every controller of the selector / navigate / exploit
 framework, so the rules live in one place (BRIEF §3).
 """
 

@@ -16,6 +16,7 @@ from aoisearch.sim.constants import (
     BLOCKED_NEIGHBOUR_V,
     DRONE_VALUE,
     NEIGHBOUR_DELTAS,
+    NOFLY_VALUE,
     OFF_MAP_VALUE,
     TARGET_VALUE,
     UNSEEN_VALUE,
@@ -29,6 +30,7 @@ _UNSEEN = np.float32(UNSEEN_VALUE)
 _OFF_MAP = np.float32(OFF_MAP_VALUE)
 _TARGET = np.float32(TARGET_VALUE)
 _DRONE = np.float32(DRONE_VALUE)
+_NOFLY = np.float32(NOFLY_VALUE)
 _BLOCKED_V = np.float32(BLOCKED_NEIGHBOUR_V)
 _MAX_VISITS = 65535
 
@@ -48,15 +50,32 @@ def _flyable(flyable, m, r, c, height, width):  # pragma: no cover - jitted
 
 
 @nb.njit(**_JIT)
-def _local_target(cr, cc, tr, tc, ego_half, s, height, width):  # pragma: no cover - jitted
-    """The cell of the window centred at (cr, cc), inside the allowed area, closest to (tr, tc)."""
+def _local_target(cr, cc, tr, tc, ego_half, s, flyable, m):  # pragma: no cover - jitted
+    """The flyable cell of the window centred at (cr, cc) closest to (tr, tc).
+
+    The point is first clamped into the window and the allowed area; if a no-fly zone holds it,
+    the flyable window cell nearest to it is taken (Manhattan; ties: the first in row-major order).
+    """
+    height = flyable.shape[1]
+    width = flyable.shape[2]
     lo_r = max(cr - ego_half, s)
     hi_r = min(cr + ego_half, height - 1 - s)
     lo_c = max(cc - ego_half, s)
     hi_c = min(cc + ego_half, width - 1 - s)
-    r = int(np.floor(tr + 0.5))
-    c = int(np.floor(tc + 0.5))
-    return min(max(r, lo_r), hi_r), min(max(c, lo_c), hi_c)
+    r = min(max(int(np.floor(tr + 0.5)), lo_r), hi_r)
+    c = min(max(int(np.floor(tc + 0.5)), lo_c), hi_c)
+    if flyable[m, r, c]:
+        return r, c
+    best = -1
+    br, bc = cr, cc  # the drone's own cell is flyable
+    for rr in range(lo_r, hi_r + 1):
+        for c2 in range(lo_c, hi_c + 1):
+            if flyable[m, rr, c2]:
+                d = abs(rr - r) + abs(c2 - c)
+                if best < 0 or d < best:
+                    best = d
+                    br, bc = rr, c2
+    return br, bc
 
 
 @nb.njit(**_JIT)
@@ -100,6 +119,7 @@ def reset_kernel(
     missions,
     starts,
     map_index,
+    flyable,
     s,
     ego_half,
     truth,
@@ -170,7 +190,7 @@ def reset_kernel(
         ego_center[b, 0] = r
         ego_center[b, 1] = c
         k = target_region[b]
-        tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, height, width)
+        tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, flyable, m)
         local_target[b, 0] = tr
         local_target[b, 1] = tc
         if record_history:
@@ -294,7 +314,7 @@ def step_kernel(
             ego_center[b, 1] = nc
             k = target_region[b]
             tr, tc = _local_target(
-                nr, nc, centroids[k, 0], centroids[k, 1], ego_half, s, height, width
+                nr, nc, centroids[k, 0], centroids[k, 1], ego_half, s, flyable, m
             )
             local_target[b, 0] = tr
             local_target[b, 1] = tc
@@ -321,6 +341,8 @@ def step_kernel(
 def observe_kernel(
     map_index,
     flyable,
+    nofly,
+    zoned,
     s,
     ego_half,
     binary_visits,
@@ -363,6 +385,7 @@ def observe_kernel(
         out_state[b, k + 1] = local_target[b, 1] - c
         r0 = ego_center[b, 0] - ego_half
         c0 = ego_center[b, 1] - ego_half
+        with_zones = zoned[m]
         for i in range(side):
             rr = r0 + i
             if rr < 0 or rr >= height:
@@ -373,6 +396,8 @@ def observe_kernel(
                 cc = c0 + j
                 if cc < 0 or cc >= width:
                     out_ego[b, i, j] = _OFF_MAP
+                elif with_zones and nofly[m, rr, cc]:
+                    out_ego[b, i, j] = _NOFLY
                 else:
                     out_ego[b, i, j] = known[b, rr, cc]
         ti = local_target[b, 0] - r0
@@ -394,8 +419,8 @@ def retarget_kernel(
     s,
     ego_half,
     centroids,
-    height,
-    width,
+    flyable,
+    map_index,
     pos,
     ego_center,
     local_target,
@@ -412,6 +437,8 @@ def retarget_kernel(
         c = pos[b, 1]
         ego_center[b, 0] = r
         ego_center[b, 1] = c
-        tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, height, width)
+        tr, tc = _local_target(
+            r, c, centroids[k, 0], centroids[k, 1], ego_half, s, flyable, map_index[b]
+        )
         local_target[b, 0] = tr
         local_target[b, 1] = tc

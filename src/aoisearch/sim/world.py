@@ -6,6 +6,7 @@ Gymnasium environments are views over it, never a second copy of the dynamics (S
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
@@ -122,8 +123,11 @@ class World:
         flyable = flight.flyable_masks(height, width, s, nofly)
         self.flyable = np.ascontiguousarray(np.broadcast_to(flyable, self.truth.shape))
         """(M, H, W) cells a drone may stand on (:mod:`aoisearch.sim.flight`)."""
+        flight.check_maps_flyable(self.flyable)
         self.zoned = flight.has_zones(self.flyable, s)
         """(M,) maps whose flyable area has no-fly zones (paths there are searched)."""
+        self.nofly = self.flyable != flight.allowed_area(height, width, s)[None]
+        """(M, H, W) no-fly cells of the allowed area (marked in m_t)."""
         self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
         self._allocate()
 
@@ -151,6 +155,7 @@ class World:
         self.ego_mode = np.full(B, int(EgoMode.FOLLOW), dtype=np.int64)  # (B,) EgoMode
         self._path_target = np.full((B, 2), -1, dtype=np.int64)  # (B, 2) target of a cached field
         self._path_fields: Int32Array | None = None  # (B, H, W) fields of those targets (lazy)
+        self._warned: set[tuple[int, int, int]] = set()  # (map, row, col) starts warned about
         T = self.config.budget_steps + 1 if self.config.record_history else 1
         self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
         self.hist_flown = np.zeros((B, T), dtype=np.float32)  # (B, T+1) flown coverage
@@ -326,7 +331,7 @@ class World:
         if maps.size and (maps.min() < 0 or maps.max() >= self.num_maps):
             raise ConfigError(f"map indices must lie in [0, {self.num_maps}); got {maps}")
         if starts is None:
-            start_arr = self.start_cells(seeds_arr)
+            start_arr = flight.nearest_flyable(self.flyable, maps, self.start_cells(seeds_arr))
         else:
             start_arr = np.asarray(starts, dtype=np.int64).reshape(idx.size, 2)
             ok = flight.cells_flyable(self.flyable, maps, start_arr)
@@ -338,6 +343,7 @@ class World:
                     f"got {start_arr[~ok].tolist()}"
                 )
         self._path_target[idx] = -1
+        self._check_reach(maps, start_arr)
         self.seeds[idx] = seeds_arr
         self.map_index[idx] = maps
         self.ego_mode[idx] = int(EgoMode.FOLLOW)
@@ -345,7 +351,7 @@ class World:
         c = self.config
         self._run(
             kernels.reset_kernel,
-            idx, start_arr, self.map_index, c.camera_half_size, c.ego_half_size,
+            idx, start_arr, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
             self.pos, self.steps, self.done, self.seen, self.visits, self.known,
@@ -354,6 +360,25 @@ class World:
             self.ego_center, self.local_target, self.target_region,
             self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
         )  # fmt: skip
+
+    def _check_reach(self, maps: IntArray, starts: IntArray) -> None:
+        """Warn when zones cut a start off from most of its map's AoI (legal, but dubious)."""
+        zoned = np.flatnonzero(self.zoned[maps])
+        if zoned.size == 0:
+            return
+        pairs = np.unique(np.column_stack([maps[zoned], starts[zoned]]), axis=0)
+        shares = flight.imageable_share(
+            self.flyable, self.truth, pairs[:, 0], pairs[:, 1:], self.config.camera_half_size
+        )
+        for (m, r, c), share in zip(pairs, shares, strict=True):
+            if share < 0.5 and (m, r, c) not in self._warned:
+                self._warned.add((m, r, c))
+                warnings.warn(
+                    f"map {m}: from the start ({r}, {c}) a drone can image only "
+                    f"{100 * share:.0f} % of the AoI; no-fly zones cut the rest off",
+                    UserWarning,
+                    stacklevel=3,
+                )
 
     # ------------------------------------------------------------------ step
     def step(self, actions: ArrayLike) -> StepInfo:
@@ -420,8 +445,8 @@ class World:
             o = out
         self._run(
             kernels.observe_kernel,
-            self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
-            c.visit_encoding == "binary", c.mark_drone,
+            self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+            c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
             self.local_target, o.state, o.ego,
         )  # fmt: skip
@@ -501,7 +526,7 @@ class World:
         self._run(
             kernels.retarget_kernel,
             idx, regs, modes, c.camera_half_size, c.ego_half_size, self.segmentation.centroids,
-            self.height, self.width, self.pos, self.ego_center, self.local_target,
+            self.flyable, self.map_index, self.pos, self.ego_center, self.local_target,
             self.target_region, self.ego_mode, work=idx.size,
         )  # fmt: skip
 
