@@ -153,6 +153,14 @@ def import_(
     supersample: Annotated[
         int, typer.Option("--supersample", help="GeoJSON only: sub-pixels per cell side.")
     ] = 8,
+    nofly: Annotated[
+        Path | None,
+        typer.Option(
+            "--nofly",
+            help="GeoJSON only: a GeoJSON of no-fly polygons (lon/lat); a cell any of them "
+            "touches is closed to flight.",
+        ),
+    ] = None,
 ) -> None:
     """Turn imagery into a map: per cell, the fraction of pixels passing the rule (or covered)."""
     from aoisearch.scenario.importers import import_file
@@ -167,6 +175,10 @@ def import_(
         band=band,
         supersample=supersample,
     )
+    if nofly is not None:
+        from aoisearch.scenario.zones import import_nofly_geojson
+
+        aoi_map = import_nofly_geojson(aoi_map, nofly)
     save_map(out, aoi_map)
     typer.echo(
         f"wrote {out}: {aoi_map.height} x {aoi_map.width} cells, mean value "

@@ -32,11 +32,9 @@ import numpy as np
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.moves import flip_actions
-from aoisearch.sim import Action, World
+from aoisearch.sim import World
+from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.types import IntArray
-
-_APPROACH, _PASSES, _DONE = 0, 1, 2
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -84,7 +82,7 @@ class BoustrophedonPolicy:
         self.nearest_corner = nearest_corner
 
     def reset(self, world: World) -> None:
-        """Pick each mission's start corner and plan the passes."""
+        """Pick each mission's start corner and lay its passes out as waypoints."""
         footprint = world.config.footprint_side
         spacing = footprint - self.side_overlap if self._spacing is None else self._spacing
         if not 1 <= spacing <= footprint:
@@ -96,45 +94,57 @@ class BoustrophedonPolicy:
         r0, r1, c0, c1 = world.allowed_box
         self.rows = pass_rows(r0, r1, spacing)
         B = world.num_missions
-        if self.nearest_corner:
-            r, c = world.pos[:, 0], world.pos[:, 1]
-            # ties go to the top (left) corner, hence the strict comparisons
-            self.flip_rows = (r1 - r) < (r - r0)
-            self.flip_cols = (c1 - c) < (c - c0)
-        else:
-            self.flip_rows = np.zeros(B, dtype=np.bool_)
-            self.flip_cols = np.zeros(B, dtype=np.bool_)
-        self.phase = np.full(B, _APPROACH, dtype=np.int64)  # (B,) approach / passes / done
-        self.pass_index = np.zeros(B, dtype=np.int64)  # (B,) current pass k
+        r, c = world.pos[:, 0], world.pos[:, 1]
+        # ties go to the top (left) corner, hence the strict comparisons
+        self.flip_rows = (r1 - r) < (r - r0) if self.nearest_corner else np.zeros(B, np.bool_)
+        self.flip_cols = (c1 - c) < (c - c0) if self.nearest_corner else np.zeros(B, np.bool_)
+        plans = [self._waypoints(world, b) for b in range(B)]
+        longest = max(len(p) for p in plans)
+        self.waypoints = np.zeros((B, longest, 2), dtype=np.int64)  # (B, P, 2) in flying order
+        self.num_waypoints = np.array([len(p) for p in plans], dtype=np.int64)  # (B,)
+        for b, points in enumerate(plans):
+            self.waypoints[b, : len(points)] = points
+        self.index = np.zeros(B, dtype=np.int64)  # (B,) next waypoint
+
+    def _waypoints(self, world: World, b: int) -> np.ndarray:
+        """The start corner, then both ends of every flyable run of every pass, in flying order.
+
+        On a map without zones each pass is one run, so the drone flies the classic zigzag:
+        to the corner (rows first), along a pass, down to the next one at the same end. A zone
+        splits a pass into runs; the world's shortest paths carry the drone round it. Waypoints
+        it cannot reach from its start (cut off by zones) are left out.
+        """
+        r0, r1, c0, c1 = world.allowed_box
+        rows = r0 + r1 - self.rows if self.flip_rows[b] else self.rows  # mirrored passes
+        forward = not self.flip_cols[b]
+        points = [(rows[0], c1 if self.flip_cols[b] else c0)]
+        flyable = world.flyable[world.map_index[b]]
+        for k, row in enumerate(rows):
+            towards_c1 = forward if k % 2 == 0 else not forward
+            line = flyable[row, c0 : c1 + 1]
+            edges = np.flatnonzero(np.diff(np.concatenate([[False], line, [False]]).astype(int)))
+            runs = [(c0 + s, c0 + e - 1) for s, e in zip(edges[::2], edges[1::2], strict=True)]
+            if not towards_c1:
+                runs = [(e, s) for s, e in runs[::-1]]
+            points += [(row, col) for run in runs for col in run]
+        cells = np.asarray(points, dtype=np.int64)
+        if world.zoned[world.map_index[b]]:
+            reach = world.travel(cells[None], [b])[0]
+            cells = cells[reach < UNREACHABLE]
+        return cells
 
     def act(self, world: World) -> IntArray:
-        """One step of every mission's boustrophedon."""
-        r0, r1, c0, c1 = world.allowed_box
-        # work in the mirrored frame where the start corner is the top-left one
-        r = np.where(self.flip_rows, r0 + r1 - world.pos[:, 0], world.pos[:, 0])
-        c = np.where(self.flip_cols, c0 + c1 - world.pos[:, 1], world.pos[:, 1])
-        phase, k = self.phase, self.pass_index
-        phase[(phase == _APPROACH) & (r == r0) & (c == c0)] = _PASSES
-        going_right = k % 2 == 0
-        end_col = np.where(going_right, c1, c0)
-        row_k = self.rows[np.minimum(k, len(self.rows) - 1)]
-        at_end = (phase == _PASSES) & (r == row_k) & (c == end_col)
-        last = k + 1 >= len(self.rows)
-        k[at_end & ~last] += 1
-        phase[at_end & last] = _DONE
-        going_right = k % 2 == 0
-        row_k = self.rows[np.minimum(k, len(self.rows) - 1)]
-        act = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
-        approach = phase == _APPROACH
-        act[approach & (c > c0)] = int(Action.LEFT)
-        act[approach & (r > r0)] = int(Action.BACK)  # rows first: this overrides LEFT
-        passing = phase == _PASSES
-        act[passing] = np.where(
-            r[passing] < row_k[passing],
-            int(Action.FORWARD),
-            np.where(going_right[passing], int(Action.RIGHT), int(Action.LEFT)),
-        )
-        return flip_actions(act, self.flip_rows, self.flip_cols)
+        """One step of every mission towards its next waypoint (hover after the last one)."""
+        lanes = np.arange(world.num_missions)
+        while True:  # skip the waypoints the drones stand on (a run may be a single cell)
+            live = self.index < self.num_waypoints
+            target = self.waypoints[lanes, np.minimum(self.index, self.waypoints.shape[1] - 1)]
+            arrived = live & np.all(target == world.pos, axis=1)
+            if not arrived.any():
+                break
+            self.index[arrived] += 1
+        target = np.where(live[:, None], target, world.pos)
+        return world.step_towards(target)
 
 
 def make_sweep(**options: object) -> Policy:

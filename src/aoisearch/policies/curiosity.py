@@ -240,6 +240,8 @@ class CuriosityPolicy:
         with _single_threaded(world.num_missions), torch.inference_mode():
             obs = self.observer.observe(world)
             logits = self.actor({k: torch.from_numpy(v) for k, v in obs.items()}).numpy()
+        # never a move into a no-fly zone (maps without zones: every action, as trained)
+        logits = np.where(world.action_mask(zoned_only=True), logits, -np.inf)
         if self.config.deterministic:
             actions = logits.argmax(axis=1).astype(np.int64)
         else:

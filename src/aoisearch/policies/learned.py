@@ -174,7 +174,9 @@ class LearnedSubPolicy:
             head, (h, c) = out[0], out[-1]
             self._h[:, tidx] = h
             self._c[:, tidx] = c
-            logits = head[:, 0]
+            # never a move into a no-fly zone (maps without zones: every action, as trained)
+            allowed = torch.from_numpy(world.action_mask(zoned_only=True)[idx])
+            logits = head[:, 0].masked_fill(~allowed, -torch.inf)
             greedy = self.greedy
             chosen = logits.argmax(-1).numpy() if greedy else self._sample(logits, world, idx)
         actions[idx] = chosen

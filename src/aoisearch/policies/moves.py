@@ -19,16 +19,6 @@ def at_target(pos: IntArray, target: IntArray) -> BoolArray:
     return (pos[:, 0] == target[:, 0]) & (pos[:, 1] == target[:, 1])
 
 
-def flip_actions(actions: IntArray, flip_rows: BoolArray, flip_cols: BoolArray) -> IntArray:
-    """Map actions planned in a mirrored frame back to the world (FORWARD<->BACK, RIGHT<->LEFT)."""
-    out = actions.copy()
-    out[flip_rows & (actions == _FORWARD)] = _BACK
-    out[flip_rows & (actions == _BACK)] = _FORWARD
-    out[flip_cols & (actions == _RIGHT)] = _LEFT
-    out[flip_cols & (actions == _LEFT)] = _RIGHT
-    return out
-
-
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX_1 = np.uint64(0xBF58476D1CE4E5B9)
 _MIX_2 = np.uint64(0x94D049BB133111EB)

@@ -24,6 +24,7 @@ from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.coverage import pass_rows
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
+from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.types import IntArray
 
 
@@ -77,20 +78,26 @@ class OraclePolicy:
         B = world.num_missions
         self.spacing = max(world.config.footprint_side - self.config.side_overlap, 1)
         self._clusters = {
-            int(m): _clusters(world.truth[m], self.config.aoi_min)
+            # AoI under a no-fly zone deeper than the camera reaches is left out
+            int(m): _clusters(np.where(world.imageable[m], world.truth[m], 0), self.config.aoi_min)
             for m in np.unique(world.map_index)
         }
         self.targets = world.pos.copy()  # (B, 2) current waypoint of each mission
         self.finished = np.zeros(B, dtype=np.bool_)  # (B,) all AoI imaged: hover
         self._passes: list[deque[tuple[int, int, int]]] = [deque() for _ in range(B)]
         self._pass_end: list[tuple[int, int] | None] = [None] * B
+        # per mission: the cluster last toured and its unimaged cells then, and the clusters a
+        # tour did not shrink (behind no-fly zones its passes cannot reach): skipped from then on
+        self._tour: list[tuple[int, int] | None] = [None] * B
+        self._given_up: list[set[int]] = [set() for _ in range(B)]
         for b in range(B):
             self._advance(world, b)
 
     def act(self, world: World) -> IntArray:
         """Advance the plans of the missions that reached their waypoint; step towards the rest."""
-        arrived = at_target(world.pos, self.targets) & ~world.done & ~self.finished
-        for b in np.flatnonzero(arrived):
+        # a waypoint behind a no-fly zone the drone cannot reach counts as done
+        arrived = at_target(world.pos, self.targets) | world.unreachable
+        for b in np.flatnonzero(arrived & ~world.done & ~self.finished):
             self._advance(world, int(b))
         return world.step_towards(self.targets)
 
@@ -101,7 +108,7 @@ class OraclePolicy:
             if end is not None:  # the drone stands at a pass start: fly the pass
                 self._pass_end[b] = None
                 if end != pos:
-                    self.targets[b] = end
+                    self.targets[b] = self._flyable(world, b, end)
                     return
                 continue
             if self._passes[b]:
@@ -111,17 +118,23 @@ class OraclePolicy:
                 start, stop = (lo, hi) if abs(pos[1] - lo) <= abs(pos[1] - hi) else (hi, lo)
                 self._pass_end[b] = (row, stop)
                 if (row, start) != pos:
-                    self.targets[b] = (row, start)
+                    self.targets[b] = self._flyable(world, b, (row, start))
                     return
                 continue
             if not self._plan_cluster(world, b, pos):
                 self._plan_greedy(world, b)
                 return
 
+    @staticmethod
+    def _flyable(world: World, b: int, cell: tuple[int, int]) -> IntArray:
+        """``cell``, or the nearest flyable cell where a no-fly zone holds it."""
+        return world.nearest_flyable(np.array([cell]), [b])[0]
+
     def _strip_has_aoi(self, world: World, b: int, row: int, lo: int, hi: int) -> bool:
         s = world.config.camera_half_size
         window = (slice(row - s, row + s + 1), slice(lo - s, hi + s + 1))
-        aoi = world.truth[world.map_index[b]][window] > self.config.aoi_min
+        m = world.map_index[b]
+        aoi = (world.truth[m][window] > self.config.aoi_min) & world.imageable[m][window]
         return bool(np.any(aoi & ~world.seen[b][window]))
 
     def _plan_cluster(self, world: World, b: int, pos: tuple[int, int]) -> bool:
@@ -132,6 +145,10 @@ class OraclePolicy:
             return False
         inside = (clusters.labels >= 0) & ~world.seen[b]
         left = np.bincount(clusters.labels[inside], minlength=clusters.boxes.shape[0])
+        last = self._tour[b]
+        if last is not None and left[last[0]] >= last[1]:
+            self._given_up[b].add(last[0])
+        left[list(self._given_up[b])] = 0
         todo = np.flatnonzero(left > 0)
         if todo.size == 0:
             return False
@@ -149,6 +166,7 @@ class OraclePolicy:
         )  # (clusters, 4, 2): the corners a tour of the box may start from
         dist = world.travel(corners[None], [b])[0].min(axis=1)
         k = int(np.argmin(dist))  # ties: the lowest cluster label (row-major first cell)
+        self._tour[b] = (int(todo[k]), int(left[todo[k]]))
         r0, r1, c0, c1 = int(rows0[k]), int(rows1[k]), int(cols0[k]), int(cols1[k])
         # pass rows over the box, as the lawnmower lays them over the map
         rows = pass_rows(r0, r1, self.spacing)
@@ -164,7 +182,7 @@ class OraclePolicy:
         gain = footprint_sums(values, s)  # (H - 2s, W - 2s): views centred at (s + i, s + j)
         views = np.stack(np.indices(gain.shape), axis=-1) + s
         travel = world.travel(views[None], [b])[0]
-        score = np.where(gain > 1e-12, gain / (travel + 1.0), 0.0)
+        score = np.where((gain > 1e-12) & (travel < UNREACHABLE), gain / (travel + 1.0), 0.0)
         best = int(np.argmax(score))
         if score.flat[best] <= 0.0:
             self.finished[b] = True

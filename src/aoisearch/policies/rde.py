@@ -57,6 +57,7 @@ from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import World, flight
+from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 _STREAM = 0x5DE
@@ -348,6 +349,10 @@ class RdePolicy:
         self.num_plans[missions] += 1
         kernels.footprints_unseen(world.seen, self.targets, s, self._live)
         empty = ~self._live[missions]  # exact (box sums of zeros may round to +1e-16)
+        # a view behind a zone the drone cannot reach: the BFS fallback too
+        empty |= (
+            flight.lookup_travel(slot, fields, pos, best_cells[:, None, :])[:, 0] == UNREACHABLE
+        )
         if empty.any():  # nothing unimaged in any sampled view: nearest unimaged view (BFS)
             fallback = missions[empty]
             kernels.frontier_targets(

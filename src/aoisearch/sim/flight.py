@@ -140,13 +140,20 @@ def imageable_share(
     """(K,) share of each map's AoI mass that a drone can image from cells reachable from start."""
     fields = distance_fields(flyable, map_index, starts)
     shares = np.ones(len(starts), dtype=np.float64)
-    side = 2 * s + 1
     for k, field in enumerate(fields):
-        reach = np.pad(field != paths.UNREACHABLE, s).astype(np.int64)
-        table = np.pad(reach.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
-        seen = (table[side:, side:] - table[:-side, side:] - table[side:, :-side]
-                + table[:-side, :-side]) > 0  # fmt: skip
+        seen = imageable_cells(field != paths.UNREACHABLE, s)
         mass = truth[map_index[k]]
         total = float(mass.sum(dtype=np.float64))
         shares[k] = float(mass[seen].sum(dtype=np.float64)) / total if total > 0 else 1.0
     return shares
+
+
+def imageable_cells(stand: BoolArray, s: int) -> BoolArray:
+    """(H, W) the cells inside the footprint of some cell of ``stand`` (H, W): what a drone that
+    may stand on those cells can image (the ground of a zone deeper than s stays unseen)."""
+    side = 2 * s + 1
+    grid = np.pad(stand, s).astype(np.int64)
+    table = np.pad(grid.cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    return (
+        table[side:, side:] - table[:-side, side:] - table[side:, :-side] + table[:-side, :-side]
+    ) > 0

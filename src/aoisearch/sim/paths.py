@@ -28,10 +28,13 @@ def manhattan(r0, c0, r1, c1):  # pragma: no cover - jitted
 
 
 @nb.njit(**_JIT)
-def bfs_field(flyable, r0, c0, out, queue):  # pragma: no cover - jitted
+def bfs_field(flyable, r0, c0, out, queue, stop_r=-1, stop_c=-1):  # pragma: no cover - jitted
     """Fill ``out`` (H, W) int32 with the flyable-path distance of every cell to (r0, c0).
 
     ``queue`` is scratch of at least H * W rows of 2. A source that is not flyable reaches nothing.
+    With a stop cell, the search ends when it takes that cell from the queue: every cell at
+    most as far as the stop cell then holds its exact distance (all a walk from the stop cell
+    to the source reads), the cells beyond hold :data:`UNREACHABLE`.
     """
     height, width = flyable.shape
     out[:, :] = UNREACHABLE
@@ -46,6 +49,8 @@ def bfs_field(flyable, r0, c0, out, queue):  # pragma: no cover - jitted
         r = queue[head, 0]
         c = queue[head, 1]
         head += 1
+        if r == stop_r and c == stop_c:
+            return
         d = out[r, c] + 1
         for a in range(4):
             nr = r + ACTION_DELTAS[a, 0]
@@ -72,6 +77,23 @@ def distance_fields(flyable, map_index, sources, out):  # pragma: no cover - jit
     for k in nb.prange(sources.shape[0]):
         queue = np.empty((height * width, 2), dtype=np.int64)
         bfs_field(flyable[map_index[k]], sources[k, 0], sources[k, 1], out[k], queue)
+
+
+@nb.njit(**_JIT)
+def path_fields(flyable, map_index, targets, starts, out):  # pragma: no cover - jitted
+    """out[k]: the field of ``targets[k]`` searched until it reaches ``starts[k]`` (serial).
+
+    What :func:`step_along` needs to walk from the start to the target, for a fraction of a
+    whole-map search when the two are close (planners' targets usually are).
+    """
+    height = flyable.shape[1]
+    width = flyable.shape[2]
+    queue = np.empty((height * width, 2), dtype=np.int64)
+    for k in range(targets.shape[0]):
+        bfs_field(
+            flyable[map_index[k]], targets[k, 0], targets[k, 1], out[k], queue,
+            starts[k, 0], starts[k, 1],
+        )  # fmt: skip
 
 
 @nb.njit(**_JIT)

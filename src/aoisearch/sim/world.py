@@ -126,6 +126,8 @@ class World:
         flight.check_maps_flyable(self.flyable)
         self.zoned = flight.has_zones(self.flyable, s)
         """(M,) maps whose flyable area has no-fly zones (paths there are searched)."""
+        self.imageable = np.stack([flight.imageable_cells(f, s) for f in self.flyable])
+        """(M, H, W) cells some flyable cell's footprint covers (all of them without zones)."""
         self.nofly = self.flyable != flight.allowed_area(height, width, s)[None]
         """(M, H, W) no-fly cells of the allowed area (marked in m_t)."""
         self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
@@ -155,6 +157,7 @@ class World:
         self.ego_mode = np.full(B, int(EgoMode.FOLLOW), dtype=np.int64)  # (B,) EgoMode
         self._path_target = np.full((B, 2), -1, dtype=np.int64)  # (B, 2) target of a cached field
         self._path_fields: Int32Array | None = None  # (B, H, W) fields of those targets (lazy)
+        self.unreachable = np.zeros(B, dtype=np.bool_)  # (B,) last step_towards had no path
         self._warned: set[tuple[int, int, int]] = set()  # (map, row, col) starts warned about
         T = self.config.budget_steps + 1 if self.config.record_history else 1
         self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
@@ -230,9 +233,17 @@ class World:
             return np.arange(self.num_missions, dtype=np.int64)
         return np.asarray(missions, dtype=np.int64).reshape(-1)
 
-    def action_mask(self) -> BoolArray:
-        """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed."""
-        return flight.action_mask(self.flyable, self.map_index, self.pos)
+    def action_mask(self, *, zoned_only: bool = False) -> BoolArray:
+        """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed.
+
+        Args:
+            zoned_only: allow every action on maps without no-fly zones (a move off the edge is
+                a hover there, as ever), so policies trained before zones act as trained.
+        """
+        mask = flight.action_mask(self.flyable, self.map_index, self.pos)
+        if zoned_only:
+            mask[~self.zoned[self.map_index]] = True
+        return mask
 
     def is_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> BoolArray:
         """(K, ...) whether cells (K, ..., 2) are flyable on the maps of the listed missions."""
@@ -240,6 +251,11 @@ class World:
         cells = np.asarray(cells, dtype=np.int64)
         lead = (idx.size,) + (1,) * (cells.ndim - 2)
         return flight.cells_flyable(self.flyable, self.map_index[idx].reshape(lead), cells)
+
+    def nearest_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> IntArray:
+        """(K, 2) each cell (K, 2), or the nearest flyable cell of its mission's map."""
+        idx = self._missions(missions)
+        return flight.nearest_flyable(self.flyable, self.map_index[idx], np.asarray(cells))
 
     def travel(self, cells: ArrayLike, missions: ArrayLike | None = None) -> IntArray:
         """(K, ...) shortest flyable path steps from each listed drone to ``cells`` (K, ..., 2)."""
@@ -270,20 +286,31 @@ class World:
         """(B,) one step of each drone along a shortest flyable path to its target (B, 2).
 
         On a map without zones this is the monotone staircase that closes the rows first (or the
-        columns); a drone on its target, or with no path to it, hovers.
+        columns); a drone on its target, or with no path to it, hovers, and
+        :attr:`unreachable` marks the latter (a planner should pick another target).
         """
         goal = np.asarray(targets, dtype=np.int64).reshape(self.num_missions, 2)
         actions = paths.staircase(self.pos, goal, rows_first)
+        self.unreachable[:] = False
         zoned = np.flatnonzero(self.zoned[self.map_index] & ~self.done)
         if zoned.size:
             if self._path_fields is None:
                 shape = (self.num_missions, self.height, self.width)
                 self._path_fields = np.empty(shape, dtype=np.int32)
-            stale = zoned[np.any(self._path_target[zoned] != goal[zoned], axis=1)]
-            if stale.size:
-                self._path_fields[stale] = self.distance_fields(goal[stale], stale)
-                self._path_target[stale] = goal[stale]
+            at = (zoned, self.pos[zoned, 0], self.pos[zoned, 1])
+            stale = np.any(self._path_target[zoned] != goal[zoned], axis=1)
+            # a field searched up to the drone holds the path from every cell of it, not others
+            stale |= self._path_fields[at] == paths.UNREACHABLE
+            redo = zoned[stale]
+            if redo.size:
+                fields = np.empty((redo.size, self.height, self.width), dtype=np.int32)
+                paths.path_fields(
+                    self.flyable, self.map_index[redo], goal[redo], self.pos[redo], fields
+                )
+                self._path_fields[redo] = fields
+                self._path_target[redo] = goal[redo]
             paths.steps_along(zoned, self._path_fields, self.pos, goal, rows_first, actions)
+            self.unreachable[zoned] = self._path_fields[at] == paths.UNREACHABLE
         return actions
 
     # ------------------------------------------------------------------ reset

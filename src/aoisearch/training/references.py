@@ -114,7 +114,9 @@ class RegionSweep:
             for k, row in enumerate(dict.fromkeys(rows)):
                 a, b_ = ends if k % 2 == 0 else ends[::-1]
                 points += [(row, a), (row, b_)]
-            self.waypoints[b] = np.asarray(points, dtype=np.int64)
+            self.waypoints[b] = w.nearest_flyable(
+                np.asarray(points, dtype=np.int64), [b] * len(points)
+            )
             self.index[b] = 0
 
     def act(self) -> IntArray:
