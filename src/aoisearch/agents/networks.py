@@ -18,7 +18,7 @@ from typing import Any
 import torch
 from torch import Tensor, nn
 
-from aoisearch.config import check_int, check_range
+from aoisearch.config import check_int, check_range, from_mapping
 from aoisearch.errors import ConfigError
 from aoisearch.sim.constants import DRONE_VALUE, UNSEEN_VALUE
 
@@ -87,11 +87,7 @@ class NetworkConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> NetworkConfig:
         """Inverse of :meth:`to_dict`."""
-        fields = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - fields)
-        if unknown:
-            raise ConfigError(f"unknown NetworkConfig field(s): {', '.join(unknown)}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+        return from_mapping(cls, data)
 
 
 def _mlp(sizes: list[int]) -> nn.Sequential:

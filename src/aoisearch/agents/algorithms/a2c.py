@@ -18,8 +18,7 @@ from torch import Tensor, nn
 from aoisearch.agents.algorithms.td import gae
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet, TwoStreamTrunk
-from aoisearch.config import check_int, check_range
-from aoisearch.errors import ConfigError
+from aoisearch.config import check_int, check_range, from_mapping
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
@@ -91,13 +90,7 @@ class A2CConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> A2CConfig:
         """Inverse of :meth:`to_dict`; unknown fields are refused by name."""
-        data = dict(data)
-        unknown = sorted(set(data) - {f.name for f in dataclasses.fields(cls)})
-        if unknown:
-            raise ConfigError(f"unknown A2CConfig field(s): {', '.join(unknown)}")
-        if isinstance(data.get("network"), dict):
-            data["network"] = NetworkConfig.from_dict(data["network"])
-        return cls(**data)
+        return from_mapping(cls, data)
 
 
 A2C_PRESETS: dict[str, A2CConfig] = {

@@ -21,8 +21,7 @@ from aoisearch.agents.algorithms.td import n_step_double_dqn_targets
 from aoisearch.agents.buffers import SequenceBatch
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet
-from aoisearch.config import check_choice, check_int, check_range
-from aoisearch.errors import ConfigError
+from aoisearch.config import check_choice, check_int, check_range, from_mapping
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
@@ -115,14 +114,7 @@ class DDQNConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DDQNConfig:
         """Inverse of :meth:`to_dict`; unknown fields are refused by name."""
-        data = dict(data)
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise ConfigError(f"unknown DDQNConfig field(s): {', '.join(unknown)}")
-        if isinstance(data.get("network"), dict):
-            data["network"] = NetworkConfig.from_dict(data["network"])
-        return cls(**data)
+        return from_mapping(cls, data)
 
 
 DDQN_PRESETS: dict[str, DDQNConfig] = {
