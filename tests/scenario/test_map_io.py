@@ -78,7 +78,7 @@ def test_load_missing_file(tmp_path: Path) -> None:
 def test_load_not_an_npz(tmp_path: Path) -> None:
     path = tmp_path / "text.npz"
     path.write_text("hello")
-    with pytest.raises(MapFormatError, match=r"not a readable \.npz"):
+    with pytest.raises(MapFormatError, match=r"is a text file \(it starts with b'hello'\), not an"):
         load_map(path)
 
 
@@ -86,7 +86,7 @@ def test_load_single_array_file(tmp_path: Path) -> None:
     path = tmp_path / "array.npz"
     with path.open("wb") as handle:
         np.save(handle, np.zeros((2, 2), np.float32))
-    with pytest.raises(MapFormatError, match="single array"):
+    with pytest.raises(MapFormatError, match=r"is a single \.npy array, not an \.npz"):
         load_map(path)
 
 

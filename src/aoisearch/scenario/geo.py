@@ -69,35 +69,97 @@ def local_projection(lon: float, lat: float) -> str:
 def read_geojson_polygons(path: str | Path) -> list[Any]:
     """Every Polygon/MultiPolygon of a GeoJSON file (lon/lat, WGS84) as shapely geometries.
 
+    Degenerate geometry is handled feature by feature (the messages name the feature's index):
+    coordinates that are not finite or lie outside WGS84's ranges (lon -180..180, lat -90..90:
+    projected metres, or swapped lat/lon beyond 90) are refused; a self-intersecting polygon is
+    repaired (``shapely.make_valid``) with a warning; a polygon of zero area is left out with a
+    warning (it would otherwise mark the cells its outline touches).
+
     Raises:
-        ImportFailedError: missing file, invalid JSON, or no polygon in it.
+        ImportFailedError: missing file, invalid JSON, malformed or out-of-range geometry, or no
+            polygon of positive area in it.
     """
+    shapely = _require("shapely")
     shapely_geometry = _require("shapely.geometry")
     path = Path(path)
     if not path.is_file():
         raise ImportFailedError(f"GeoJSON file {str(path)!r} does not exist")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise ImportFailedError(f"{str(path)!r} is not valid GeoJSON: {exc}") from exc
     if not isinstance(data, dict):
         raise ImportFailedError(f"{str(path)!r} is not a GeoJSON object")
     if data.get("type") == "FeatureCollection":
-        geometries = [f.get("geometry") for f in data.get("features", []) if isinstance(f, dict)]
+        features = data.get("features", [])
+        if not isinstance(features, list):
+            raise ImportFailedError(
+                f"{str(path)!r}: 'features' must be a list, got {type(features).__name__}"
+            )
+        geometries = [f.get("geometry") if isinstance(f, dict) else None for f in features]
     elif data.get("type") == "Feature":
         geometries = [data.get("geometry")]
     else:
         geometries = [data]
     polygons = []
-    for geometry in geometries:
+    for index, geometry in enumerate(geometries):
         if isinstance(geometry, dict) and geometry.get("type") in ("Polygon", "MultiPolygon"):
+            where = f"{str(path)!r} feature {index}"
             try:
-                polygons.append(shapely_geometry.shape(geometry))
-            except (ValueError, TypeError, AttributeError) as exc:
-                raise ImportFailedError(f"{str(path)!r} holds a malformed polygon: {exc}") from exc
+                polygon = shapely_geometry.shape(geometry)
+                coords = shapely.get_coordinates(polygon)
+            except Exception as exc:  # shapely/GEOS raise many kinds on malformed coordinates
+                raise ImportFailedError(f"{where} is a malformed polygon: {exc}") from exc
+            _check_lonlat(where, coords)
+            checked = _usable_polygon(where, shapely, polygon)
+            if checked is not None:
+                polygons.append(checked)
     if not polygons:
-        raise ImportFailedError(f"{str(path)!r} holds no Polygon or MultiPolygon geometry")
+        raise ImportFailedError(
+            f"{str(path)!r} holds no Polygon or MultiPolygon geometry of positive area"
+        )
     return polygons
+
+
+def _check_lonlat(where: str, coords: np.ndarray) -> None:
+    """Refuse coordinates that are not finite WGS84 lon/lat degrees."""
+    if coords.size == 0:
+        return
+    finite = np.isfinite(coords).all(axis=1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise ImportFailedError(f"{where}: vertex {k} is not a finite number: {coords[k].tolist()}")
+    lon, lat = coords[:, 0], coords[:, 1]
+    bad = (np.abs(lon) > 180.0) | (np.abs(lat) > 90.0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ImportFailedError(
+            f"{where}: vertex {k} (lon {lon[k]:g}, lat {lat[k]:g}) lies outside WGS84's ranges "
+            "(lon -180..180, lat -90..90); GeoJSON holds lon/lat degrees (RFC 7946): reproject "
+            "projected coordinates to EPSG:4326 and write lon before lat"
+        )
+
+
+def _usable_polygon(where: str, shapely: Any, polygon: Any) -> Any | None:
+    """The polygon, repaired if self-intersecting; None (with a warning) if of zero area."""
+    if not polygon.is_empty and not polygon.is_valid:
+        reason = shapely.is_valid_reason(polygon)
+        repaired = shapely.make_valid(polygon)
+        parts = [g for g in getattr(repaired, "geoms", [repaired]) if g.area > 0]
+        warnings.warn(
+            f"{where} is not a valid polygon ({reason}); repaired with make_valid",
+            UserWarning,
+            stacklevel=3,
+        )
+        polygon = shapely.union_all(parts) if parts else shapely.Polygon()
+    if polygon.is_empty or not polygon.area > 0:
+        warnings.warn(
+            f"{where} has zero area (collinear or repeated vertices); left out",
+            UserWarning,
+            stacklevel=3,
+        )
+        return None
+    return polygon
 
 
 def rasterise_coverage(

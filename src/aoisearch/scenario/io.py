@@ -8,7 +8,6 @@ unicode array) describing where the map came from. Files are written atomically 
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -61,14 +60,74 @@ def load_map(path: str | Path) -> AoiMap:
         raise MapFormatError(f"map file {str(path)!r} does not exist")
     if not path.is_file():
         raise MapFormatError(f"map file {str(path)!r} is not a file")
+    _check_container(path)
     try:
         archive = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise MapFormatError(f"{str(path)!r} is not a readable .npz map file: {exc}") from exc
+    except Exception as exc:  # any parse failure of untrusted bytes: a corrupt archive
+        raise MapFormatError(
+            f"{str(path)!r} is a damaged .npz (zip) archive: {_reason(exc)}"
+        ) from exc
     if not isinstance(archive, np.lib.npyio.NpzFile):
         raise MapFormatError(
             f"{str(path)!r} holds a single array, not an .npz archive with keys {MAP_KEYS}"
         )
+    try:
+        return _read_archive(path, archive)
+    except MapFormatError:
+        raise
+    except Exception as exc:  # a damaged member (bad CRC, truncated deflate stream, ...)
+        raise MapFormatError(
+            f"{str(path)!r} is a damaged .npz (zip) archive: {_reason(exc)}"
+        ) from exc
+
+
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc) or type(exc).__name__
+    if "pickle" in text.lower():  # numpy's own text suggests allow_pickle=True: never do that
+        return "it holds pickled (object) data, which aoisearch never loads"
+    return text
+
+
+def _check_container(path: Path) -> None:
+    """Tell apart what a file is before numpy guesses (numpy calls any unknown bytes a pickle)."""
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(64)
+    except OSError as exc:
+        raise MapFormatError(f"map file {str(path)!r} cannot be read: {exc.strerror}") from exc
+    if head.startswith(_ZIP_MAGIC):
+        return
+    if not head:
+        raise MapFormatError(f"map file {str(path)!r} is empty (0 bytes); write it again")
+    if head.startswith(b"\x93NUMPY"):
+        raise MapFormatError(
+            f"{str(path)!r} is a single .npy array, not an .npz map archive with keys "
+            f"{', '.join(MAP_KEYS)}; write maps with aoisearch.scenario.save_map"
+        )
+    if head[:1] == b"\x80":  # the PROTO opcode every pickle since protocol 2 starts with
+        raise MapFormatError(
+            f"{str(path)!r} is a Python pickle, not an .npz map; aoisearch never loads pickles "
+            "(they can run code): save the arrays with aoisearch.scenario.save_map"
+        )
+    kind = "a text file" if _is_text(head) else "not a zip archive"
+    raise MapFormatError(
+        f"{str(path)!r} is {kind} (it starts with {head[:16]!r}), not an .npz map; an .npz map "
+        "is a zip archive written by aoisearch.scenario.save_map or `aoisearch scenario generate`"
+    )
+
+
+def _is_text(head: bytes) -> bool:
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return all(c.isprintable() or c in "\r\n\t" for c in text)
+
+
+def _read_archive(path: Path, archive: Any) -> AoiMap:
     with archive:
         missing = [key for key in MAP_KEYS if key not in archive.files]
         if missing:
@@ -76,10 +135,15 @@ def load_map(path: str | Path) -> AoiMap:
                 f"{str(path)!r} lacks key(s) {', '.join(missing)}; a map file holds "
                 f"{', '.join(MAP_KEYS)} (found: {', '.join(archive.files) or 'nothing'})"
             )
-        try:
-            truth, detector, meta_raw = (archive[key] for key in MAP_KEYS)
-        except (ValueError, OSError, zipfile.BadZipFile) as exc:  # e.g. an object array
-            raise MapFormatError(f"{str(path)!r} has an unreadable array: {exc}") from exc
+        arrays = []
+        for key in MAP_KEYS:
+            try:
+                arrays.append(archive[key])
+            except Exception as exc:  # an object array, a damaged member, a bad header
+                raise MapFormatError(
+                    f"{str(path)!r}: array {key!r} cannot be read: {_reason(exc)}"
+                ) from exc
+        truth, detector, meta_raw = arrays
     meta = _parse_meta(path, meta_raw)
     try:
         return AoiMap(truth=truth, detector=detector, meta=meta)
