@@ -51,10 +51,24 @@ def evaluate(
     no_report: Annotated[
         bool, typer.Option("--no-report", help="Write only summary.json and curves.npz.")
     ] = False,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume", help="After an interrupted run of this command: fly only the rest."
+        ),
+    ] = False,
 ) -> None:
-    """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report."""
-    from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
+    """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report.
 
+    Every finished unit (a method over a batch of missions) is kept in OUT/units until the
+    results are written: Ctrl-C or SIGTERM stops the run, and the same command with --resume
+    flies only the units that were not finished.
+    """
+    from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
+    from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore
+    from aoisearch.fileio import check_out_dir
+
+    check_out_dir(out)
     config = EvalConfig(
         methods=tuple(m.strip() for m in methods.split(",") if m.strip()),
         maps=maps,
@@ -68,8 +82,13 @@ def evaluate(
         num_workers=workers,
         ray_address=ray_address,
     )
-    result = evaluate(config)
+    try:
+        result = evaluate(config, out=out, resume=resume)
+    except EvaluationInterruptedError as exc:
+        typer.echo(f"{exc}", err=True)
+        raise typer.Exit(130) from None
     summary_path, curves_path = save_results(result, out)
+    UnitStore.discard_folder(out)
     typer.echo(f"wrote {summary_path} and {curves_path}")
     if not no_report:
         typer.echo(f"wrote {build_report(out)}")

@@ -126,6 +126,11 @@ def plan(
     )
     from aoisearch.field.geo import altitude_for_footprint
     from aoisearch.field.simulate import simulate_mission
+    from aoisearch.fileio import check_out_file
+
+    check_out_file(out)
+    if picture is not None:
+        check_out_file(picture, "--picture")
 
     firmwares = {"ardupilot": MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV_AUTOPILOT_PX4}
     if firmware not in firmwares:

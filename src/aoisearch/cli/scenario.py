@@ -89,10 +89,12 @@ def generate(
     """Write a set of maps from a preset: generated from a seed, or the real-data mining windows."""
     from tqdm import tqdm
 
+    from aoisearch.fileio import check_out_dir
     from aoisearch.scenario.generator import generate_map, map_seed
     from aoisearch.scenario.io import save_map
     from aoisearch.scenario.presets import REAL_PRESETS, default_count, get_preset, preset_maps
 
+    check_out_dir(out)
     num = default_count(preset) if count is None else count
     if num < 0:
         raise ConfigError(f"--count must be a non-negative integer, got {num}")
@@ -155,9 +157,11 @@ def import_(
     ] = 8,
 ) -> None:
     """Turn imagery into a map: per cell, the fraction of pixels passing the rule (or covered)."""
+    from aoisearch.fileio import check_out_file
     from aoisearch.scenario.importers import import_file
     from aoisearch.scenario.io import save_map
 
+    check_out_file(out)
     aoi_map = import_file(
         path,
         grid=parse_grid(grid),
@@ -180,9 +184,11 @@ def show(
     out: Annotated[Path, typer.Option("--out", help="The picture to write (.png, .pdf or .svg).")],
 ) -> None:
     """Draw a map's truth and detector side by side, with a colour bar."""
+    from aoisearch.fileio import check_out_file
     from aoisearch.scenario.io import load_map
     from aoisearch.scenario.viewer import render_map
 
+    check_out_file(out)
     render_map(load_map(path), out)
     typer.echo(f"wrote {out}")
 

@@ -81,13 +81,24 @@ def mission_metrics(curves: dict[str, FloatArray]) -> dict[str, np.ndarray]:
     return out
 
 
-def method_summary(curves: dict[str, FloatArray]) -> dict[str, Any]:
-    """One method's entry of ``summary.json`` (schema in :mod:`aoisearch.experiments.runner`)."""
-    per = mission_metrics(curves)
+def method_summary(
+    curves: dict[str, FloatArray], aoi_missions: np.ndarray | None = None
+) -> dict[str, Any]:
+    """One method's entry of ``summary.json`` (schema in :mod:`aoisearch.experiments.runner`).
+
+    Args:
+        curves: the (n, T+1) curves named by :data:`CURVE_NAMES`.
+        aoi_missions: (n,) bool, the missions whose map holds AoI; the AoI metrics are computed
+            over those only (``n_aoi`` of them). None: every mission.
+    """
+    full = mission_metrics(curves)
     n = int(curves["aoi_coverage"].shape[0])
     T = curves["aoi_coverage"].shape[1] - 1
+    keep = np.ones(n, bool) if aoi_missions is None else np.asarray(aoi_missions, bool)
+    per = {k: v if k in ("flown_coverage", "imaged_area") else v[keep] for k, v in full.items()}
     return {
         "n": n,
+        **({} if aoi_missions is None else {"n_aoi": int(keep.sum())}),
         **{name: stat(per[name]) for name in CURVE_NAMES},
         "steps_to_aoi": {str(lv): stat(per[f"steps_to_aoi_{lv}"]) for lv in COVERAGE_LEVELS},
         "steps_to_aoi_not_reached": {

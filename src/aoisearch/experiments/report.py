@@ -10,6 +10,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from aoisearch.experiments.metrics import AOI_BUDGETS, COVERAGE_LEVELS
 from aoisearch.experiments.plots import plot_curves, plot_sample_paths
 from aoisearch.experiments.results import atomic_write, load_curves, load_summary
@@ -113,6 +115,18 @@ def steps_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _no_aoi_note(summary: dict[str, Any]) -> str:
+    empty = summary.get("maps_without_aoi", [])
+    if not empty:
+        return ""
+    per_map = len(summary["seeds"])
+    return (
+        f"\n\n**{len(empty)} map(s) hold no AoI** ({', '.join(f'`{e}`' for e in empty)}): their "
+        f"{len(empty) * per_map} missions count in flown coverage and imaged area but are left "
+        "out of every AoI metric and curve (AoI coverage would be 0/0)."
+    )
+
+
 def build_report(out_dir: str | Path) -> Path:
     """Write ``report.md`` and its PNGs into a results folder, from its saved files."""
     out = Path(out_dir)
@@ -120,11 +134,15 @@ def build_report(out_dir: str | Path) -> Path:
     arrays = load_curves(out)
     methods = list(summary["methods"])
     labels = {m: _label(m, summary["methods"][m]) for m in methods}
+    empty = [summary["maps"].index(name) for name in summary.get("maps_without_aoi", [])]
+    with_aoi = ~np.isin(arrays["map_index"], empty)
     for curve, ylabel, png in (
         ("aoi_coverage", "AoI coverage", "aoi_coverage.png"),
         ("flown_coverage", "flown coverage", "flown_coverage.png"),
     ):
         data = {m: arrays[f"{curve}__{m}"] for m in methods if f"{curve}__{m}" in arrays}
+        if curve == "aoi_coverage":  # maps without AoI have no AoI coverage (0/0)
+            data = {m: d[with_aoi] for m, d in data.items()}
         plot_curves(data, labels, out / png, ylabel=ylabel, title=f"{ylabel} over steps (±1 std)")
     visits = {m: arrays[f"sample_visits__{m}"] for m in methods if f"sample_visits__{m}" in arrays}
     plot_sample_paths(arrays["sample_truth"], visits, labels, methods, out / "sample_paths.png")
@@ -136,7 +154,7 @@ def build_report(out_dir: str | Path) -> Path:
 Maps: `{summary.get("source", "?")}` ({len(summary["maps"])} maps × {len(summary["seeds"])} seeds \
 = {n} missions), {T:,} steps per mission; wall time {summary.get("wall_time_s", 0):,.1f} s.
 Values are mean ± standard deviation over missions. "(oracle)" marks a method that knows the
-ground truth: an upper reference, not a competitor.
+ground truth: an upper reference, not a competitor.{_no_aoi_note(summary)}
 
 ## Coverage at the budget (Table I)
 

@@ -7,7 +7,14 @@ batch size or the number of workers (the world and every policy are per-mission 
 
 The work is cut into units of one method over a chunk of ``batch_size`` consecutive missions: one
 :class:`~aoisearch.sim.World` per unit. Units run in this process, in local worker processes, or
-as Ray tasks; the results are reassembled by mission number.
+as Ray tasks; the results are reassembled by mission number. With an output folder every finished
+unit is kept on disk (:mod:`aoisearch.experiments.store`): Ctrl-C or SIGTERM ends the workers
+quietly and raises :class:`~aoisearch.experiments.store.EvaluationInterruptedError`, and ``resume``
+flies only the units not yet finished.
+
+A map whose truth holds no AoI (Σ g = 0) has no AoI coverage (0/0): it is named in a warning and
+in ``summary["maps_without_aoi"]``, its missions count in flown coverage and imaged area but are
+left out of every AoI metric (``n_aoi`` missions); an evaluation whose maps all lack AoI is refused.
 
 ``summary.json`` (written by :func:`aoisearch.experiments.results.save_results`)::
 
@@ -19,17 +26,22 @@ as Ray tasks; the results are reassembled by mission number.
                         "aoi_at": {"1000": {...}, "3000": {...}, "6000": {...}, "18000": {...}},
                         "aoi_auc": {...}}},
      "steps": T, "maps": [map names], "seeds": [seed indices], "mission_seeds": [[...] per map],
-     "source": str, "config": {...}, "wall_time_s": float}
+     "maps_without_aoi": [map names], "source": str,
+     "config": {... "world": the world actually flown (budget_steps = T)}, "wall_time_s": float}
 """
 
 from __future__ import annotations
 
 import os
+import signal
 import time
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -38,7 +50,8 @@ from tqdm.auto import tqdm
 from aoisearch.config import check_choice, check_int, to_dict
 from aoisearch.errors import ConfigError
 from aoisearch.experiments.metrics import CURVE_NAMES, method_summary
-from aoisearch.experiments.units import Grid, UnitResult, WorkUnit, run_unit
+from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore, fingerprint
+from aoisearch.experiments.units import Grid, UnitResult, WorkUnit, quiet_worker, run_unit
 from aoisearch.policies import check_policy_names, make_policy
 from aoisearch.sim import WorldConfig
 
@@ -160,22 +173,56 @@ def plan_units(config: EvalConfig, maps: Sequence[Any], *, single_thread: bool) 
     return units
 
 
-def _run_local(units: list[WorkUnit], workers: int, bar: tqdm) -> list[UnitResult]:
+Done = Callable[[UnitResult], None]
+
+
+def _run_local(units: list[WorkUnit], workers: int, done: Done) -> None:
     if workers <= 1:
-        results = []
         for unit in units:
-            results.append(run_unit(unit))
-            bar.update()
-        return results
-    # spawn, not fork: Numba's thread pool and Ray are not fork-safe
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-        futures = [pool.submit(run_unit, u) for u in units]
-        for _ in as_completed(futures):
-            bar.update()
-        return [f.result() for f in futures]
+            done(run_unit(unit))
+        return
+    # spawn, not fork: Numba's thread pool and Ray are not fork-safe; workers ignore Ctrl-C
+    pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=quiet_worker)
+    futures = []
+    try:
+        # workers start while submitting: with SIGINT ignored meanwhile they inherit "ignore"
+        # across exec, so a Ctrl-C during their start-up (imports) prints no traceback either
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            futures = [pool.submit(run_unit, u) for u in units]
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        for future in as_completed(futures):
+            done(future.result())
+    except BaseException:
+        for future in futures:
+            future.cancel()
+        for process in list(getattr(pool, "_processes", {}).values()):  # no public API for this
+            process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
-def _run_ray(units: list[WorkUnit], workers: int, address: str | None, bar: tqdm) -> list:
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM stops an evaluation as Ctrl-C does (finished units kept), in the main thread."""
+
+    def handler(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run_ray(units: list[WorkUnit], workers: int, address: str | None, done: Done) -> None:
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the install
@@ -188,12 +235,16 @@ def _run_ray(units: list[WorkUnit], workers: int, address: str | None, bar: tqdm
             ray.init(address=address, include_dashboard=False, log_to_driver=False)
     try:
         task = ray.remote(num_cpus=1)(run_unit)
-        refs = [task.remote(u) for u in units]
-        pending = list(refs)
-        while pending:
-            finished, pending = ray.wait(pending, num_returns=1)
-            bar.update(len(finished))
-        return ray.get(refs)
+        pending = [task.remote(u) for u in units]
+        try:
+            while pending:
+                finished, pending = ray.wait(pending, num_returns=1)
+                for result in ray.get(finished):
+                    done(result)
+        except BaseException:
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            raise
     finally:
         if started:
             ray.shutdown()
@@ -214,8 +265,18 @@ def load_eval_maps(config: EvalConfig) -> list[Any]:
     return load_maps(config.maps, count=config.num_maps, seed=config.map_seed)
 
 
+def maps_without_aoi(maps: Sequence[Any]) -> list[int]:
+    """Indices of the maps whose ground truth holds no AoI (Σ g = 0: AoI coverage is 0/0)."""
+    return [i for i, m in enumerate(maps) if not float(np.asarray(m.truth).sum()) > 0.0]
+
+
 def evaluate(
-    config: EvalConfig, maps: Sequence[Any] | None = None, *, progress: bool = True
+    config: EvalConfig,
+    maps: Sequence[Any] | None = None,
+    *,
+    progress: bool = True,
+    out: str | Path | None = None,
+    resume: bool = False,
 ) -> EvalResult:
     """Run the evaluation and summarise it.
 
@@ -224,22 +285,69 @@ def evaluate(
         maps: the maps (objects with ``truth`` and ``detector``); default loaded from
             ``config.maps``.
         progress: show a progress bar over the work units.
+        out: keep every finished unit in ``OUT/units`` (see :mod:`aoisearch.experiments.store`).
+        resume: with ``out``, load the units an interrupted run of the same evaluation finished
+            and fly only the rest.
+
+    Raises:
+        EvaluationInterruptedError: Ctrl-C or SIGTERM (the finished units are kept in ``out``).
+        ConfigError: no maps, or no map holds any AoI; ``resume`` of another evaluation.
     """
     t0 = time.perf_counter()
     maps = list(maps) if maps is not None else load_eval_maps(config)
     if not maps:
         raise ConfigError(f"map source {config.maps!r} gave no maps")
+    names = _map_names(maps)
+    empty = maps_without_aoi(maps)
+    if len(empty) == len(maps):
+        raise ConfigError(
+            f"no map of {config.maps!r} holds any AoI (every truth grid sums to 0), so AoI "
+            "coverage is undefined: use maps with AoI"
+        )
+    if empty:
+        warnings.warn(
+            f"{len(empty)} of {len(maps)} maps hold no AoI ({', '.join(names[i] for i in empty)}):"
+            " their missions are left out of the AoI metrics (AoI coverage would be 0/0)",
+            UserWarning,
+            stacklevel=2,
+        )
     units_per_method = -(-len(maps) * config.num_seeds // config.batch_size)
     num_units = units_per_method * len(config.methods)
     workers = config.num_workers or os.cpu_count() or 1
     workers = min(workers, num_units)
     in_process = config.backend == "local" and workers <= 1
     units = plan_units(config, maps, single_thread=not in_process)
-    with tqdm(total=len(units), desc="evaluate", unit="unit", disable=not progress) as bar:
-        if config.backend == "ray":
-            results = _run_ray(units, workers, config.ray_address, bar)
+    store = None if out is None else UnitStore(out, fingerprint(config, maps), resume=resume)
+    results: list[UnitResult] = []
+    todo = []
+    for unit in units:
+        kept = None if store is None else store.load(unit)
+        if kept is not None:
+            results.append(kept)
         else:
-            results = _run_local(units, workers, bar)
+            todo.append(unit)
+    if results and progress:
+        print(f"resuming: {len(results)} of {len(units)} units already done, flying {len(todo)}")
+    with tqdm(
+        total=len(units), initial=len(results), desc="evaluate", unit="unit", disable=not progress
+    ) as bar:
+
+        def done(result: UnitResult) -> None:
+            if store is not None:
+                store.save(result)
+            results.append(result)
+            bar.update()
+
+        try:
+            with _sigterm_as_interrupt():
+                if config.backend == "ray":
+                    _run_ray(todo, workers, config.ray_address, done)
+                else:
+                    _run_local(todo, workers, done)
+        except KeyboardInterrupt:
+            raise EvaluationInterruptedError(
+                len(results), len(units), None if out is None else Path(out)
+            ) from None
     n = len(maps) * config.num_seeds
     T = config.budget_steps
     curves = {m: {c: np.zeros((n, T + 1), np.float32) for c in CURVE_NAMES} for m in config.methods}
@@ -254,6 +362,7 @@ def evaluate(
             visits[res.method] = res.visits
         uses_truth[res.method] = res.uses_ground_truth
     map_of, seed_of, seeds = mission_table(config, len(maps))
+    with_aoi = ~np.isin(map_of, empty)
     methods = {}
     for m in config.methods:
         label = f"{m} (oracle)" if uses_truth[m] else m
@@ -261,16 +370,17 @@ def evaluate(
             "label": label,
             "uses_ground_truth": uses_truth[m],
             "unit_time_s": round(unit_seconds[m], 3),
-            **method_summary(curves[m]),
+            **method_summary(curves[m], aoi_missions=with_aoi if empty else None),
         }
     summary = {
         "methods": methods,
         "steps": T,
-        "maps": _map_names(maps),
+        "maps": names,
+        "maps_without_aoi": [names[i] for i in empty],
         "seeds": list(range(config.num_seeds)),
         "mission_seeds": seeds.reshape(len(maps), config.num_seeds).tolist(),
         "source": str(config.maps),
-        "config": to_dict(config),
+        "config": {**to_dict(config), "world": to_dict(config.world_config)},
         "wall_time_s": round(time.perf_counter() - t0, 3),
     }
     return EvalResult(

@@ -53,6 +53,13 @@ class UnitResult:
     wall_s: float
 
 
+def quiet_worker() -> None:
+    """Initializer of a worker process: Ctrl-C is the parent's to handle, not a traceback here."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_unit(unit: WorkUnit) -> UnitResult:
     """Fly every mission of the unit to the end of its budget."""
     if unit.single_thread:
