@@ -191,7 +191,9 @@ def test_bad_rules_are_refused(tmp_path: Path, kwargs: dict, message: str) -> No
 
 def test_rule_matching_no_pixel_warns(tmp_path: Path) -> None:
     path = tmp_path / "green.png"
-    Image.fromarray(np.full((20, 20, 3), GREEN, dtype=np.uint8)).save(path)
+    rgb = np.full((20, 20, 3), GREEN, dtype=np.uint8)
+    rgb[:, 10:] = BROWN
+    Image.fromarray(rgb).save(path)
     with pytest.warns(UserWarning, match="matches no pixel"):
         aoi_map = import_image(path, grid=(4, 4), hsv_box=BLUE_TARP_HSV_BOX)
     assert not aoi_map.truth.any()
@@ -199,6 +201,8 @@ def test_rule_matching_no_pixel_warns(tmp_path: Path) -> None:
 
 def test_hue_wrap_is_not_an_empty_box(tmp_path: Path) -> None:
     path = tmp_path / "red.png"
-    Image.fromarray(np.full((8, 8, 3), (255, 0, 0), dtype=np.uint8)).save(path)
+    rgb = np.full((8, 8, 3), (255, 0, 0), dtype=np.uint8)
+    rgb[:, 4:] = (255, 0, 40)  # hue 175: the other side of the wrap
+    Image.fromarray(rgb).save(path)
     aoi_map = import_image(path, grid=(2, 2), hsv_box=((170, 100, 100), (10, 255, 255)))
     assert np.all(aoi_map.truth == 1.0)

@@ -31,6 +31,7 @@ BUILTIN_POLICIES: dict[str, str] = {
     "frontier": "aoisearch.policies.frontier:make_frontier",
     "greedy": "aoisearch.policies.greedy:make_greedy",
     "oracle": "aoisearch.policies.oracle:make_oracle",
+    "frontier-nearest": "aoisearch.policies.frontier:make_frontier_nearest",
     "curiosity": "aoisearch.policies.curiosity:make_curiosity",
     "rde": "aoisearch.policies.rde:make_rde",
     "adaptive": "aoisearch.policies.adaptive:make_adaptive",

@@ -33,13 +33,25 @@ def footprints_unseen(seen, cells, s, out):  # pragma: no cover - jitted
 
 
 @nb.njit(cache=True, nogil=True)
-def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jitted
+def _footprint_unseen_count(seen_b, r, c, s):  # pragma: no cover - jitted
+    """How many cells of the footprint centred on (r, c) were never imaged."""
+    count = 0
+    for rr in range(r - s, r + s + 1):
+        for cc in range(c - s, c + s + 1):
+            if not seen_b[rr, cc]:
+                count += 1
+    return count
+
+
+@nb.njit(cache=True, nogil=True)
+def frontier_targets(missions, pos, seen, s, targets, min_unseen=1):  # pragma: no cover - jitted
     """Give each listed mission a new target: the nearest frontier view, by BFS.
 
-    A frontier view is an allowed cell whose footprint holds an unimaged cell (Yamauchi's
-    frontier, in the drone's frame: standing there extends the imaged area). The BFS runs over the
-    allowed area from the drone's cell and stops at the first frontier view; a mission with none
-    left gets its own cell (it hovers).
+    A frontier view is an allowed cell whose footprint holds at least ``min_unseen`` unimaged
+    cells (``min_unseen = 1``: Yamauchi's frontier, in the drone's frame: standing there extends
+    the imaged area). The BFS runs over the allowed area from the drone's cell and stops at the
+    first frontier view; when none holds ``min_unseen`` the nearest view with any unimaged cell is
+    taken, and a mission with none left gets its own cell (it hovers).
 
     Args:
         missions: (K,) indices of the missions to plan.
@@ -47,6 +59,7 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
         seen: (B, H, W) imaged cells.
         s: camera half size.
         targets: (B, 2) written for the listed missions.
+        min_unseen: unimaged cells a view's footprint needs to count as a frontier view.
     """
     height = seen.shape[1]
     width = seen.shape[2]
@@ -56,6 +69,7 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
         c0 = pos[b, 1]
         targets[b, 0] = r0
         targets[b, 1] = c0
+        fallback = False  # a view with some unimaged cell was found (the target holds it)
         visited = np.zeros((height, width), dtype=np.bool_)
         queue = np.empty(((height - 2 * s) * (width - 2 * s), 2), dtype=np.int64)
         head = 0
@@ -67,10 +81,15 @@ def frontier_targets(missions, pos, seen, s, targets):  # pragma: no cover - jit
             r = queue[head, 0]
             c = queue[head, 1]
             head += 1
-            if _footprint_unseen(seen[b], r, c, s):
+            unseen = _footprint_unseen_count(seen[b], r, c, s)
+            if unseen >= min_unseen:
                 targets[b, 0] = r
                 targets[b, 1] = c
                 break
+            if unseen > 0 and not fallback:
+                fallback = True
+                targets[b, 0] = r
+                targets[b, 1] = c
             for j in range(4):
                 nr = r + _NEIGHBOURS[j, 0]
                 nc = c + _NEIGHBOURS[j, 1]

@@ -23,7 +23,7 @@ import numpy as np
 
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError, ImportFailedError
-from aoisearch.scenario.imagery import Box, cell_means, check_grid, map_from_mask, rule_mask
+from aoisearch.scenario.imagery import Box, check_grid
 from aoisearch.scenario.types import AoiMap
 
 #: Metres per degree of latitude (mean); used only to pre-select polygons and check bounds.
@@ -195,6 +195,8 @@ def import_geojson(
         "window": {"lon": lon, "lat": lat, "km": km},
         "grid": [rows, cols],
         "projection": projection,
+        "crs": projection,
+        "geotransform": [2 * half / cols, 0.0, -half, 0.0, -2 * half / rows, half],
         "cell_size_m": [1000.0 * km / rows, 1000.0 * km / cols],
         "detector": "equals truth",
     }
@@ -204,91 +206,43 @@ def import_geojson(
 def import_geotiff(
     path: str | Path,
     *,
-    grid: tuple[int, int],
+    grid: tuple[int, int] | None = None,
+    cell_m: float | None = None,
     rgb_box: Box | None = None,
     hsv_box: Box | None = None,
     band: int | None = None,
+    min_px_per_cell: int = 0,
 ) -> AoiMap:
-    """Turn a GeoTIFF into a map.
+    """Turn a GeoTIFF (or COG) of any size into a map, reading it window by window.
 
     A single band (or the 1-based ``band``) holding values in [0, 1] is taken as a probability
     and each cell gets the mean of its pixels (nodata pixels count as 0, with a warning). An RGB
-    raster (8-bit bands 1–3) goes through the colour rule, as :func:`import_image` does.
+    (grey, palette, RGBA; 8 or 16-bit) raster goes through the colour rule, as
+    :func:`~aoisearch.scenario.imagery.import_image` does. ``grid`` or ``cell_m`` (a cell side
+    on the ground, metres) sets the cells; the meta keeps the CRS, the grid's geotransform and
+    the cell size.
 
     Raises:
         ImportFailedError: missing or unreadable file, raster smaller than the grid, a
-            probability band with values outside [0, 1], or a rule on a non-RGB raster.
+            probability band with values outside [0, 1], or a rule on a non-colour raster.
         ConfigError: an ambiguous choice (several bands and neither a rule nor ``band``), both a
             rule and ``band``, or a bad box or grid.
     """
-    rasterio = _require("rasterio")
-    grid = check_grid(grid)
-    path = Path(path)
-    if not path.is_file():
-        raise ImportFailedError(f"GeoTIFF file {str(path)!r} does not exist")
+    from aoisearch.scenario.raster_import import import_raster
+
     has_rule = rgb_box is not None or hsv_box is not None
     if has_rule and band is not None:
         raise ConfigError("give either a colour rule (RGB raster) or band (probability), not both")
-    try:
-        with rasterio.open(path) as dataset:
-            info = {
-                "crs": str(dataset.crs) if dataset.crs else None,
-                "bounds": list(dataset.bounds),
-            }
-            count, dtypes = dataset.count, dataset.dtypes
-            if has_rule:
-                if count < 3 or any(d != "uint8" for d in dtypes[:3]):
-                    raise ImportFailedError(
-                        f"{str(path)!r} has {count} band(s) of {dtypes}; a colour rule needs "
-                        f"8-bit R, G, B bands 1-3"
-                    )
-                rgb = np.moveaxis(dataset.read((1, 2, 3)), 0, -1)
-            else:
-                if band is None and count != 1:
-                    raise ConfigError(
-                        f"{str(path)!r} has {count} bands: give a colour rule for an RGB raster, "
-                        f"or band=K (1..{count}) for a probability band"
-                    )
-                chosen = 1 if band is None else band
-                check_int("import_geotiff", "band", chosen, 1, count)
-                values = dataset.read(chosen, masked=True)
-    except rasterio.errors.RasterioIOError as exc:
-        raise ImportFailedError(f"{str(path)!r} is not a readable GeoTIFF: {exc}") from exc
     if has_rule:
-        mask, rule = rule_mask(rgb, rgb_box=rgb_box, hsv_box=hsv_box)
-        aoi_map = map_from_mask(mask, grid, rule=rule, source="geotiff", path=path)
-        aoi_map.meta.update(info)
-        return aoi_map
-    return _probability_map(path, values, grid, chosen, info)
-
-
-def _probability_map(
-    path: Path, values: np.ma.MaskedArray, grid: tuple[int, int], band: int, info: dict[str, Any]
-) -> AoiMap:
-    data = np.ma.filled(values.astype(np.float64), np.nan)
-    missing = ~np.isfinite(data)
-    if missing.any():
-        warnings.warn(
-            f"{int(missing.sum())} nodata/NaN pixel(s) of {str(path)!r} band {band} count as 0",
-            UserWarning,
-            stacklevel=3,
+        return import_raster(
+            path,
+            grid=grid,
+            cell_m=cell_m,
+            rgb_box=rgb_box,
+            hsv_box=hsv_box,
+            min_px_per_cell=min_px_per_cell,
+            source="geotiff",
         )
-        data = np.where(missing, 0.0, data)
-    low, high = float(data.min()), float(data.max())
-    if low < 0.0 or high > 1.0:
-        raise ImportFailedError(
-            f"{str(path)!r} band {band} holds values {low:g}..{high:g}; a probability band must "
-            f"lie in [0, 1] (scale it first, or give a colour rule for an RGB raster)"
-        )
-    truth = np.clip(cell_means(data, grid), 0.0, 1.0).astype(np.float32)
-    meta = {
-        "source": "geotiff",
-        "name": path.stem,
-        "path": str(path),
-        "rule": {"kind": "probability_band", "band": band},
-        "grid": list(grid),
-        "pixels": list(data.shape),
-        "detector": "equals truth",
-        **info,
-    }
-    return AoiMap(truth=truth, detector=truth.copy(), meta=meta)
+    from aoisearch.scenario.raster_probability import import_probability
+
+    return import_probability(path, grid=grid, cell_m=cell_m, band=band)

@@ -188,50 +188,60 @@ def rule_mask(
 
 
 def load_rgb(path: str | Path) -> NDArray[np.uint8]:
-    """Read an image file as (H, W, 3) uint8 RGB (alpha dropped, EXIF orientation applied).
+    """Read a whole image as upright (H, W, 3) uint8 RGB (see :mod:`aoisearch.scenario.raster`).
+
+    Grey, palette, RGBA and 16-bit images are brought to 8-bit RGB at their real values;
+    transparent pixels are black; the EXIF orientation is applied.
 
     Raises:
-        ImportFailedError: the file is missing or not an image Pillow can read.
+        ImportFailedError: the file is missing, not an image GDAL can read, has no colour
+            meaning, or is too large to hold (import it instead: that reads it by windows).
     """
-    from PIL import Image, ImageOps, UnidentifiedImageError
+    from aoisearch.scenario.raster import read_whole_rgb
 
-    path = Path(path)
-    if not path.is_file():
-        raise ImportFailedError(f"image file {str(path)!r} does not exist")
-    try:
-        with Image.open(path) as image:
-            image.load()
-            return np.asarray(ImageOps.exif_transpose(image).convert("RGB"), dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, ValueError) as exc:
-        raise ImportFailedError(f"{str(path)!r} is not a readable image: {exc}") from exc
+    return read_whole_rgb(path)
 
 
 def import_image(
     path: str | Path,
     *,
-    grid: tuple[int, int] = (180, 180),
+    grid: tuple[int, int] | None = None,
+    cell_m: float | None = None,
     rgb_box: Box | None = None,
     hsv_box: Box | None = None,
+    min_px_per_cell: int = 0,
 ) -> AoiMap:
-    """Turn a PNG/JPEG into a map: each cell's value is the fraction of its pixels passing the rule.
+    """Turn an image into a map: each cell's value is the fraction of its pixels passing the rule.
+
+    Any size is read in bounded memory, window by window; see
+    :func:`aoisearch.scenario.raster_import.import_raster` for the details.
 
     Args:
-        path: the image file.
-        grid: (rows, cols) of the map; the image needs at least one pixel per cell.
+        path: the image file (PNG, JPEG, GeoTIFF, ...; world files and ``.aux.xml`` are read).
+        grid: (rows, cols) of the map (180 x 180 unless ``cell_m`` is given).
+        cell_m: side of a cell on the ground in metres (a georeferenced image only).
         rgb_box: inclusive ((r, g, b), (r, g, b)) rule; give exactly one of the two rules.
         hsv_box: inclusive ((h, s, v), (h, s, v)) rule in OpenCV's scale; hue may wrap.
+        min_px_per_cell: read an overview whose cells still span this many pixels (0: never).
 
     Returns:
-        A map with ``detector == truth`` and meta recording source, rule and grid.
+        A map with ``detector == truth`` and meta recording source, rule, grid and, when the
+        image is georeferenced, its CRS, the grid's geotransform and the cell size in metres.
 
     Raises:
-        ImportFailedError: missing file, not an image, image smaller than the grid.
+        ImportFailedError: missing file, not an image, image smaller than the grid, ...
         ConfigError: no rule or both rules, or an invalid/empty box.
     """
-    grid = check_grid(grid)
-    rgb = load_rgb(path)
-    mask, rule = rule_mask(rgb, rgb_box=rgb_box, hsv_box=hsv_box)
-    return map_from_mask(mask, grid, rule=rule, source="image", path=Path(path))
+    from aoisearch.scenario.raster_import import import_raster
+
+    return import_raster(
+        path,
+        grid=grid,
+        cell_m=cell_m,
+        rgb_box=rgb_box,
+        hsv_box=hsv_box,
+        min_px_per_cell=min_px_per_cell,
+    )
 
 
 def map_from_mask(

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from aoisearch.errors import ConfigError, MapFormatError
-from aoisearch.scenario.types import AoiMap
+from aoisearch.scenario.types import AoiMap, map_georef
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
 
@@ -93,6 +93,7 @@ def load_map(path: str | Path) -> AoiMap:
             raise MapFormatError(f"{str(path)!r} has an unreadable array: {exc}") from exc
     meta = _parse_meta(path, meta_raw)
     try:
+        map_georef(meta)  # older files without the keys load as maps that know no place
         return AoiMap(truth=truth, detector=detector, meta=meta)
     except MapFormatError as exc:
         raise MapFormatError(f"{str(path)!r}: {exc}") from exc

@@ -26,7 +26,8 @@ class AoiMap:
         detector: (H, W) float32 in [0, 1], what the drone's detector reports per cell (noisy for
             generated maps, equal to ``truth`` for imported imagery); the only thing an agent sees.
         meta: JSON-able description: ``source``, ``name`` and, as they apply, ``rule``, ``window``,
-            ``grid``, ``generator`` (the parameters), ``seed``.
+            ``grid``, ``generator`` (the parameters), ``seed``; where the map lies on the ground,
+            ``crs``, ``geotransform`` and ``cell_size_m`` (read with :func:`map_georef`).
 
     Treat the arrays as read-only: maps are shared between missions.
 
@@ -111,3 +112,64 @@ def stack_maps(maps: Sequence[AoiMap]) -> tuple[FloatArray, FloatArray]:
     truth = np.stack([m.truth for m in maps]).astype(np.float32, copy=False)
     detector = np.stack([m.detector for m in maps]).astype(np.float32, copy=False)
     return truth, detector
+
+
+@dataclass(frozen=True)
+class MapGeoref:
+    """Where a map lies: its CRS, the affine transform of its cells and their size on the ground.
+
+    ``geotransform`` is rasterio's affine ``(a, b, c, d, e, f)`` from cell-edge coordinates
+    (col, row) — (0, 0) is the top-left corner of cell (0, 0), (W, H) the bottom-right corner of the
+    map — to CRS coordinates: ``x = a·col + b·row + c``, ``y = d·col + e·row + f``.
+    """
+
+    crs: str
+    """The CRS as pyproj reads it: ``EPSG:xxxx``, a PROJ string or WKT."""
+    geotransform: tuple[float, float, float, float, float, float]
+    """Affine from cell-edge (col, row) to CRS (x, y)."""
+    cell_size_m: tuple[float, float] | None
+    """(row, col) side of a cell on the ground in metres, if known."""
+
+    def cell_centres_xy(self, rows: Any, cols: Any) -> tuple[np.ndarray, np.ndarray]:
+        """CRS (x, y) of cell coordinates (rows, cols): integers are centres, fractions between."""
+        a, b, c, d, e, f = self.geotransform
+        col = np.asarray(cols, dtype=np.float64) + 0.5
+        row = np.asarray(rows, dtype=np.float64) + 0.5
+        return a * col + b * row + c, d * col + e * row + f
+
+
+def map_georef(meta: dict[str, Any]) -> MapGeoref | None:
+    """The georeferencing a map's meta records, or None (generated maps, older files, photos).
+
+    Raises:
+        MapFormatError: the keys are there but malformed (the message names the key).
+    """
+    crs, transform = meta.get("crs"), meta.get("geotransform")
+    if crs is None or transform is None:
+        return None
+    if not isinstance(crs, str) or not crs.strip():
+        raise MapFormatError(f"meta crs must be a non-empty string (EPSG:xxxx or WKT), got {crs!r}")
+    try:
+        values = tuple(float(v) for v in transform)
+    except (TypeError, ValueError):
+        values = ()
+    if (
+        len(values) != 6
+        or not all(np.isfinite(values))
+        or values[0] * values[4] == values[1] * values[3]
+    ):
+        raise MapFormatError(
+            f"meta geotransform must be six finite numbers a, b, c, d, e, f of an invertible "
+            f"affine, got {transform!r}"
+        )
+    size = meta.get("cell_size_m")
+    cell: tuple[float, float] | None = None
+    if size is not None:
+        try:
+            cell = (float(size[0]), float(size[1]))
+            ok = len(size) == 2 and min(cell) > 0 and all(np.isfinite(cell))
+        except (TypeError, ValueError, IndexError):
+            ok = False
+        if not ok:
+            raise MapFormatError(f"meta cell_size_m must be two positive metres, got {size!r}")
+    return MapGeoref(crs=crs, geotransform=values, cell_size_m=cell)  # type: ignore[arg-type]
