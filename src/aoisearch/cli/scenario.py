@@ -124,7 +124,17 @@ def import_(
         Path, typer.Argument(help="Image (png/jpg/jpeg), GeoTIFF (tif/tiff) or GeoJSON.")
     ],
     out: Annotated[Path, typer.Option("--out", help="The map file to write (.npz).")],
-    grid: Annotated[str, typer.Option("--grid", help="Map size ROWSxCOLS.")] = "180x180",
+    grid: Annotated[
+        str | None, typer.Option("--grid", help="Map size ROWSxCOLS [default: 180x180].")
+    ] = None,
+    cell_m: Annotated[
+        float | None,
+        typer.Option(
+            "--cell-m",
+            help="Cell side on the ground in metres, instead of --grid: the grid follows the "
+            "georeferenced image's extent (a strip gives a rectangular map).",
+        ),
+    ] = None,
     rgb_box: Annotated[
         str | None,
         typer.Option(
@@ -153,6 +163,14 @@ def import_(
     supersample: Annotated[
         int, typer.Option("--supersample", help="GeoJSON only: sub-pixels per cell side.")
     ] = 8,
+    min_px_per_cell: Annotated[
+        int,
+        typer.Option(
+            "--min-px-per-cell",
+            help="Read the coarsest overview whose cells still span N pixels a side (faster on "
+            "large cells; 0: always full resolution).",
+        ),
+    ] = 0,
 ) -> None:
     """Turn imagery into a map: per cell, the fraction of pixels passing the rule (or covered)."""
     from aoisearch.scenario.importers import import_file
@@ -160,18 +178,30 @@ def import_(
 
     aoi_map = import_file(
         path,
-        grid=parse_grid(grid),
+        grid=None if grid is None else parse_grid(grid),
+        cell_m=cell_m,
         rgb_box=None if rgb_box is None else parse_box(rgb_box, "--rgb-box"),
         hsv_box=None if hsv_box is None else parse_box(hsv_box, "--hsv-box"),
         window=None if window is None else parse_window(window),
         band=band,
         supersample=supersample,
+        min_px_per_cell=min_px_per_cell,
     )
     save_map(out, aoi_map)
+    size = aoi_map.meta.get("cell_size_m")
+    where = (
+        f"; {size[0]:.3g} x {size[1]:.3g} m cells, CRS {_short_crs(aoi_map.meta['crs'])}"
+        if size and aoi_map.meta.get("crs")
+        else "; not georeferenced (plan it with --origin and --cell-m)"
+    )
     typer.echo(
         f"wrote {out}: {aoi_map.height} x {aoi_map.width} cells, mean value "
-        f"{float(aoi_map.truth.mean()):.4f}, AoI fraction {aoi_map.aoi_fraction():.4f}"
+        f"{float(aoi_map.truth.mean()):.4f}, AoI fraction {aoi_map.aoi_fraction():.4f}{where}"
     )
+
+
+def _short_crs(crs: str) -> str:
+    return crs if len(crs) < 60 else crs[:57] + "..."
 
 
 @app.command()

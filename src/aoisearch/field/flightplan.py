@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from aoisearch.config import check_range
 from aoisearch.errors import FieldError
-from aoisearch.field.geo import GeoReference
+from aoisearch.field.geo import Placement
 from aoisearch.types import IntArray
 
 MAV_CMD_NAV_WAYPOINT = 16
@@ -109,7 +109,7 @@ class FlightPlan:
 
 def plan_from_path(
     path: ArrayLike,
-    geo: GeoReference,
+    geo: Placement,
     altitude_m: float,
     *,
     map_shape: tuple[int, int] | None = None,

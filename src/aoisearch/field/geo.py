@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -23,6 +24,26 @@ from pyproj import Proj
 from aoisearch.config import check_range
 from aoisearch.errors import FieldError
 from aoisearch.types import Float64Array
+
+
+class Placement(Protocol):
+    """What flight plans and live missions need of a map's place on the earth: a
+    :class:`GeoReference` (origin, cell size, heading) or a map's own CRS grid
+    (:class:`aoisearch.field.map_geo.GridGeoReference`)."""
+
+    @property
+    def cell_m(self) -> float:
+        """Side of a cell on the ground, metres."""
+        ...
+
+    def cell_to_latlon(
+        self, rows: ArrayLike, cols: ArrayLike
+    ) -> tuple[Float64Array, Float64Array]: ...
+    def cell_of(self, lat: float, lon: float) -> tuple[int, int]: ...
+    def centre_latlon(self, row: int, col: int) -> tuple[float, float]: ...
+    def outline(
+        self, shape: tuple[int, int], margin_m: float = 0.0
+    ) -> list[tuple[float, float]]: ...
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from aoisearch.errors import ConfigError, FieldError
 from aoisearch.field.detector import CameraDetector
-from aoisearch.field.geo import GeoReference
+from aoisearch.field.geo import Placement
 from aoisearch.scenario.types import AoiMap
 from aoisearch.sim import World, WorldConfig
 from aoisearch.sim.constants import ACTION_DELTAS, NUM_ACTIONS
@@ -77,7 +77,7 @@ class LiveMission:
     def __init__(
         self,
         shape: tuple[int, int],
-        geo: GeoReference,
+        geo: Placement,
         policy: str | PolicyLike,
         config: WorldConfig | None = None,
         *,

@@ -44,8 +44,19 @@ def count_rule_pixels(
     height = rgb.shape[1]
     width = rgb.shape[2]
     half = _HSV_ONE >> 1
+    num_cols = counts.shape[1]
+    # per-row sums in contiguous buffers, and the colour range in registers: the inner loop
+    # touches no strided array but the pixels
+    row_pass = np.zeros(num_cols, dtype=np.int64)
+    row_valid = np.zeros(num_cols, dtype=np.int64)
+    lo_r, lo_g, lo_b = colour_range[0, 0], colour_range[0, 1], colour_range[0, 2]
+    hi_r, hi_g, hi_b = colour_range[1, 0], colour_range[1, 1], colour_range[1, 2]
+    l0, l1, l2 = low[0], low[1], low[2]
+    h0, h1, h2 = high[0], high[1], high[2]
+    wraps = l0 > h0
     for y in range(height):
-        cr = cell_rows[y]
+        row_pass[:] = 0
+        row_valid[:] = 0
         for x in range(width):
             if has_valid and not valid[y, x]:
                 continue
@@ -53,13 +64,13 @@ def count_rule_pixels(
             r = np.int64(rgb[0, y, x])
             g = np.int64(rgb[1, y, x])
             b = np.int64(rgb[2, y, x])
-            colour_range[0, 0] = min(colour_range[0, 0], r)
-            colour_range[0, 1] = min(colour_range[0, 1], g)
-            colour_range[0, 2] = min(colour_range[0, 2], b)
-            colour_range[1, 0] = max(colour_range[1, 0], r)
-            colour_range[1, 1] = max(colour_range[1, 1], g)
-            colour_range[1, 2] = max(colour_range[1, 2], b)
-            counts[cr, cc, 1] += 1
+            lo_r = min(lo_r, r)
+            lo_g = min(lo_g, g)
+            lo_b = min(lo_b, b)
+            hi_r = max(hi_r, r)
+            hi_g = max(hi_g, g)
+            hi_b = max(hi_b, b)
+            row_valid[cc] += 1
             if hsv:
                 v = max(r, g, b)
                 diff = v - min(r, g, b)
@@ -75,12 +86,15 @@ def count_rule_pixels(
                     h += 180
                 h = min(max(h, 0), 255)
                 s = min(max(s, 0), 255)
-                if low[0] <= high[0]:
-                    hue_ok = low[0] <= h <= high[0]
-                else:
-                    hue_ok = h >= low[0] or h <= high[0]
-                ok = hue_ok and low[1] <= s <= high[1] and low[2] <= v <= high[2]
+                hue_ok = (h >= l0 or h <= h0) if wraps else (l0 <= h <= h0)
+                ok = hue_ok and l1 <= s <= h1 and l2 <= v <= h2
             else:
-                ok = low[0] <= r <= high[0] and low[1] <= g <= high[1] and low[2] <= b <= high[2]
+                ok = l0 <= r <= h0 and l1 <= g <= h1 and l2 <= b <= h2
             if ok:
-                counts[cr, cc, 0] += 1
+                row_pass[cc] += 1
+        cr = cell_rows[y]
+        for j in range(num_cols):
+            counts[cr, j, 0] += row_pass[j]
+            counts[cr, j, 1] += row_valid[j]
+    colour_range[0, 0], colour_range[0, 1], colour_range[0, 2] = lo_r, lo_g, lo_b
+    colour_range[1, 0], colour_range[1, 1], colour_range[1, 2] = hi_r, hi_g, hi_b
