@@ -6,6 +6,7 @@ them as ``error: ...`` and exits with status 2.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -17,7 +18,7 @@ from aoisearch.errors import ConfigError
 if TYPE_CHECKING:
     from numpy.typing import NDArray
 
-    from aoisearch.field.geo import GeoReference
+    from aoisearch.field.geo import GeoReference, Placement
     from aoisearch.field.imagery_world import ImageryScene
     from aoisearch.field.mavlink import FrameSource
     from aoisearch.scenario.types import AoiMap
@@ -48,15 +49,13 @@ def _scene(path: Path, cell_px: int, metres_per_px: float | None) -> ImageryScen
 
 def _load(
     maps: Path | None, scene: Path | None, cell_px: int, cell_m: float | None, mpp: float | None
-) -> tuple[AoiMap, ImageryScene | None, float]:
-    """The map to fly, the scene it came from (if any) and the cell size in metres."""
+) -> tuple[AoiMap, ImageryScene | None, float | None]:
+    """The map to fly, the scene it came from (if any) and the cell size in metres (if known)."""
     if (maps is None) == (scene is None):
         raise ConfigError("give exactly one of --maps FILE.npz or --scene IMAGE")
     if scene is None:
         from aoisearch.scenario.io import load_map
 
-        if cell_m is None:
-            raise ConfigError("--cell-m is required with --maps (the side of a cell in metres)")
         return load_map(maps), None, cell_m  # type: ignore[arg-type]
     if mpp is None and cell_m is not None:
         mpp = cell_m / cell_px
@@ -66,6 +65,39 @@ def _load(
     return imagery.aoi_map(), imagery, cell_px * mpp
 
 
+def _placement(
+    aoi_map: AoiMap | None, origin: str | None, cell_m: float | None, heading: float
+) -> Placement:
+    """Where the map lies: ``--origin``/``--cell-m`` when given, else the map's own CRS grid.
+
+    Raises:
+        ConfigError: no ``--origin`` and a map that does not know where it lies, or ``--origin``
+            without a cell size.
+    """
+    from aoisearch.scenario.types import map_georef
+
+    georef = None if aoi_map is None else map_georef(aoi_map.meta)
+    if origin is None:
+        if georef is None:
+            raise ConfigError(
+                "the map does not know where it lies (no crs/geotransform in its meta: a generated "
+                "map, a photo without georeferencing, or an older file): give --origin LAT,LON "
+                "(the centre of cell (0, 0)) and --cell-m"
+            )
+        from aoisearch.field.map_geo import GridGeoReference
+
+        if georef.cell_size_m is None and cell_m is not None:
+            georef = dataclasses.replace(georef, cell_size_m=(cell_m, cell_m))
+        if heading != 0.0:
+            raise ConfigError("--heading applies with --origin; the map's CRS fixes its heading")
+        return GridGeoReference(georef)
+    if cell_m is None and georef is not None and georef.cell_size_m is not None:
+        cell_m = float(np.sqrt(georef.cell_size_m[0] * georef.cell_size_m[1]))
+    if cell_m is None:
+        raise ConfigError("--cell-m is required with --origin (the side of a cell in metres)")
+    return _geo(origin, cell_m, heading)
+
+
 def _geo(origin: str, cell_m: float, heading: float) -> GeoReference:
     from aoisearch.field.geo import GeoReference
 
@@ -73,24 +105,31 @@ def _geo(origin: str, cell_m: float, heading: float) -> GeoReference:
     return GeoReference(origin_lat=lat, origin_lon=lon, cell_m=cell_m, heading_deg=heading)
 
 
-def _world_config(steps: int, camera_half_size: int) -> WorldConfig:
+def _world_config(steps: int | None, camera_half_size: int) -> WorldConfig:
     from aoisearch.sim import WorldConfig
 
+    if steps is None:
+        return WorldConfig(camera_half_size=camera_half_size)
     return WorldConfig(budget_steps=steps, camera_half_size=camera_half_size)
 
 
 def plan(
     out: Annotated[Path, typer.Option("--out", help="The QGroundControl plan to write (.plan).")],
-    origin: Annotated[
-        str, typer.Option("--origin", help="LAT,LON (WGS84 degrees) of the centre of cell (0, 0).")
-    ],
     method: Annotated[str, typer.Option("--method", help="Policy name (aoisearch.policies).")],
+    origin: Annotated[
+        str | None,
+        typer.Option(
+            "--origin",
+            help="LAT,LON (WGS84) of the centre of cell (0, 0) [default: from the map's CRS].",
+        ),
+    ] = None,
     maps: Annotated[Path | None, typer.Option("--maps", help="A map file (.npz).")] = None,
     scene: Annotated[
         Path | None, typer.Option("--scene", help="An aerial photo instead of --maps.")
     ] = None,
     cell_m: Annotated[
-        float | None, typer.Option("--cell-m", help="Side of a cell on the ground, metres.")
+        float | None,
+        typer.Option("--cell-m", help="Side of a cell on the ground, m [default: from the map]."),
     ] = None,
     cell_px: Annotated[int, typer.Option("--cell-px", help="--scene: pixels per cell.")] = 25,
     metres_per_px: Annotated[
@@ -99,7 +138,14 @@ def plan(
     heading: Annotated[
         float, typer.Option("--heading", help="Bearing of the map's top edge, deg from north.")
     ] = 0.0,
-    steps: Annotated[int, typer.Option("--steps", help="Mission budget T (actions).")] = 500,
+    steps: Annotated[
+        int | None,
+        typer.Option(
+            "--steps",
+            help="Mission budget T (actions) [default: the full mission budget, 18,000; the plan "
+            "ends where the method hovers for good].",
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Mission seed (start cell).")] = 0,
     start: Annotated[
         str | None, typer.Option("--start", help="ROW,COL start cell instead of the seeded draw.")
@@ -113,6 +159,9 @@ def plan(
         float, typer.Option("--fence-margin", help="Geofence margin around the map, m.")
     ] = 5.0,
     firmware: Annotated[str, typer.Option("--firmware", help="ardupilot or px4.")] = "ardupilot",
+    speed: Annotated[
+        float, typer.Option("--speed", help="Cruise speed (m/s): written in the plan, and timed.")
+    ] = 5.0,
     picture: Annotated[
         Path | None, typer.Option("--picture", help="--scene: also draw the path (PNG).")
     ] = None,
@@ -122,6 +171,7 @@ def plan(
         MAV_AUTOPILOT_ARDUPILOTMEGA,
         MAV_AUTOPILOT_PX4,
         plan_from_path,
+        waypoint_warning,
         write_plan,
     )
     from aoisearch.field.geo import altitude_for_footprint
@@ -133,38 +183,46 @@ def plan(
     if picture is not None and scene is None:
         raise ConfigError("--picture draws the path over a photo: it needs --scene")
     aoi_map, imagery, cell_size = _load(maps, scene, cell_px, cell_m, metres_per_px)
-    geo = _geo(origin, cell_size, heading)
+    geo = _placement(aoi_map, origin, cell_size, heading)
     config = _world_config(steps, camera_half_size)
     start_cell = None if start is None else parse_pair(start, "--start", int)
     mission = simulate_mission([aoi_map], method, config, seed=seed, start=start_cell)
-    side_m = config.footprint_side * cell_size
+    moved = np.flatnonzero(np.any(mission.path[1:] != mission.path[:-1], axis=1))
+    flown_steps = int(moved[-1]) + 1 if moved.size else 0  # then it hovers for good
+    side_m = config.footprint_side * geo.cell_m
     alt = altitude if altitude is not None else round(altitude_for_footprint(side_m, fov), 2)
     flight = plan_from_path(
-        mission.path,
+        mission.path[: flown_steps + 1],
         geo,
         alt,
         map_shape=aoi_map.shape,
         fence_margin_m=fence_margin,
         firmware_type=firmwares[firmware],
+        cruise_speed_m_s=speed,
     )
     written = write_plan(out, flight)
     typer.echo(
-        f"{method}: {mission.steps} steps, AoI coverage {mission.aoi_coverage:.3f}, imaged area "
-        f"{mission.imaged_area:.3f}; {len(flight.waypoints)} waypoints at {alt:.1f} m "
-        f"({side_m:.1f} m footprint)"
+        f"{method}: {mission.steps} steps ({flown_steps} before it hovers for good), AoI "
+        f"coverage {mission.aoi_coverage:.3f}, imaged area {mission.imaged_area:.3f}; "
+        f"{len(flight.waypoints)} waypoints at {alt:.1f} m ({side_m:.1f} m footprint); "
+        f"{flight.length_m() / 1000:.2f} km, {flight.flight_time_s() / 60:.1f} min at "
+        f"{speed:g} m/s"
     )
+    warning = waypoint_warning(flight)
+    if warning is not None:
+        typer.echo(f"warning: {warning}", err=True)
     for path in written:
         typer.echo(f"wrote {path}")
     if picture is not None and imagery is not None:
         from aoisearch.field.picture import plot_mission
 
         subtitle = (
-            f"{method}, {mission.steps} steps of {cell_size:g} m, {config.footprint_side}x"
+            f"{method}, {flown_steps} steps of {geo.cell_m:g} m, {config.footprint_side}x"
             f"{config.footprint_side}-cell footprint: AoI coverage {mission.aoi_coverage:.0%}, "
             f"imaged area {mission.imaged_area:.0%}"
         )
         rows, cols = imagery.shape
-        title = f"{imagery.name}: {rows} x {cols} cells of {cell_size:g} m"
+        title = f"{imagery.name}: {rows} x {cols} cells of {geo.cell_m:g} m"
         plot_mission(imagery, mission.path, picture, title=title, subtitle=subtitle)
         typer.echo(f"wrote {picture}")
 
@@ -173,11 +231,22 @@ def fly(
     connect: Annotated[
         str, typer.Option("--connect", help="pymavlink URL, e.g. udpin:0.0.0.0:14550.")
     ],
-    origin: Annotated[
-        str, typer.Option("--origin", help="LAT,LON (WGS84 degrees) of the centre of cell (0, 0).")
-    ],
-    cell_m: Annotated[float, typer.Option("--cell-m", help="Side of a cell on the ground, m.")],
     method: Annotated[str, typer.Option("--method", help="Policy name (aoisearch.policies).")],
+    origin: Annotated[
+        str | None,
+        typer.Option(
+            "--origin",
+            help="LAT,LON (WGS84) of the centre of cell (0, 0) [default: from --maps' CRS].",
+        ),
+    ] = None,
+    cell_m: Annotated[
+        float | None,
+        typer.Option("--cell-m", help="Side of a cell on the ground, m [default: from --maps]."),
+    ] = None,
+    maps: Annotated[
+        Path | None,
+        typer.Option("--maps", help="A map file (.npz) of the field: its size and place."),
+    ] = None,
     grid: Annotated[
         str | None, typer.Option("--grid", help="ROWSxCOLS of the field [or from --scene].")
     ] = None,
@@ -200,25 +269,32 @@ def fly(
     from aoisearch.field.live import LiveMission
     from aoisearch.field.mavlink import fly as fly_vehicle
     from aoisearch.field.vehicle import FlyConfig
+    from aoisearch.scenario.io import load_map
 
-    geo = _geo(origin, cell_m, heading)
+    if sum(x is not None for x in (maps, grid, scene)) != 1:
+        raise ConfigError(
+            "give one of --maps FILE.npz (the field's map), --grid ROWSxCOLS (the field's size in "
+            "cells) or --scene IMAGE"
+        )
+    field_map = None if maps is None else load_map(maps)
+    geo = _placement(field_map, origin, cell_m, heading)
     config = _world_config(steps, camera_half_size)
     if scene is not None:
+        if cell_m is None:
+            raise ConfigError("--scene needs --cell-m (the side of a cell in metres)")
         imagery = _scene(scene, cell_px, cell_m / cell_px)
         shape = imagery.shape
         frames = _scene_camera(imagery, geo)
-    elif grid is not None:
-        shape = parse_grid(grid)
-        frames = _opencv_camera(camera)
     else:
-        raise ConfigError("give --grid ROWSxCOLS (the field's size in cells) or --scene IMAGE")
+        shape = field_map.shape if field_map is not None else parse_grid(grid)  # type: ignore[arg-type]
+        frames = _opencv_camera(camera)
     mission = LiveMission(shape, geo, method, config)
     cfg = FlyConfig(altitude_m=altitude, heartbeat_timeout_s=heartbeat_timeout)
     report = fly_vehicle(connect, mission, frames, cfg)
     typer.echo(f"{report.outcome}: {len(report.path)} cells flown, {len(report.waypoints)} targets")
 
 
-def _scene_camera(imagery: ImageryScene, geo: GeoReference) -> FrameSource:
+def _scene_camera(imagery: ImageryScene, geo: Placement) -> FrameSource:
     """A simulated camera: the crop of the photo under the footprint at the reported position."""
 
     def frames(lat: float, lon: float) -> NDArray[np.uint8]:

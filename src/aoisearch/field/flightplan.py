@@ -7,7 +7,13 @@ point, and MAV_CMD_NAV_RETURN_TO_LAUNCH (20), all at one altitude relative to ho
 (MAV_FRAME_GLOBAL_RELATIVE_ALT, 3). The ``.plan`` also carries an inclusion geofence around the
 map (its outline grown by a margin), which ``aoisearch fly`` expects the vehicle to enforce.
 
-Both files are written atomically (a temporary file beside the target, then ``os.replace``).
+Both files are written atomically (a temporary file beside the target, then ``os.replace``) and
+are readable by others (0644 less the umask), as a ground station on another account needs.
+
+Autopilots hold a bounded number of mission items: :data:`MISSION_ITEMS_LIMIT` (700) is the
+figure issue 15 gives for ArduPilot boards without SD storage, which keep the mission in a 16 KB
+FRAM/EEPROM (ArduPilot stores each command in 15 bytes); boards with an SD card (most current
+Pixhawks, ArduPilot or PX4) hold thousands. :func:`waypoint_warning` says when a plan exceeds it.
 """
 
 from __future__ import annotations
@@ -37,10 +43,17 @@ MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
 MAV_TYPE_QUADROTOR = 2
 QGC_ALTITUDE_RELATIVE = 1  # QGroundControl's AltitudeMode "relative to launch"
+#: Mission items an ArduPilot board without SD storage holds (issue 15's figure; see the notes).
+MISSION_ITEMS_LIMIT = 700
+#: Files written for other users to read: rw-r--r-- (the umask may take more away).
+OUTPUT_MODE = 0o644
 
 
 def merge_path(path: ArrayLike) -> IntArray:
     """The turning points of a path of cells: first cell, the end of each straight run, last cell.
+
+    Waypoints collinear with their neighbours (inside one straight run, hovers included) are
+    merged away, so a lawnmower pass is two waypoints whatever its length.
 
     Args:
         path: (T, 2) (row, col) cells, consecutive cells equal (hover) or 4-neighbours.
@@ -105,6 +118,34 @@ class FlightPlan:
             )
         out.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT, [0.0] * 7))
         return [(cmd, frame, [float(p) for p in params]) for cmd, frame, params in out]
+
+    def length_m(self) -> float:
+        """Horizontal length of the flight (home, the waypoints, back home), geodesic metres."""
+        from pyproj import Geod
+
+        points = [self.home, *self.waypoints, self.home]
+        lats = [p[0] for p in points]
+        lons = [p[1] for p in points]
+        return float(Geod(ellps="WGS84").line_length(lons, lats))
+
+    def flight_time_s(self, speed_m_s: float | None = None) -> float:
+        """Seconds to fly :meth:`length_m` at ``speed_m_s`` (default the cruise speed), plus the
+        climb to and descent from the altitude at the same speed; no acceleration or turns."""
+        speed = self.cruise_speed_m_s if speed_m_s is None else speed_m_s
+        check_range("flight_time_s", "speed_m_s", speed, 0.0, 100.0, low_open=True)
+        return (self.length_m() + 2.0 * self.altitude_m) / speed
+
+
+def waypoint_warning(plan: FlightPlan, limit: int = MISSION_ITEMS_LIMIT) -> str | None:
+    """A warning when the plan has more mission items than ``limit`` (None when it fits)."""
+    num_items = len(plan.items())
+    if num_items <= limit:
+        return None
+    return (
+        f"the plan has {num_items} mission items, more than the {limit} an ArduPilot board "
+        f"without SD storage holds (16 KB FRAM/EEPROM; figure from issue 15); load it on a "
+        f"board with an SD card, or shorten the mission (--steps)"
+    )
 
 
 def plan_from_path(
@@ -205,6 +246,9 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, OUTPUT_MODE & ~umask)  # mkstemp makes 0600: a ground station must read it
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
