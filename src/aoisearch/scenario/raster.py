@@ -31,9 +31,11 @@ from aoisearch.errors import ImportFailedError
 from aoisearch.types import BoolArray, IntArray
 
 #: GDAL's block cache while importing (MB): small, so that memory is bounded by the window.
-GDAL_CACHE_MB = 64
+GDAL_CACHE_MB = 128
 #: Pixels read per window (about 12 MB of RGB): the unit of work and of memory.
 WINDOW_PIXELS = 1 << 22
+#: Rows of a tiled file's tiles a band of windows spans (where the window budget allows).
+BLOCK_ROWS_PER_BAND = 4
 #: Images larger than this are not loaded whole (:func:`read_whole_rgb`); import them instead.
 MAX_WHOLE_PIXELS = 1 << 28
 
@@ -218,18 +220,22 @@ def pixel_edges(num_pixels: int, cell_px: float, num_cells: int) -> IntArray:
 
 
 def windows(
-    row_edges: IntArray, col_edges: IntArray, budget: int = WINDOW_PIXELS
+    row_edges: IntArray, col_edges: IntArray, budget: int = WINDOW_PIXELS, block_rows: int = 1
 ) -> Iterator[tuple[int, int, int, int]]:
     """(cell row 0, cell row 1, cell col 0, cell col 1): blocks of whole cells of <= ``budget`` px.
 
-    Blocks are whole cells, so a cell is always counted inside one window.
+    Blocks are whole cells, so a cell is always counted inside one window. Bands of cell rows
+    span at least :data:`BLOCK_ROWS_PER_BAND` rows of the file's blocks (``block_rows`` pixels
+    each; a tiled file's tile height) where the budget allows, and are cut into column chunks: a
+    tile is then decoded once per band it meets, not once per strip of cells.
     """
     num_rows, num_cols = len(row_edges) - 1, len(col_edges) - 1
+    width = max(1, int(col_edges[-1] - col_edges[0]))
+    band_px = max(budget // width, min(BLOCK_ROWS_PER_BAND * block_rows, budget // 256), 1)
     r0 = 0
     while r0 < num_rows:
-        max_row_px = max(1, budget // max(1, int(col_edges[-1] - col_edges[0])))
         r1 = r0 + 1
-        while r1 < num_rows and row_edges[r1 + 1] - row_edges[r0] <= max_row_px:
+        while r1 < num_rows and row_edges[r1 + 1] - row_edges[r0] <= band_px:
             r1 += 1
         height = int(row_edges[r1] - row_edges[r0])
         c0 = 0

@@ -131,7 +131,8 @@ def count_cells(
             if (np.diff(row_edges) < 1).any() or (np.diff(col_edges) < 1).any():
                 raise ImportFailedError(f"overview x{factor} of {str(path)!r} is too coarse")
         try:
-            for r0, r1, c0, c1 in raster.windows(row_edges, col_edges):
+            block_rows = int(dataset.block_shapes[0][0])
+            for r0, r1, c0, c1 in raster.windows(row_edges, col_edges, block_rows=block_rows):
                 y0, y1, x0, x1 = row_edges[r0], row_edges[r1], col_edges[c0], col_edges[c1]
                 window = rasterio.windows.Window(int(x0), int(y0), int(x1 - x0), int(y1 - y0))
                 rgb, valid = raster.read_rgb_window(dataset, info, window)
