@@ -8,7 +8,8 @@ point, and MAV_CMD_NAV_RETURN_TO_LAUNCH (20), all at one altitude relative to ho
 map (its outline grown by a margin), which ``aoisearch fly`` expects the vehicle to enforce.
 
 Both files are written atomically (a temporary file beside the target, then ``os.replace``) and
-are readable by others (0644 less the umask), as a ground station on another account needs.
+are readable by others (:mod:`aoisearch.fileio`: 0644 under the usual umask), as a ground
+station on another account needs.
 
 Autopilots hold a bounded number of mission items: :data:`MISSION_ITEMS_LIMIT` (700) is the
 figure issue 15 gives for ArduPilot boards without SD storage, which keep the mission in a 16 KB
@@ -20,8 +21,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,6 +31,7 @@ from numpy.typing import ArrayLike
 from aoisearch.config import check_range
 from aoisearch.errors import FieldError
 from aoisearch.field.geo import Placement
+from aoisearch.fileio import atomic_write_text
 from aoisearch.types import IntArray
 
 MAV_CMD_NAV_WAYPOINT = 16
@@ -45,8 +45,6 @@ MAV_TYPE_QUADROTOR = 2
 QGC_ALTITUDE_RELATIVE = 1  # QGroundControl's AltitudeMode "relative to launch"
 #: Mission items an ArduPilot board without SD storage holds (issue 15's figure; see the notes).
 MISSION_ITEMS_LIMIT = 700
-#: Files written for other users to read: rw-r--r-- (the umask may take more away).
-OUTPUT_MODE = 0o644
 
 
 def merge_path(path: ArrayLike) -> IntArray:
@@ -234,26 +232,6 @@ def wpl_text(plan: FlightPlan) -> str:
             + f"\t{p[4]:.8f}\t{p[5]:.8f}\t{p[6]:.6f}\t1"
         )
     return "\n".join(lines) + "\n"
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file beside it and ``os.replace``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, OUTPUT_MODE & ~umask)  # mkstemp makes 0600: a ground station must read it
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_plan(path: str | Path, plan: FlightPlan, *, waypoints: bool = True) -> list[Path]:
