@@ -1,6 +1,6 @@
 """Frontier exploration (Yamauchi 1997) on the camera grid: go to the nearest frontier, repeat.
 
-The frontier is the border of the imaged area. A *frontier view* is an allowed cell whose
+The frontier is the border of the imaged area. A *frontier view* is a flyable cell whose
 footprint is mostly unimaged: at least ``min_unseen_fraction`` of its (2s+1)² cells were never
 imaged (by default all of them), so consecutive views are spaced by the footprint, as the passes
 of any coverage planner are. When no such view is left, the nearest view with any unimaged cell is
@@ -9,10 +9,10 @@ taken, so the map still gets imaged to its last strip. ``min_unseen_fraction = 0
 unimaged cell, which is always one row into unimaged ground, so passes re-image 4 of every 5 rows
 (flown coverage ≈ 0.56 on the paper maps, like the paper's sweep).
 
-Each mission flies to its view, found by BFS over the allowed area
+Each mission flies to its view, found by BFS over the flyable cells
 (:func:`aoisearch.policies.kernels.frontier_targets`), and plans again once its target no longer
 extends the imaged area (usually on arrival, sooner if the target was imaged on the way). It reads
-only ``world.seen`` and ``world.pos``.
+only ``world.seen``, ``world.pos`` and the world's flight rules.
 """
 
 from __future__ import annotations
@@ -25,7 +25,6 @@ import numpy as np
 from aoisearch.config import check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.moves import step_towards
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -68,7 +67,10 @@ class FrontierPolicy:
         s = world.config.camera_half_size
         for need in np.unique(self._need[missions]):
             group = missions[self._need[missions] == need]
-            kernels.frontier_targets(group, world.pos, world.seen, s, self.targets, int(need))
+            kernels.frontier_targets(
+                group, world.pos, world.seen, s, world.flyable, world.map_index, self.targets,
+                int(need),
+            )  # fmt: skip
             if need > 1:
                 r, c = self.targets[group, 0], self.targets[group, 1]
                 offsets = np.arange(-s, s + 1)
@@ -90,7 +92,7 @@ class FrontierPolicy:
                 world.seen, self.targets, world.config.camera_half_size, self._live
             )
             self._finished[stale] = ~self._live[stale]
-        return step_towards(world.pos, self.targets)
+        return world.step_towards(self.targets)
 
 
 def make_frontier(**options: object) -> Policy:

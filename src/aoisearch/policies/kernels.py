@@ -44,12 +44,14 @@ def _footprint_unseen_count(seen_b, r, c, s):  # pragma: no cover - jitted
 
 
 @nb.njit(cache=True, nogil=True)
-def frontier_targets(missions, pos, seen, s, targets, min_unseen=1):  # pragma: no cover - jitted
+def frontier_targets(
+    missions, pos, seen, s, flyable, map_index, targets, min_unseen=1
+):  # pragma: no cover - jitted
     """Give each listed mission a new target: the nearest frontier view, by BFS.
 
-    A frontier view is an allowed cell whose footprint holds at least ``min_unseen`` unimaged
+    A frontier view is a flyable cell whose footprint holds at least ``min_unseen`` unimaged
     cells (``min_unseen = 1``: Yamauchi's frontier, in the drone's frame: standing there extends
-    the imaged area). The BFS runs over the allowed area from the drone's cell and stops at the
+    the imaged area). The BFS runs over the flyable cells from the drone's cell and stops at the
     first frontier view; when none holds ``min_unseen`` the nearest view with any unimaged cell is
     taken, and a mission with none left gets its own cell (it hovers).
 
@@ -58,6 +60,8 @@ def frontier_targets(missions, pos, seen, s, targets, min_unseen=1):  # pragma: 
         pos: (B, 2) drone cells.
         seen: (B, H, W) imaged cells.
         s: camera half size.
+        flyable: (M, H, W) the world's flyable cells.
+        map_index: (B,) map of each mission.
         targets: (B, 2) written for the listed missions.
         min_unseen: unimaged cells a view's footprint needs to count as a frontier view.
     """
@@ -69,9 +73,10 @@ def frontier_targets(missions, pos, seen, s, targets, min_unseen=1):  # pragma: 
         c0 = pos[b, 1]
         targets[b, 0] = r0
         targets[b, 1] = c0
+        fly = flyable[map_index[b]]
         fallback = False  # a view with some unimaged cell was found (the target holds it)
         visited = np.zeros((height, width), dtype=np.bool_)
-        queue = np.empty(((height - 2 * s) * (width - 2 * s), 2), dtype=np.int64)
+        queue = np.empty((height * width, 2), dtype=np.int64)
         head = 0
         tail = 1
         queue[0, 0] = r0
@@ -93,7 +98,8 @@ def frontier_targets(missions, pos, seen, s, targets, min_unseen=1):  # pragma: 
             for j in range(4):
                 nr = r + _NEIGHBOURS[j, 0]
                 nc = c + _NEIGHBOURS[j, 1]
-                if s <= nr <= height - 1 - s and s <= nc <= width - 1 - s and not visited[nr, nc]:
+                inside = 0 <= nr < height and 0 <= nc < width
+                if inside and fly[nr, nc] and not visited[nr, nc]:
                     visited[nr, nc] = True
                     queue[tail, 0] = nr
                     queue[tail, 1] = nc
