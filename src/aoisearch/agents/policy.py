@@ -3,7 +3,9 @@
 :class:`LearnedSubPolicy` is a ``navigate_fn`` / ``exploit_fn`` of the region controller
 (``(world, mask) -> (B,) actions``): it observes the world as the training environment did,
 keeps one recurrent state per mission, zeroes it when a mission starts a new leg, and runs the
-network in ``torch.inference_mode`` on the masked missions only.
+network on the masked missions only, as one compiled call
+(:class:`~aoisearch.agents.inference.FusedActor`: torch's per-call overhead would cost more than
+the arithmetic).
 
 A mission starts a new leg when it did not act through this policy on the previous world step,
 or its target region or seed changed since; :meth:`LearnedSubPolicy.reset` forces it.
@@ -25,13 +27,14 @@ import torch
 
 from aoisearch.agents.a2c import ActorCritic
 from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint
+from aoisearch.agents.inference import FusedActor
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
-from aoisearch.types import BoolArray, IntArray
+from aoisearch.types import BoolArray, FloatArray, IntArray
 
 WEIGHTS_ENV = "AOISEARCH_WEIGHTS"
 _SAMPLE_STREAM = 0x7A11
@@ -110,6 +113,7 @@ class LearnedSubPolicy:
         except RuntimeError as exc:
             raise CheckpointError(f"weights do not fit the checkpoint's network: {exc}") from exc
         self.model.eval()
+        self.actor = FusedActor(self.model)
         self._world_id: int | None = None
 
     @classmethod
@@ -124,8 +128,7 @@ class LearnedSubPolicy:
         B = world.num_missions
         self._world_id = id(world)
         self._batch = B
-        hidden = self.model.initial_state(B)  # type: ignore[operator]
-        self._h, self._c = hidden[0].clone(), hidden[1].clone()
+        self._h, self._c = self.actor.initial_state(B)  # (B, H) recurrent state per mission
         self._legs = leg_memory(B)
         self._last_step = self._legs[0]  # (B,) the step each mission last acted on
         world_cfg = world.config
@@ -162,29 +165,17 @@ class LearnedSubPolicy:
         navigate = self.task == "navigate"
         state, ego = observe_fresh(world, self.ablation, with_offset=navigate, show_target=navigate)
         new = leg_starts(world, idx, self._legs)
-        tidx = torch.from_numpy(idx)
-        with torch.inference_mode():
-            hidden = (self._h[:, tidx], self._c[:, tidx])
-            out = self.model(
-                torch.from_numpy(state[idx])[:, None],
-                torch.from_numpy(ego[idx])[:, None],
-                hidden,
-                torch.from_numpy(new)[:, None],
-            )
-            head, (h, c) = out[0], out[-1]
-            self._h[:, tidx] = h
-            self._c[:, tidx] = c
-            logits = head[:, 0]
-            greedy = self.greedy
-            chosen = logits.argmax(-1).numpy() if greedy else self._sample(logits, world, idx)
-        actions[idx] = chosen
+        logits = self.actor(state, ego, idx, new, (self._h, self._c))
+        actions[idx] = logits.argmax(-1) if self.greedy else self._sample(logits, world, idx)
         remember_legs(world, idx, self._legs)
         return actions
 
     @staticmethod
-    def _sample(logits: torch.Tensor, world: World, idx: IntArray) -> IntArray:
+    def _sample(logits: FloatArray, world: World, idx: IntArray) -> IntArray:
         """Inverse-CDF draws from per-mission streams (seed, step): batch-independent."""
-        probs = torch.softmax(logits.double(), -1).numpy()
+        z = logits.astype(np.float64)
+        probs = np.exp(z - z.max(axis=-1, keepdims=True))
+        probs /= probs.sum(axis=-1, keepdims=True)
         cdf = np.cumsum(probs, axis=-1)
         ints = mission_random_ints(world.seeds[idx], world.steps[idx], _SAMPLE_STREAM, _RESOLUTION)
         u = (ints.astype(np.float64) + 0.5) / _RESOLUTION * cdf[:, -1]
