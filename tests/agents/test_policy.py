@@ -73,9 +73,9 @@ def test_mask_and_leg_restarts(tmp_path: Path, tiny_maps: list) -> None:
     world.step(actions)
     # mission 0 goes on (its state is carried); a fresh wrapper restarting everything must
     # still agree on mission 2 after a forced reset of it
-    h_before = policy._h[:, 0].clone()
+    h_before = policy._h[0].copy()
     policy(world, mask)
-    assert not torch.equal(policy._h[:, 0], h_before)
+    assert not np.array_equal(policy._h[0], h_before)
     policy.reset([2])
     assert policy._last_step[2] == -2
 

@@ -1,16 +1,17 @@
-"""One compiled forward of the two-stream network for acting over a whole batch.
+"""One forward of the two-stream network for acting over a whole batch, with few calls.
 
 At act time the paper's small networks (:mod:`aoisearch.agents.networks`) cost more in torch's
 per-call overhead (a dozen module calls, the re-centring's gather, oneDNN's LSTM set-up) than in
 arithmetic. :class:`FusedActor` copies a trained network's weights out of torch once and runs the
-whole step — gather the acting missions' observations, scale the state, re-centre m_t on the drone,
-both streams, the LSTM cell (or the no-LSTM ablation's layer) and the action head — in one Numba
-call, on one thread (it never touches torch's or Numba's thread count).
+step in a dozen calls: one Numba call gathers the acting missions' observations and recurrent
+state into preallocated buffers (scaling the state and re-centring m_t on the drone on the way),
+then torch's matrix products and in-place activations run on those buffers, without autograd or
+module dispatch; the LSTM cell is written out (two products and its gates) instead of oneDNN's
+LSTM, whose set-up per call costs more than its arithmetic at these sizes. It runs on torch's
+current thread count and never changes it.
 
-Each mission's outputs are summed in a fixed order that does not depend on which or how many
-other missions are in the call, so a mission's actions never depend on its batch. The logits
-equal torch's forward within float32 rounding (tested to 1e-5); they are not bit-identical to it
-(oneDNN's LSTM and MKL's GEMM sum in their own orders).
+The logits equal torch's forward within float32 rounding (tested to 1e-5) but are not
+bit-identical to it (oneDNN sums the LSTM in its own order).
 """
 
 from __future__ import annotations
@@ -29,7 +30,9 @@ _UNSEEN = np.float32(UNSEEN_VALUE)
 
 
 @nb.njit(cache=True, nogil=True)
-def gather_inputs(state, ego, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c):  # pragma: no cover - jitted  # fmt: skip
+def gather_inputs(
+    state, ego, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c
+):  # pragma: no cover - jitted
     """Copy the missions ``idx`` into the network's input buffers (n rows each).
 
     The state is scaled by ``scale``; m_t is re-centred on its drone mark when ``center`` (cells
@@ -58,24 +61,6 @@ def gather_inputs(state, ego, idx, starts, h, c, scale, center, out_state, out_e
         for k in range(h.shape[1]):
             out_h[r, k] = 0.0 if starts[r] else h[b, k]
             out_c[r, k] = 0.0 if starts[r] else c[b, k]
-
-
-@nb.njit(cache=True, nogil=True)
-def lstm_cell(gates, c_in, idx, h, c, out_h):  # pragma: no cover - jitted
-    """The LSTM's pointwise step (gate order i, f, g, o as torch.nn.LSTM) from the gate sums;
-    writes the new state into the batch's ``h``/``c`` rows ``idx`` and into ``out_h``."""
-    size = c_in.shape[1]
-    for r in range(idx.shape[0]):
-        b = idx[r]
-        for j in range(size):
-            gi = 1.0 / (1.0 + np.exp(-gates[r, j]))
-            gf = 1.0 / (1.0 + np.exp(-gates[r, size + j]))
-            gg = np.tanh(gates[r, 2 * size + j])
-            go = 1.0 / (1.0 + np.exp(-gates[r, 3 * size + j]))
-            cell = gf * c_in[r, j] + gi * gg
-            c[b, j] = cell
-            h[b, j] = go * np.tanh(cell)
-            out_h[r, j] = h[b, j]
 
 
 def _linears(stream: nn.Sequential) -> list[nn.Linear]:
@@ -110,7 +95,10 @@ class FusedActor:
         self.lstm: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
         self.fc: tuple[Tensor, Tensor] | None = None
         if trunk.lstm is not None:
-            w_ih, w_hh, b_ih, b_hh = (t.detach() for t in trunk.lstm._flat_weights)
+            p = {k: v.detach() for k, v in trunk.lstm.named_parameters()}
+            w_ih, w_hh, b_ih, b_hh = (
+                p[k] for k in ("weight_ih_l0", "weight_hh_l0", "bias_ih_l0", "bias_hh_l0")
+            )
             self.lstm = (w_ih.t(), w_hh.t(), b_ih, b_hh)
         else:
             assert trunk.fc is not None
@@ -172,7 +160,14 @@ class FusedActor:
             w_ih, w_hh, b_ih, b_hh = self.lstm
             gates = torch.addmm(b_ih, t["features"], w_ih, out=t["gates"])
             gates.addmm_(t["h"], w_hh).add_(b_hh)
-            lstm_cell(a["gates"][:n], a["c"][:n], idx, h, c, a["hidden"][:n])
+            H = self.hidden_size
+            gates[:, : 2 * H].sigmoid_()  # gate order i, f, g, o (torch.nn.LSTM)
+            gates[:, 3 * H :].sigmoid_()
+            gates[:, 2 * H : 3 * H].tanh_()
+            cell = t["c"].mul_(gates[:, H : 2 * H]).addcmul_(gates[:, :H], gates[:, 2 * H : 3 * H])
+            torch.tanh(cell, out=t["hidden"]).mul_(gates[:, 3 * H :])
+            h[idx] = a["hidden"][:n]
+            c[idx] = a["c"][:n]
         else:
             assert self.fc is not None
             torch.addmm(self.fc[1], t["features"], self.fc[0].t(), out=t["hidden"]).relu_()

@@ -1,0 +1,81 @@
+"""The fused act-time forward equals the torch networks it was copied from."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from aoisearch.agents.algorithms.a2c import EXPLOIT_NETWORK, ActorCritic
+from aoisearch.agents.inference import FusedActor
+from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
+from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, UNSEEN_VALUE
+
+NAV = NetworkConfig(center_on_drone=True)
+CASES = {
+    "navigate": lambda: TwoStreamNet(NAV, 5),
+    "navigate_uncentred": lambda: TwoStreamNet(dataclasses.replace(NAV, center_on_drone=False), 5),
+    "exploit_shared": lambda: ActorCritic(EXPLOIT_NETWORK, 5, shared=True),
+    "exploit_separate": lambda: ActorCritic(EXPLOIT_NETWORK, 5, shared=False),
+    "no_lstm": lambda: TwoStreamNet(dataclasses.replace(NAV, recurrent=False), 5),
+}
+
+
+def observations(rng: np.random.Generator, batch: int, config: NetworkConfig) -> tuple:
+    values = np.array([OFF_MAP_VALUE, UNSEEN_VALUE, 0.0, 0.3, 0.9], np.float32)
+    ego = rng.choice(values, (batch, config.map_side, config.map_side)).astype(np.float32)
+    for b in range(batch - 1):  # the last mission's map carries no drone mark
+        ego[b, rng.integers(config.map_side), rng.integers(config.map_side)] = DRONE_VALUE
+    state = rng.uniform(-3, 3, (batch, config.state_size)).astype(np.float32)
+    return state, ego
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_fused_equals_torch_over_a_sequence(case: str) -> None:
+    torch.manual_seed(3)
+    model = CASES[case]().eval()
+    actor = FusedActor(model)
+    rng = np.random.default_rng(5)
+    batch = 9
+    h, c = actor.initial_state(batch)
+    hidden = model.initial_state(batch)
+    for step in range(6):
+        state, ego = observations(rng, batch, model.config)
+        idx = np.sort(rng.choice(batch, 6, replace=False))
+        starts = rng.random(6) < 0.3 if step else np.ones(6, bool)
+        before = h.copy()
+        logits = actor(state, ego, idx, starts, (h, c))
+        with torch.inference_mode():
+            lanes = torch.from_numpy(idx)
+            out = model(
+                torch.from_numpy(state[idx])[:, None], torch.from_numpy(ego[idx])[:, None],
+                (hidden[0][:, lanes], hidden[1][:, lanes]), torch.from_numpy(starts)[:, None],
+            )  # fmt: skip
+            new_h, new_c = out[-1]
+            hidden[0][:, lanes], hidden[1][:, lanes] = new_h, new_c
+        np.testing.assert_allclose(logits, out[0][:, 0].numpy(), atol=1e-5, rtol=0)
+        n = actor.hidden_size
+        np.testing.assert_allclose(h[idx], new_h[0, :, :n].numpy(), atol=1e-5, rtol=0)
+        np.testing.assert_allclose(c[idx], new_c[0, :, :n].numpy(), atol=1e-5, rtol=0)
+        others = np.setdiff1d(np.arange(batch), idx)
+        np.testing.assert_array_equal(h[others], before[others])  # only idx advance
+
+
+def test_thread_count_untouched_and_buffers_grow() -> None:
+    model = TwoStreamNet(NAV, 5).eval()
+    actor = FusedActor(model)
+    threads = torch.get_num_threads()
+    rng = np.random.default_rng(1)
+    for batch in (1, 3, 40):
+        state, ego = observations(rng, batch, NAV)
+        h, c = actor.initial_state(batch)
+        logits = actor(state, ego, np.arange(batch), np.ones(batch, bool), (h, c))
+        assert logits.shape == (batch, 5)
+    assert torch.get_num_threads() == threads
+
+
+def test_refuses_other_modules() -> None:
+    with pytest.raises(TypeError, match="TwoStreamNet"):
+        FusedActor(torch.nn.Linear(3, 4))
