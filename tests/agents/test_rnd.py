@@ -15,6 +15,7 @@ from aoisearch.agents.algorithms.rnd import (
     RndRewardWrapper,
 )
 from aoisearch.envs import MissionEnvConfig, MissionVectorEnv
+from aoisearch.envs.sb3 import Sb3VecEnv
 from aoisearch.errors import ConfigError
 from aoisearch.policies.curiosity import CuriosityActor, CuriosityConfig, CuriosityPolicy
 from aoisearch.sim import World, WorldConfig
@@ -22,7 +23,6 @@ from aoisearch.testing import check_policy, random_map
 from aoisearch.training.curiosity import (
     CuriosityTrainConfig,
     PpoConfig,
-    Sb3MissionVecEnv,
     export_policy,
     train_curiosity,
 )
@@ -74,10 +74,10 @@ def test_intrinsic_reward_is_the_error_over_the_running_return_deviation() -> No
     np.testing.assert_allclose(reward, e / np.sqrt(returns.var() + 1e-8), rtol=1e-3)
 
 
-def _vec_env(num: int, budget: int, seed: int = 0) -> Sb3MissionVecEnv:
+def _vec_env(num: int, budget: int, seed: int = 0) -> Sb3VecEnv:
     maps = [random_map(30, 30, seed=i) for i in range(2)]
     cfg = MissionEnvConfig(world=WorldConfig(budget_steps=budget, record_history=False))
-    return Sb3MissionVecEnv(MissionVectorEnv(num, cfg, maps=maps), seed)
+    return Sb3VecEnv(MissionVectorEnv(num, cfg, maps=maps), seed)
 
 
 def test_vec_env_resets_ended_missions_at_once() -> None:

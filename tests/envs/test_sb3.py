@@ -1,4 +1,5 @@
-"""A real Stable-Baselines3 agent trains on Mission-v0 (a learning smoke test, not a benchmark)."""
+"""Stable-Baselines3 over the environments: the native adapter equals make_vec_env of single
+envs step for step, and a real agent trains (a learning smoke test, not a benchmark)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 from aoisearch.envs.config import MissionEnvConfig
 from aoisearch.sim import WorldConfig
 
-from .conftest import blob_maps
+from .conftest import blob_maps, small_configs
 
 sb3 = pytest.importorskip("stable_baselines3")
 
@@ -59,3 +60,44 @@ def test_ppo_trains_on_mission_and_its_metrics_are_finite() -> None:
     for key in ("aoi_coverage", "flown_coverage", "imaged_area"):
         assert np.isfinite(info[key]) and 0.0 <= info[key] <= 1.0
     assert info["step"] == 500
+
+
+def test_native_adapter_equals_make_vec_env_of_single_envs(env_id: str) -> None:
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from aoisearch.envs.sb3 import Sb3VecEnv
+
+    config, maps, n = small_configs()[env_id], blob_maps(3, size=40), 3
+    singles = make_vec_env(env_id, n_envs=n, seed=5, env_kwargs={"config": config, "maps": maps})
+    native = Sb3VecEnv(gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", config=config, maps=maps
+    ).unwrapped, seed=5)  # fmt: skip
+    assert native.observation_space == singles.observation_space
+    obs_s, obs_n = singles.reset(), native.reset()
+    rng = np.random.default_rng(0)
+    ended = 0
+    for _ in range(450):  # past the first ends of every task (budget 400 / 120 steps)
+        actions = rng.integers(0, 5, n)
+        obs_s, rew_s, done_s, info_s = singles.step(actions)
+        obs_n, rew_n, done_n, info_n = native.step(actions)
+        np.testing.assert_array_equal(done_n, done_s)
+        np.testing.assert_array_equal(rew_n, rew_s.astype(np.float32))
+        for key in obs_s:
+            np.testing.assert_array_equal(obs_n[key], obs_s[key])
+        for i in np.flatnonzero(done_s):
+            ended += 1
+            for key, value in info_s[i]["terminal_observation"].items():
+                np.testing.assert_array_equal(info_n[i]["terminal_observation"][key], value)
+            assert info_n[i]["TimeLimit.truncated"] == info_s[i]["TimeLimit.truncated"]
+            assert info_n[i]["aoi_coverage"] == pytest.approx(info_s[i]["aoi_coverage"])
+    assert ended >= n
+
+
+def test_native_adapter_refuses_other_vector_envs() -> None:
+    from aoisearch.envs.sb3 import Sb3VecEnv
+    from aoisearch.errors import ConfigError
+
+    cfg = small_configs()["aoisearch/Navigate-v0"]
+    sync = gym.make_vec("aoisearch/Navigate-v0", num_envs=2, vectorization_mode="sync", config=cfg)
+    with pytest.raises(ConfigError, match="NavigateVectorEnv"):
+        Sb3VecEnv(sync)

@@ -14,7 +14,7 @@ that matters little), an MLP rather than a CNN on the 25 x 25 egocentric map, an
 statistics updated online every step instead of from a random-agent warm-up.
 
 The missions run in :class:`~aoisearch.envs.MissionVectorEnv` (one batched world), adapted to
-SB3's ``VecEnv`` API by :class:`Sb3MissionVecEnv`. The result is written as
+SB3's ``VecEnv`` API by :class:`aoisearch.envs.sb3.Sb3VecEnv`. The result is written as
 ``OUT/curiosity.safetensors`` (the policy's state dict) + ``OUT/curiosity.json`` (network,
 configuration, metrics) and ``OUT/progress.csv`` (SB3's scalars); never a pickle.
 """
@@ -28,16 +28,15 @@ from pathlib import Path
 from typing import Any
 
 import numba
-import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import VecEnv
 
 from aoisearch.agents.algorithms.rnd import RndCallback, RndConfig, RndRewardWrapper
 from aoisearch.agents.checkpoint import save_checkpoint
 from aoisearch.config import check_int, check_range
 from aoisearch.envs import MissionEnvConfig, MissionVectorEnv
+from aoisearch.envs.sb3 import Sb3VecEnv
 from aoisearch.policies.curiosity import ALGORITHM, TASK, WEIGHTS_STEM
 from aoisearch.sim import NUM_ACTIONS, WorldConfig
 
@@ -115,69 +114,6 @@ class CuriosityTrainConfig:
         check_int(owner, "threads", self.threads, 1, 1024)
 
 
-class Sb3MissionVecEnv(VecEnv):
-    """A :class:`~aoisearch.envs.MissionVectorEnv` seen through SB3's ``VecEnv`` API.
-
-    Gymnasium's native vector env resets an ended mission on the *next* step; SB3 expects the
-    reset in the same step with the last observation in ``info["terminal_observation"]``, so an
-    ended mission is reset at once (``reset_mask``) and its final observation put in its info.
-
-    Args:
-        env: the batched environment.
-        seed: seed of the first reset (mission i gets seed + i).
-    """
-
-    def __init__(self, env: MissionVectorEnv, seed: int) -> None:
-        self.env = env  # before VecEnv.__init__, which reads render_mode through get_attr
-        super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)
-        self._first_seed: int | None = int(seed)
-        self._actions = np.zeros(env.num_envs, dtype=np.int64)
-
-    def reset(self) -> dict[str, np.ndarray]:
-        """Start every mission (seeded the first time only)."""
-        obs, _ = self.env.reset(seed=self._first_seed)
-        self._first_seed = None
-        return obs
-
-    def step_async(self, actions: np.ndarray) -> None:
-        """Store the actions of the next step."""
-        self._actions = np.asarray(actions, dtype=np.int64).reshape(self.num_envs)
-
-    def step_wait(self) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray, list[dict]]:
-        """Step every mission; reset those that ended."""
-        obs, reward, terminated, truncated, info = self.env.step(self._actions)
-        dones = terminated | truncated
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        if dones.any():
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-                infos[i]["episode_aoi_coverage"] = float(info["aoi_coverage"][i])
-                infos[i]["episode_flown_coverage"] = float(info["flown_coverage"][i])
-            obs, _ = self.env.reset(options={"reset_mask": dones})
-        return obs, reward.astype(np.float32), dones, infos
-
-    def close(self) -> None:
-        """Close the batched environment."""
-        self.env.close()
-
-    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        """The attribute of the batched environment, once per (selected) mission."""
-        return [getattr(self.env, attr_name)] * len(list(self._get_indices(indices)))
-
-    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        """Set an attribute of the batched environment."""
-        setattr(self.env, attr_name, value)
-
-    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> list:
-        """Call a method of the batched environment once."""
-        return [getattr(self.env, method_name)(*args, **kw)]
-
-    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        """No Gymnasium wrappers are used."""
-        return [False] * len(list(self._get_indices(indices)))
-
-
 def export_policy(model: PPO) -> tuple[dict[str, torch.Tensor], dict[str, Any]]:
     """(state dict, network description) of a trained PPO policy, for safetensors + JSON."""
     spaces = model.observation_space.spaces  # type: ignore[attr-defined]
@@ -213,7 +149,7 @@ def train_curiosity(config: CuriosityTrainConfig, out: str | Path) -> Path:
         world=WorldConfig(budget_steps=config.budget_steps, record_history=False)
     )
     p = config.ppo
-    venv = Sb3MissionVecEnv(MissionVectorEnv(p.num_envs, env_config, maps=maps), config.seed)
+    venv = Sb3VecEnv(MissionVectorEnv(p.num_envs, env_config, maps=maps), config.seed)
     wrapper = RndRewardWrapper(venv, config.rnd, seed=config.seed)
     model = PPO(
         "MultiInputPolicy", wrapper, n_steps=p.n_steps, batch_size=p.batch_size,
