@@ -94,10 +94,9 @@ def main() -> None:
             for what, rate in rates.items():
                 print(f"{task} {kind:6s} {what:11s} B={args.envs}: {rate:,.0f} steps/s")
         native, single = results[f"{task}/native"], results[f"{task}/single"]
-        print(
-            f"{task} native / make_vec_env: step x{native['vecenv_step'] / single['vecenv_step']:.1f}"
-            f", PPO x{native['ppo_learn'] / single['ppo_learn']:.2f}"
-        )
+        step_ratio = native["vecenv_step"] / single["vecenv_step"]
+        ppo_ratio = native["ppo_learn"] / single["ppo_learn"]
+        print(f"{task} native / make_vec_env: step x{step_ratio:.1f}, PPO x{ppo_ratio:.2f}")
     record = {
         "revision": revision(),
         "envs": args.envs,
