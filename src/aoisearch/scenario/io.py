@@ -15,7 +15,7 @@ import numpy as np
 
 from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.fileio import atomic_write
-from aoisearch.scenario.types import AoiMap
+from aoisearch.scenario.types import AoiMap, map_georef
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
 
@@ -146,6 +146,7 @@ def _read_archive(path: Path, archive: Any) -> AoiMap:
         truth, detector, meta_raw = arrays
     meta = _parse_meta(path, meta_raw)
     try:
+        map_georef(meta)  # older files without the keys load as maps that know no place
         return AoiMap(truth=truth, detector=detector, meta=meta)
     except MapFormatError as exc:
         raise MapFormatError(f"{str(path)!r}: {exc}") from exc
