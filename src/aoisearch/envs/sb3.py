@@ -76,7 +76,11 @@ class Sb3VecEnv(VecEnv):
         keys = [k for k in info if not k.startswith("_")]
         for i in np.flatnonzero(dones):
             last = {k: v[i].copy() for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
-            infos[i] = {key: info[key][i].item() for key in keys}
+            # scalars as Python values; arrays (the (5,) action mask) as copies
+            infos[i] = {
+                key: info[key][i].item() if info[key][i].ndim == 0 else info[key][i].copy()
+                for key in keys
+            }
             infos[i]["terminal_observation"] = last
             infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
         obs, _ = self.env.reset(options={"reset_mask": dones})
