@@ -59,7 +59,6 @@ def test_plan_over_the_photo_with_its_picture(tmp_path: Path, photo_path: Path) 
         (["--cell-m", "2"], "exactly one of --maps"),
         (["--scene", "x.jpg", "--maps", "y.npz", "--cell-m", "2"], "exactly one of --maps"),
         (["--scene", "x.jpg"], "--metres-per-px"),
-        (["--maps", "y.npz", "--cell-m", "2", "--picture", "p.png"], "needs --scene"),
         (["--maps", "y.npz", "--cell-m", "2", "--firmware", "inav"], "ardupilot or px4"),
     ],
 )

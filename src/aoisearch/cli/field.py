@@ -98,6 +98,18 @@ def _placement(
     return _geo(origin, cell_m, heading)
 
 
+def _photo_of(aoi_map: AoiMap) -> Path | None:
+    """The georeferenced photo a map was imported from, if it is still there."""
+    from aoisearch.scenario.types import map_georef
+
+    path = aoi_map.meta.get("path")
+    if aoi_map.meta.get("source") not in ("image", "geotiff") or not isinstance(path, str):
+        return None
+    if map_georef(aoi_map.meta) is None or not Path(path).is_file():
+        return None
+    return Path(path)
+
+
 def _geo(origin: str, cell_m: float, heading: float) -> GeoReference:
     from aoisearch.field.geo import GeoReference
 
@@ -180,9 +192,12 @@ def plan(
     firmwares = {"ardupilot": MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV_AUTOPILOT_PX4}
     if firmware not in firmwares:
         raise ConfigError(f"--firmware must be ardupilot or px4, got {firmware!r}")
-    if picture is not None and scene is None:
-        raise ConfigError("--picture draws the path over a photo: it needs --scene")
     aoi_map, imagery, cell_size = _load(maps, scene, cell_px, cell_m, metres_per_px)
+    if picture is not None and imagery is None and _photo_of(aoi_map) is None:
+        raise ConfigError(
+            "--picture draws the path over a photo: it needs --scene, or --maps of a map imported "
+            "from a georeferenced photo that is still at the path in its meta"
+        )
     geo = _placement(aoi_map, origin, cell_size, heading)
     config = _world_config(steps, camera_half_size)
     start_cell = None if start is None else parse_pair(start, "--start", int)
@@ -213,6 +228,21 @@ def plan(
         typer.echo(f"warning: {warning}", err=True)
     for path in written:
         typer.echo(f"wrote {path}")
+    photo = _photo_of(aoi_map) if picture is not None and imagery is None else None
+    if picture is not None and photo is not None:
+        from aoisearch.field.raster_picture import plot_paths_over_photo
+
+        name = aoi_map.meta.get("name", "map")
+        plot_paths_over_photo(
+            photo,
+            aoi_map,
+            {f"{method}: {len(flight.waypoints)} waypoints, AoI {mission.aoi_coverage:.0%}, "
+             f"imaged {mission.imaged_area:.0%}": mission.path[: flown_steps + 1]},
+            picture,
+            half_size=camera_half_size,
+            title=f"{name}: {aoi_map.height} x {aoi_map.width} cells of {geo.cell_m:.3g} m",
+        )  # fmt: skip
+        typer.echo(f"wrote {picture}")
     if picture is not None and imagery is not None:
         from aoisearch.field.picture import plot_mission
 

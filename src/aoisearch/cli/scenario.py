@@ -163,6 +163,14 @@ def import_(
     supersample: Annotated[
         int, typer.Option("--supersample", help="GeoJSON only: sub-pixels per cell side.")
     ] = 8,
+    truth: Annotated[
+        Path | None,
+        typer.Option(
+            "--truth",
+            help="Images only: GeoJSON polygons (e.g. building footprints) as the truth; the "
+            "colour rule becomes the detector, scored against them.",
+        ),
+    ] = None,
     min_px_per_cell: Annotated[
         int,
         typer.Option(
@@ -187,6 +195,18 @@ def import_(
         supersample=supersample,
         min_px_per_cell=min_px_per_cell,
     )
+    if truth is not None:
+        from aoisearch.scenario.footprints import with_polygon_truth
+
+        if path.suffix.lower() in (".geojson", ".json"):
+            raise ConfigError("--truth applies to images: the GeoJSON is already the truth")
+        aoi_map = with_polygon_truth(aoi_map, truth)
+        scores = aoi_map.meta["detector"]["scores"]
+        typer.echo(
+            f"detector (colour rule) against {truth.name}: precision {scores['precision']:.3f}, "
+            f"recall {scores['recall']:.3f} over {int(scores['truth_cells'])} truth cells "
+            f"(cells > {scores['threshold']:g})"
+        )
     save_map(out, aoi_map)
     size = aoi_map.meta.get("cell_size_m")
     where = (

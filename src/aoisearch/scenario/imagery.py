@@ -38,6 +38,11 @@ AUTHORS_RED_RGB_BOX: Box = ((230, 0, 0), (255, 160, 160))
 #: 1.8 % of its pixels, the pale sun-lit tarps included, that the narrower 95–130 / S ≥ 80 / V ≥ 60
 #: box (1.0 %) misses; the only other pixels it takes are blue clothes in a crowd.
 BLUE_TARP_HSV_BOX: Box = ((90, 50, 50), (135, 255, 255))
+#: Metal roofs (bright, grey) in OpenCV HSV: S <= 40, V >= 170, any hue. Tuned on the Zanzibar
+#: orthomosaic against its OSM footprints at 2 m cells (the one scene with a real truth, so not
+#: held out): precision 0.805, recall 0.683 (S <= 35 / V >= 180: 0.869 / 0.626; S <= 50 /
+#: V >= 160: 0.641 / 0.730). Rusty or red roofs are missed, bright bare soil and tarmac are not.
+METAL_ROOF_HSV_BOX: Box = ((0, 0, 170), (179, 40, 255))
 
 _HSV_SHIFT = 12  # OpenCV's fixed-point precision for 8-bit RGB -> HSV
 
