@@ -19,16 +19,16 @@ from aoisearch.sim import EgoMode, World
 ABLATION = {"no_visits": False, "binary_visits": False, "no_ego_map": False}
 
 
-def make_checkpoint(tmp_path: Path, task: str) -> Path:
+def make_checkpoint(tmp_path: Path, task: str, algorithm: str | None = None) -> Path:
     torch.manual_seed(11)
-    if task == "navigate":
-        net = DDQN_PRESETS["fast"].network
+    algorithm = algorithm or {"navigate": "ddqn", "exploit": "a2c"}[task]
+    net = (DDQN_PRESETS if task == "navigate" else A2C_PRESETS)["fast"].network
+    if algorithm == "ddqn":
         model: torch.nn.Module = TwoStreamNet(net, 5)
-        extra: dict = {}
+        extra: dict = {"algorithm": algorithm}
     else:
-        net = A2C_PRESETS["fast"].network
         model = ActorCritic(net, 5, shared=True)
-        extra = {"shared_trunk": True, "act_mode": "sample"}
+        extra = {"algorithm": algorithm, "shared_trunk": True, "act_mode": "sample"}
     meta = {
         "task": task, "step": 1, "network": net.to_dict(), "state_size": net.state_size,
         "map_side": net.map_side, "num_actions": 5, "env": {"ablation": ABLATION}, **extra,
@@ -108,3 +108,19 @@ def test_comparisons_run_on_tiny_maps(tmp_path: Path, tiny_maps: list) -> None:
         "standard_error",
         "learned_more_fraction",
     }
+
+
+def test_the_network_follows_the_checkpoint_algorithm_not_the_task(tmp_path: Path) -> None:
+    # pi_r trained by a value-based learner: a Q-network that acts greedily.
+    policy = LearnedSubPolicy.load(make_checkpoint(tmp_path, "exploit", algorithm="ddqn"))
+    assert type(policy.model) is TwoStreamNet and policy.greedy
+    policy = LearnedSubPolicy.load(make_checkpoint(tmp_path, "exploit"))
+    assert type(policy.model) is ActorCritic and not policy.greedy
+
+
+def test_an_unknown_algorithm_is_refused_by_name(tmp_path: Path) -> None:
+    stem = make_checkpoint(tmp_path, "navigate")
+    checkpoint = load_checkpoint(stem)
+    checkpoint.meta["algorithm"] = "ppo"
+    with pytest.raises(CheckpointError, match=r"'ppo'.*a2c, ddqn"):
+        LearnedSubPolicy(checkpoint)

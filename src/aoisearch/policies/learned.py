@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +37,27 @@ from aoisearch.types import BoolArray, IntArray
 WEIGHTS_ENV = "AOISEARCH_WEIGHTS"
 _SAMPLE_STREAM = 0x7A11
 _RESOLUTION = 1 << 24
+
+
+NetworkBuilder = Callable[[dict[str, Any], NetworkConfig], torch.nn.Module]
+
+
+def _q_network(meta: dict[str, Any], network: NetworkConfig) -> torch.nn.Module:
+    return TwoStreamNet(network, NUM_ACTIONS)
+
+
+def _actor_critic(meta: dict[str, Any], network: NetworkConfig) -> torch.nn.Module:
+    return ActorCritic(network, NUM_ACTIONS, bool(meta.get("shared_trunk", True)))
+
+
+#: A checkpoint's ``algorithm`` -> (its acting network built from the checkpoint's JSON, whether it
+#: acts only by argmax). A value-based learner acts greedily; a policy-gradient one samples unless
+#: the checkpoint's ``act_mode`` or the caller says greedy. Every network returns
+#: ``(head, ..., hidden)`` with the action scores first.
+ACTING_NETWORKS: dict[str, tuple[NetworkBuilder, bool]] = {
+    "ddqn": (_q_network, True),
+    "a2c": (_actor_critic, False),
+}
 
 
 def weights_dir() -> Path:
@@ -95,16 +117,20 @@ class LearnedSubPolicy:
         self.ablation = AblationConfig(**meta.get("env", {}).get("ablation", {}))
         if int(meta["num_actions"]) != NUM_ACTIONS:
             raise CheckpointError(f"checkpoint has {meta['num_actions']} actions; need 5")
-        self.model: torch.nn.Module
-        if self.task == "navigate":
-            self.model = TwoStreamNet(self.network_config, NUM_ACTIONS)
-            self.greedy = True
-        elif self.task == "exploit":
-            shared = bool(meta.get("shared_trunk", True))
-            self.model = ActorCritic(self.network_config, NUM_ACTIONS, shared)
-            self.greedy = greedy if greedy is not None else meta.get("act_mode") == "greedy"
-        else:
+        if self.task not in ("navigate", "exploit"):
             raise CheckpointError(f"checkpoint task {self.task!r} is not navigate or exploit")
+        algorithm = str(meta.get("algorithm"))
+        if algorithm not in ACTING_NETWORKS:
+            raise CheckpointError(
+                f"checkpoint algorithm {algorithm!r} has no acting network; "
+                f"known: {', '.join(sorted(ACTING_NETWORKS))} (add a row to ACTING_NETWORKS)"
+            )
+        build, greedy_only = ACTING_NETWORKS[algorithm]
+        self.model: torch.nn.Module = build(meta, self.network_config)
+        if greedy_only:
+            self.greedy = True
+        else:
+            self.greedy = greedy if greedy is not None else meta.get("act_mode") == "greedy"
         try:
             self.model.load_state_dict(checkpoint.weights)
         except RuntimeError as exc:
