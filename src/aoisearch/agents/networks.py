@@ -91,7 +91,10 @@ class NetworkConfig:
         unknown = sorted(set(data) - fields)
         if unknown:
             raise ConfigError(f"unknown NetworkConfig field(s): {', '.join(unknown)}")
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+        values: dict[str, Any] = {
+            k: tuple(v) if isinstance(v, list) else v for k, v in data.items()
+        }
+        return cls(**values)
 
 
 def _mlp(sizes: list[int]) -> nn.Sequential:
@@ -103,6 +106,8 @@ def _mlp(sizes: list[int]) -> nn.Sequential:
 
 class TwoStreamTrunk(nn.Module):
     """State stream + map stream -> concatenation -> LSTM (or FC): features of width lstm_size."""
+
+    state_scale: Tensor  # (state_size,) a registered buffer
 
     def __init__(self, config: NetworkConfig) -> None:
         super().__init__()

@@ -12,8 +12,13 @@ import dataclasses
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from aoisearch.training.driver import Trainer
+    from aoisearch.training.presets import Preset
 
 app = typer.Typer(
     help="Train the learned sub-policies (recurrent DDQN for pi_n, recurrent A2C for pi_r).",
@@ -97,6 +102,7 @@ def _train(
     if ablation is not None:
         chosen = _with_ablation(chosen, ablation)
     train_maps, held_out = load_run_maps(run)
+    trainer: Trainer
     if task == "navigate":
         from aoisearch.training.navigate import NavigateTrainer
 
@@ -111,11 +117,11 @@ def _train(
         trainer = ExploitTrainer(
             chosen.a2c, chosen.env, train_maps, held_out, run.seed, run.eval_episodes
         )
-    summary = run_training(trainer, run, out, resume=resume, overwrite=overwrite)  # type: ignore[arg-type]
+    summary = run_training(trainer, run, out, resume=resume, overwrite=overwrite)
     typer.echo(json.dumps(summary, indent=2, default=str))
 
 
-def _with_ablation(chosen: object, variant: str) -> object:
+def _with_ablation(chosen: Preset, variant: str) -> Preset:
     """The preset with one of the paper's ablations (Table II) switched on.
 
     ``no_LSTM`` replaces the recurrent layer by a fully-connected one; ``no_V``, ``binary_V`` and
@@ -130,9 +136,10 @@ def _with_ablation(chosen: object, variant: str) -> object:
         network = dataclasses.replace(algo.network, recurrent=False)
         return dataclasses.replace(chosen, **{field: dataclasses.replace(algo, network=network)})  # type: ignore[call-overload]
     switch = {"no_V": "no_visits", "binary_V": "binary_visits", "no_m": "no_ego_map"}[variant]
-    env = chosen.env  # type: ignore[attr-defined]
+    env = chosen.env
     ablation = dataclasses.replace(env.ablation, **{switch: True})
-    return dataclasses.replace(chosen, env=dataclasses.replace(env, ablation=ablation))  # type: ignore[call-overload]
+    new_env: Any = dataclasses.replace(env, ablation=ablation)  # the same type as chosen.env
+    return dataclasses.replace(chosen, env=new_env)
 
 
 def _sub_policy_command(task: str, doc: str) -> Callable[..., None]:

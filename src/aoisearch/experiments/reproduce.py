@@ -51,7 +51,7 @@ class Part:
     methods: tuple[str, ...]
 
 
-PARTS = (
+PARTS: tuple[Part, ...] = (
     Part("table1_paper", "Table I — simulated AoI maps", "paper", 20, 5, TABLE_I_METHODS),
     Part("table1_mining", "Table I — gold-mining maps", "mining", 5, 20, TABLE_I_METHODS),
     Part("table2_ablations", "Table II — ablations", "paper", 10, 5, ABLATION_METHODS),

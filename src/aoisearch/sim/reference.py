@@ -26,7 +26,7 @@ class ReferenceMission:
     path: list[tuple[int, int]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.path = [tuple(self.start)]
+        self.path = [(self.start[0], self.start[1])]
 
     @property
     def height(self) -> int:

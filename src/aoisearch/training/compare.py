@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -67,7 +68,7 @@ def _summary(result: dict[str, Any]) -> dict[str, float]:
 
 def compare_navigation(
     navigator: LearnedSubPolicy,
-    maps: list[MapLike],
+    maps: Sequence[MapLike],
     *,
     episodes: int = 400,
     num_envs: int = 50,
@@ -104,7 +105,7 @@ def compare_navigation(
 
 def compare_exploitation(
     exploiter: LearnedSubPolicy,
-    maps: list[MapLike],
+    maps: Sequence[MapLike],
     *,
     episodes: int = 400,
     num_envs: int = 50,
@@ -155,7 +156,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     maps = list(load_maps(args.maps, count=args.count, seed=args.seed))
     weights = Path(args.weights)
     t0 = time.perf_counter()
-    report = {
+    report: dict[str, Any] = {
         "maps": {"source": args.maps, "count": len(maps), "seed": args.seed},
         "navigate": compare_navigation(
             LearnedSubPolicy.load(weights / "navigate", task="navigate"), maps,

@@ -95,8 +95,9 @@ class Trainer(Protocol):
     task: str
     algorithm: str
     env_steps: int
-    num_envs: int
 
+    @property
+    def num_envs(self) -> int: ...
     def begin_round(self, seed: int) -> None: ...
     def step(self) -> dict[str, float]: ...
     def evaluate(self) -> dict[str, float]: ...
@@ -117,9 +118,12 @@ def load_run_maps(run: RunConfig) -> tuple[list[MapLike], list[MapLike]]:
     from aoisearch.scenario import load_maps
 
     def get(source: str, count: int, seed: int) -> list[MapLike]:
+        maps: list[MapLike]  # AoiMap satisfies MapLike; the annotation lets list() say so
         if Path(source).is_dir():
-            return list(load_maps(source))[:count]
-        return list(load_maps(source, count=count, seed=seed))
+            maps = list(load_maps(source))
+            return maps[:count]
+        maps = list(load_maps(source, count=count, seed=seed))
+        return maps
 
     train = get(run.maps, run.num_maps, run.maps_seed)
     held_out = get(run.eval_maps, run.num_eval_maps, run.eval_maps_seed)

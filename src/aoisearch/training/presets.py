@@ -26,6 +26,7 @@ What ``fast`` changes, and why (measured; see the agents' report):
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -69,6 +70,9 @@ class ExploitPreset:
 
 _NAV_START = StartConfig(carry_knowledge=True, warmup_max_steps=1000)
 
+Preset = NavigatePreset | ExploitPreset
+"""A training preset of either task."""
+
 NAVIGATE_PRESETS: dict[str, NavigatePreset] = {
     "paper": NavigatePreset(
         ddqn=DDQN_PRESETS["paper"],
@@ -101,7 +105,10 @@ EXPLOIT_PRESETS: dict[str, ExploitPreset] = {
 
 def get_preset(task: str, name: str) -> NavigatePreset | ExploitPreset:
     """The built-in preset ``name`` of ``task`` ('navigate' or 'exploit')."""
-    table = {"navigate": NAVIGATE_PRESETS, "exploit": EXPLOIT_PRESETS}
+    table: dict[str, Mapping[str, Preset]] = {
+        "navigate": NAVIGATE_PRESETS,
+        "exploit": EXPLOIT_PRESETS,
+    }
     if task not in table:
         raise ConfigError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
     if name not in table[task]:
@@ -114,7 +121,9 @@ def get_preset(task: str, name: str) -> NavigatePreset | ExploitPreset:
 
 def load_preset_file(task: str, path: str | Path) -> NavigatePreset | ExploitPreset:
     """A preset from a TOML file with the tables of a :class:`NavigatePreset` / ExploitPreset."""
-    return load_toml(NavigatePreset if task == "navigate" else ExploitPreset, path)
+    if task == "navigate":
+        return load_toml(NavigatePreset, path)
+    return load_toml(ExploitPreset, path)
 
 
 def preset_to_toml(preset: NavigatePreset | ExploitPreset) -> str:

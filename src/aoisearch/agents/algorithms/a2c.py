@@ -276,5 +276,5 @@ def sample_actions(logits: Tensor, rng: np.random.Generator, greedy: bool = Fals
         return logits.argmax(dim=-1).numpy().astype(np.int64)
     probs = torch.softmax(logits.double(), dim=-1).numpy()
     cdf = np.cumsum(probs, axis=-1)
-    u = rng.random(probs.shape[0])[:, None] * cdf[:, -1:]
+    u = rng.random(int(probs.shape[0]))[:, None] * cdf[:, -1:]
     return np.minimum((u > cdf).sum(axis=-1), probs.shape[1] - 1).astype(np.int64)
