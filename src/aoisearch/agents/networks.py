@@ -20,7 +20,14 @@ from torch import Tensor, nn
 
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
+from aoisearch.sim.config import WorldConfig
 from aoisearch.sim.constants import DRONE_VALUE, UNSEEN_VALUE
+from aoisearch.sim.layout import StateLayout
+
+NAVIGATE_LAYOUT = WorldConfig().state_layout(with_offset=True)
+"""The paper's navigation state (s = 2): o_t (25), V of 4 neighbours, the offset to T_L: 31."""
+EXPLOIT_LAYOUT = NAVIGATE_LAYOUT.without_offset()
+"""The paper's exploitation state: o_t and V, 29 entries."""
 
 RecurrentState = tuple[Tensor, Tensor]
 """(h, c) of the LSTM, each (1, B, lstm_size); (1, B, 0) tensors for the no-LSTM variant."""
@@ -30,8 +37,8 @@ RecurrentState = tuple[Tensor, Tensor]
 class NetworkConfig:
     """Shape of the two-stream network; the defaults are the paper's navigation network."""
 
-    state_size: int = 31
-    """n_state: 31 for pi_n (o_t, V, offset to T_L), 29 for pi_r (o_t, V)."""
+    state_size: int = NAVIGATE_LAYOUT.size
+    """n_state: 31 for pi_n (o_t, V, offset to T_L), 29 for pi_r (o_t, V): a StateLayout's size."""
     map_side: int = 25
     """Side of the egocentric map m_t; the map stream sees map_side**2 inputs."""
     state_hidden: tuple[int, ...] = (64, 10)
@@ -42,7 +49,7 @@ class NetworkConfig:
     """Width of the recurrent layer (a fully-connected layer of this width when recurrent=False)."""
     recurrent: bool = True
     """LSTM after the streams (the paper); False gives the ablation's plain feed-forward net."""
-    offset_features: int = 2
+    offset_features: int = StateLayout.NUM_OFFSET
     """Trailing state entries that are cell offsets (d_row, d_col to T_L); 0 for pi_r."""
     offset_scale: float = 1.0 / 12.0
     """Offsets are multiplied by this before the network (cells -> about [-2, 2])."""

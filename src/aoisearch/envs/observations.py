@@ -5,7 +5,7 @@ Layout of one mission's observation (s = camera half-size, F = (2s+1)^2, E = (2s
 - ``state`` float32 ``(F + 6,)`` for navigation: o_t (F detector values of the footprint,
   row-major), V of the left, right, top and bottom neighbours (1 where blocked), and the
   (d_row, d_col) offset from the drone to T_L; ``(F + 4,)`` without the offset for exploitation
-  and the mission.
+  and the mission (names and slices: :class:`aoisearch.sim.StateLayout`).
 - ``ego`` float32 ``(E, E)``: the egocentric map m_t, a window of the allocentric map M: detector
   values in [0, 1], ``UNSEEN_VALUE`` (-0.5) for cells never imaged, ``OFF_MAP_VALUE`` (-1) off the
   map, ``TARGET_VALUE`` (2) on T_L (navigation only), ``DRONE_VALUE`` (3) on the drone.
@@ -26,9 +26,9 @@ from aoisearch.types import FloatArray
 
 def state_space(world: World, with_offset: bool) -> spaces.Box:
     """Box of the state vector (see the module docstring), with exact per-entry bounds."""
-    f = world.config.num_footprint_cells
-    low = [0.0] * (f + 4)
-    high = [1.0] * (f + 4)
+    layout = world.config.state_layout(with_offset=with_offset)
+    low = [0.0] * layout.offset.start
+    high = [1.0] * layout.offset.start
     if with_offset:
         low += [-(world.height - 1.0), -(world.width - 1.0)]
         high += [world.height - 1.0, world.width - 1.0]
@@ -62,13 +62,13 @@ def observe_fresh(
     )
     world.observe(out=out)
     state, ego = out.state, out.ego
-    f = c.num_footprint_cells
+    layout = c.state_layout(with_offset=with_offset)
     if not with_offset:
-        state = np.ascontiguousarray(state[:, : f + 4])
+        state = np.ascontiguousarray(state[:, : layout.size])
     if ablation.no_visits:
-        state[:, f : f + 4] = 0.0
+        state[:, layout.visits] = 0.0
     elif ablation.binary_visits and c.visit_encoding != "binary":
-        visits = state[:, f : f + 4]
+        visits = state[:, layout.visits]
         visits[visits > 0.0] = 1.0  # graded V is 0 unvisited, >= 0.5 visited, 1 blocked
     if ablation.no_ego_map:
         ego[...] = 0.0

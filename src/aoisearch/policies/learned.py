@@ -160,12 +160,11 @@ class LearnedSubPolicy:
                 f"{self.name} was trained with graded visit counts but the world uses binary ones",
                 stacklevel=3,
             )
-        if world_cfg.state_size - (0 if self.task == "navigate" else 2) != (
-            self.network_config.state_size
-        ):
+        layout = world_cfg.state_layout(with_offset=self.task == "navigate")
+        if layout.size != self.network_config.state_size:
             raise CheckpointError(
                 f"{self.name} expects {self.network_config.state_size} state entries; this "
-                f"world's camera gives {world_cfg.state_size} (navigation layout)"
+                f"world's camera gives {layout.size} ({self.task} layout)"
             )
 
     def reset(self, missions: IntArray | BoolArray | None = None) -> None:

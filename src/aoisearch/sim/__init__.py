@@ -3,6 +3,7 @@
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, Action, EgoMode
 from aoisearch.sim.handover import HandoverConfig, exploit_gain, exploit_should_end
+from aoisearch.sim.layout import StateLayout
 from aoisearch.sim.regions import Segmentation, segment
 from aoisearch.sim.world import Observation, StepInfo, World
 
@@ -14,6 +15,7 @@ __all__ = [
     "Observation",
     "Segmentation",
     "SelectorConfig",
+    "StateLayout",
     "StepInfo",
     "World",
     "WorldConfig",

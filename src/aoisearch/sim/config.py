@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from aoisearch.config import check_choice, check_int, check_range
+from aoisearch.sim.layout import StateLayout
 
 VISIT_ENCODINGS = ("graded", "binary")
 COVERAGE_MEASURES = ("flown", "imaged")
@@ -72,10 +73,14 @@ class WorldConfig:
         """(2s+1)^2, the length of the observation o_t."""
         return self.footprint_side**2
 
+    def state_layout(self, *, with_offset: bool = True) -> StateLayout:
+        """Names and slices of the state vector (with the offset to T_L: navigation's)."""
+        return StateLayout(self.num_footprint_cells, with_offset)
+
     @property
     def state_size(self) -> int:
         """Length of the navigation state: o_t, V of 4 neighbours, offset to T_L (31 for s = 2)."""
-        return self.num_footprint_cells + 4 + 2
+        return self.state_layout().size
 
 
 @dataclass(frozen=True, kw_only=True)

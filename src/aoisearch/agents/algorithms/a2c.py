@@ -17,13 +17,19 @@ from torch import Tensor, nn
 
 from aoisearch.agents.algorithms.td import gae
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
-from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet, TwoStreamTrunk
+from aoisearch.agents.networks import (
+    EXPLOIT_LAYOUT,
+    NetworkConfig,
+    RecurrentState,
+    TwoStreamNet,
+    TwoStreamTrunk,
+)
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
-EXPLOIT_NETWORK = NetworkConfig(state_size=29, offset_features=0)
+EXPLOIT_NETWORK = NetworkConfig(state_size=EXPLOIT_LAYOUT.size, offset_features=0)
 """The paper's exploitation network: o_t (25) and V of 4 neighbours, no target offset."""
 
 

@@ -144,10 +144,11 @@ class MissionTrainer:
         world = WorldConfig(budget_steps=config.budget_steps, record_history=False)
         self.world = World(list(maps), B, world)
         nav_net, exp_net = ddqn.network, a2c.network
-        if (nav_net.state_size, exp_net.state_size + 2) != (self.world.config.state_size,) * 2:
+        layout = self.world.config.state_layout()
+        if (nav_net.state_size, exp_net.state_size) != (layout.size, layout.without_offset().size):
             raise CheckpointError(
                 f"the networks take {nav_net.state_size} / {exp_net.state_size} state entries; "
-                f"this world's camera gives {self.world.config.state_size} (navigation layout)"
+                f"this world's camera gives {layout.size} (navigation layout)"
             )
         self.rng = np.random.default_rng(seed)
         self.nav_actor = PhaseActor(
