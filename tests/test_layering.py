@@ -15,7 +15,7 @@ from pathlib import Path
 import aoisearch
 
 PACKAGE_DIR = Path(aoisearch.__file__).parent
-_BASE = {"config", "errors", "types"}
+_BASE = {"config", "errors", "fileio", "types"}
 _WORLD = _BASE | {"scenario", "sim"}
 
 #: package -> the packages it may import (besides itself).
@@ -23,6 +23,7 @@ ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "types": set(),
     "config": {"errors", "types"},
+    "fileio": {"config", "errors", "types"},
     "scenario": _BASE,
     "sim": _WORLD,
     "envs": _WORLD,
@@ -68,7 +69,8 @@ def package_graph() -> dict[str, dict[str, list[str]]]:
 
 
 def test_every_package_has_a_place_in_the_layering() -> None:
-    assert set(package_graph()) <= set(ALLOWED), "add the new package to ALLOWED (and the docs)"
+    new = sorted(set(package_graph()) - set(ALLOWED))
+    assert not new, f"add {', '.join(new)} to ALLOWED here and to docs/architecture.md"
 
 
 def test_packages_import_only_the_layers_below_them() -> None:
