@@ -16,7 +16,7 @@ import numpy as np
 
 from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.fileio import atomic_write
-from aoisearch.scenario.types import AoiMap
+from aoisearch.scenario.types import AoiMap, map_georef
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
 
@@ -82,6 +82,7 @@ def load_map(path: str | Path) -> AoiMap:
             raise MapFormatError(f"{str(path)!r} has an unreadable array: {exc}") from exc
     meta = _parse_meta(path, meta_raw)
     try:
+        map_georef(meta)  # older files without the keys load as maps that know no place
         return AoiMap(truth=truth, detector=detector, meta=meta)
     except MapFormatError as exc:
         raise MapFormatError(f"{str(path)!r}: {exc}") from exc
