@@ -162,7 +162,7 @@ class OraclePolicy:
         s = world.config.camera_half_size
         values = np.where(world.seen[b], 0.0, world.truth[world.map_index[b]].astype(np.float64))
         gain = footprint_sums(values, s)  # (H - 2s, W - 2s): views centred at (s + i, s + j)
-        views = np.stack(np.indices(gain.shape), axis=-1) + s
+        views = np.stack(list(np.indices(gain.shape)), axis=-1) + s
         travel = world.travel(views[None], [b])[0]
         score = np.where(gain > 1e-12, gain / (travel + 1.0), 0.0)
         best = int(np.argmax(score))

@@ -149,7 +149,8 @@ def train_curiosity(config: CuriosityTrainConfig, out: str | Path) -> Path:
         world=WorldConfig(budget_steps=config.budget_steps, record_history=False)
     )
     p = config.ppo
-    venv = Sb3VecEnv(MissionVectorEnv(p.num_envs, env_config, maps=maps), config.seed)
+    mission_env = MissionVectorEnv(p.num_envs, env_config, maps=maps)
+    venv = Sb3VecEnv(mission_env, config.seed)
     wrapper = RndRewardWrapper(venv, config.rnd, seed=config.seed)
     model = PPO(
         "MultiInputPolicy", wrapper, n_steps=p.n_steps, batch_size=p.batch_size,
@@ -162,7 +163,7 @@ def train_curiosity(config: CuriosityTrainConfig, out: str | Path) -> Path:
     t0 = time.perf_counter()
     model.learn(total_timesteps=config.steps, callback=RndCallback(wrapper))
     wall_s = time.perf_counter() - t0
-    world = venv.env.world
+    world = mission_env.world
     weights, network = export_policy(model)
     meta = {
         "task": TASK,
