@@ -9,12 +9,9 @@ Sub-environment ``i`` of ``reset(seed=s)`` is seeded with ``s + i``, as
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import AbstractContextManager, contextmanager, nullcontext
 from typing import Any
 
 import gymnasium as gym
-import numba
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
@@ -25,30 +22,10 @@ from aoisearch.envs.core import Task
 from aoisearch.envs.render import render_frame
 from aoisearch.errors import ConfigError
 from aoisearch.sim import NUM_ACTIONS
-from aoisearch.sim.world import PARALLEL_MIN_MISSIONS
 
 _ONE = np.zeros(1, dtype=np.int64)
 _NONE = np.zeros(0, dtype=np.int64)
 RENDER_MODES = ("rgb_array",)
-
-
-@contextmanager
-def one_numba_thread() -> Iterator[None]:
-    """Run the parallel kernels (the world's and the environments') on the calling thread.
-
-    Waking a thread pool for a few missions costs more than the work, and on a busy machine far
-    more (measured: 13 ms against 0.25 ms per step with 2 threads on 2 shared cores); the world
-    does the same below ``PARALLEL_MIN_MISSIONS`` for its own kernels.
-    """
-    previous = numba.get_num_threads()
-    if previous == 1:
-        yield
-        return
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(previous)
 
 
 class TaskEnv(gym.Env[dict[str, Any], Any]):
@@ -81,19 +58,19 @@ class TaskEnv(gym.Env[dict[str, Any], Any]):
         """Begin an episode; a seeded reset always starts a new mission."""
         super().reset(seed=seed)
         seeded = np.array([seed is not None])
-        with one_numba_thread():
-            self.task.reset_missions(_ONE, [self.np_random], seeded, options)
-            obs = self.task.observe()
+        self.task.reset_missions(_ONE, [self.np_random], seeded, options)
+        obs = self.task.observe()
         return self._first(obs), self._first(self.task.info())
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         """Apply one action (an int in [0, 5), see :class:`aoisearch.sim.Action`)."""
-        if not self.action_space.contains(action):
+        # a plain int is checked here: Discrete.contains costs as much as the world's step
+        fast = type(action) is int and 0 <= action < NUM_ACTIONS
+        if not fast and not self.action_space.contains(action):
             raise ConfigError(f"action must be an int in [0, {NUM_ACTIONS}); got {action!r}")
         self._actions[0] = int(action)
-        with one_numba_thread():
-            reward, terminated, truncated = self.task.step(self._actions, _NONE)
-            obs = self._first(self.task.observe())
+        reward, terminated, truncated = self.task.step(self._actions, _NONE)
+        obs = self._first(self.task.observe())
         info = self._first(self.task.info())
         return obs, float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
@@ -131,9 +108,6 @@ class TaskVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.arange(self.num_envs, dtype=np.int64)
-
-    def _threads(self) -> AbstractContextManager[None]:
-        return one_numba_thread() if self.num_envs < PARALLEL_MIN_MISSIONS else nullcontext()
 
     @property
     def world(self) -> Any:
@@ -173,9 +147,8 @@ class TaskVectorEnv(VectorEnv):
                 self._rngs[i] = seeding.np_random(seeds[i])[0]
         seeded = np.array([seeds[i] is not None for i in missions], dtype=np.bool_)
         rngs = [self._rngs[i] for i in missions]
-        with self._threads():
-            self.task.reset_missions(missions, rngs, seeded, options)  # type: ignore[arg-type]
-            obs = self.task.observe()
+        self.task.reset_missions(missions, rngs, seeded, options)  # type: ignore[arg-type]
+        obs = self.task.observe()
         self._autoreset[missions] = False
         present = np.zeros(n, dtype=np.bool_)
         present[missions] = True
@@ -187,13 +160,12 @@ class TaskVectorEnv(VectorEnv):
         """Step every sub-environment; those that ended on the previous step are reset instead."""
         actions = np.asarray(actions)
         restart = np.flatnonzero(self._autoreset)
-        with self._threads():
-            if restart.size:
-                rngs = [self._rngs[i] for i in restart]
-                seeded = np.zeros(restart.size, dtype=np.bool_)
-                self.task.reset_missions(restart, rngs, seeded, None)  # type: ignore[arg-type]
-            reward, terminated, truncated = self.task.step(actions, restart)
-            obs = self.task.observe()
+        if restart.size:
+            rngs = [self._rngs[i] for i in restart]
+            seeded = np.zeros(restart.size, dtype=np.bool_)
+            self.task.reset_missions(restart, rngs, seeded, None)  # type: ignore[arg-type]
+        reward, terminated, truncated = self.task.step(actions, restart)
+        obs = self.task.observe()
         self._autoreset = terminated | truncated
         info = self._with_masks(self.task.info(), np.ones(self.num_envs, dtype=np.bool_))
         return obs, reward, terminated, truncated, info

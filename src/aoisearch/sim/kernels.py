@@ -7,6 +7,8 @@ tests. Arrays are passed in (nothing is allocated here) so the world can reuse i
 from __future__ import annotations
 
 import os
+import types
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -415,3 +417,26 @@ def retarget_kernel(
         tr, tc = _local_target(r, c, centroids[k, 0], centroids[k, 1], ego_half, s, height, width)
         local_target[b, 0] = tr
         local_target[b, 1] = tc
+
+
+def _serial_twin(kernel: Any) -> Any:
+    """``kernel`` compiled again without parallel regions (its ``prange`` runs as ``range``).
+
+    Small batches call the twin: waking a thread pool costs more than a few missions' work, and
+    no thread count has to change for it (with the OpenMP layer that would change torch's too).
+    The twin is a new function object with its own name, so Numba's disk cache keeps them apart.
+    """
+    fn = kernel.py_func
+    twin = types.FunctionType(
+        fn.__code__, fn.__globals__, f"{fn.__name__}_serial", fn.__defaults__, fn.__closure__
+    )
+    twin.__qualname__ = f"{fn.__qualname__}_serial"
+    twin.__doc__ = fn.__doc__
+    return nb.njit(**_JIT)(twin)
+
+
+SERIAL: dict[Any, Any] = {
+    kernel: _serial_twin(kernel)
+    for kernel in (reset_kernel, step_kernel, observe_kernel, retarget_kernel)
+}
+"""parallel kernel -> its serial twin (same code, same results; :meth:`World._run` picks)."""

@@ -10,7 +10,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -74,8 +73,9 @@ def _as_stack(arrays: Sequence[np.ndarray], name: str) -> FloatArray:
 
 
 PARALLEL_MIN_MISSIONS = 128
-"""Smaller batches run the kernels on one thread: a parallel region costs more than it saves
-there, and far more when the cores are shared with other processes."""
+"""Smaller batches run the kernels' serial twins (:data:`aoisearch.sim.kernels.SERIAL`): a
+parallel region costs more than it saves there, and far more when the cores are shared with other
+processes. No thread count is changed either way."""
 
 
 class World:
@@ -174,19 +174,13 @@ class World:
         )
 
     def _run(self, kernel: Any, *args: Any, work: int | None = None) -> None:
-        """Call a kernel, single-threaded for small batches (see PARALLEL_MIN_MISSIONS).
+        """Call a kernel, or its serial twin for small batches (see PARALLEL_MIN_MISSIONS).
 
         ``work`` is the number of missions the call touches when it is not the whole batch.
         """
-        if (self.num_missions if work is None else work) >= PARALLEL_MIN_MISSIONS:
-            kernel(*args)
-            return
-        previous = numba.get_num_threads()
-        numba.set_num_threads(1)
-        try:
-            kernel(*args)
-        finally:
-            numba.set_num_threads(previous)
+        if (self.num_missions if work is None else work) < PARALLEL_MIN_MISSIONS:
+            kernel = kernels.SERIAL[kernel]
+        kernel(*args)
 
     @property
     def num_maps(self) -> int:
