@@ -180,10 +180,31 @@ def test_cli_evaluate_writes_results_and_report_and_report_rebuilds(
     assert build_report(out) == out / "report.md"
 
 
+def test_cli_evaluate_several_budgets_writes_one_run_each_and_a_table_per_budget(
+    maps, tmp_path, monkeypatch, capsys
+) -> None:
+    folder = tmp_path / "maps"
+    save_map(folder / "map_0.npz", AoiMap(maps[0].truth, maps[0].detector, {"name": "m0"}))
+    out = tmp_path / "run"
+    code, stdout, _ = _cli(
+        monkeypatch, capsys, "evaluate", "--maps", str(folder), "--methods", "lawnmower,greedy",
+        "--seeds", "2", "--steps", "120,60", "--out", str(out), "--workers", "1", "--no-report",
+    )  # fmt: skip
+    assert code == 0, stdout
+    for budget in (120, 60):
+        summary = load_summary(out / f"T{budget}")
+        assert summary["steps"] == budget and set(summary["methods"]) == {"lawnmower", "greedy"}
+    text = (out / "budgets.md").read_text()
+    assert text.index("### T = 120 steps") < text.index("### T = 60 steps")
+    assert text.count("| greedy | 2 |") == 2
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [
         (("--methods", "sweep,zigzag"), "unknown method(s) 'zigzag'; choose from sweep"),
+        (("--steps", "100,x"), "--steps takes integers separated by commas"),
+        (("--steps", "100,100"), "--steps needs distinct budgets"),
         (("--steps", "0"), "EvalConfig.budget_steps = 0 is out of range"),
         (("--steps", "-5"), "EvalConfig.budget_steps = -5 is out of range"),
         (("--backend", "dask"), "backend = 'dask' is not allowed"),

@@ -25,7 +25,14 @@ def evaluate(
         typer.Option("--methods", help="Comma-separated methods, e.g. sweep,lawnmower,oracle."),
     ] = "sweep,lawnmower,random,frontier,greedy,oracle",
     seeds: Annotated[int, typer.Option("--seeds", help="Missions (seeds) per map.")] = 5,
-    steps: Annotated[int, typer.Option("--steps", help="Budget T of every mission.")] = 18_000,
+    steps: Annotated[
+        str,
+        typer.Option(
+            "--steps",
+            help="Budget T of every mission; several, comma-separated (1000,3000,18000), run one "
+            "evaluation per budget into OUT/T<budget>/ and write OUT/budgets.md.",
+        ),
+    ] = "18000",
     out: Annotated[
         Path,
         typer.Option("--out", help="Folder for summary.json, curves.npz, report.md and the PNGs."),
@@ -53,6 +60,25 @@ def evaluate(
     ] = False,
 ) -> None:
     """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report."""
+    from aoisearch.experiments.budgets import budget_dir, parse_budgets, write_budget_report
+
+    budgets = parse_budgets(steps)
+    for budget in budgets:
+        target = out if len(budgets) == 1 else budget_dir(out, budget)
+        if len(budgets) > 1:
+            typer.echo(f"budget T = {budget:,} steps -> {target}")
+        _evaluate_one(
+            methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
+            ray_address, target, no_report,
+        )  # fmt: skip
+    if len(budgets) > 1:
+        typer.echo(f"wrote {write_budget_report(out, budgets)}")
+
+
+def _evaluate_one(
+    methods, maps, count, map_seed, seeds, seed, steps, batch, backend, workers, ray_address,
+    out, no_report,
+) -> None:  # fmt: skip
     from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
 
     config = EvalConfig(

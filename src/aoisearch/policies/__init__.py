@@ -31,6 +31,8 @@ BUILTIN_POLICIES: dict[str, str] = {
     "frontier": "aoisearch.policies.frontier:make_frontier",
     "greedy": "aoisearch.policies.greedy:make_greedy",
     "oracle": "aoisearch.policies.oracle:make_oracle",
+    "viewplan": "aoisearch.policies.viewplan:make_viewplan",
+    "viewplan-local": "aoisearch.policies.viewplan:make_viewplan_local",
     "curiosity": "aoisearch.policies.curiosity:make_curiosity",
     "rde": "aoisearch.policies.rde:make_rde",
     "adaptive": "aoisearch.policies.adaptive:make_adaptive",

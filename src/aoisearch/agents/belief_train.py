@@ -1,0 +1,324 @@
+"""Train the belief network supervised: P(AoI) of the unimaged cells, the ground truth as label.
+
+Splits (never the test maps of the reports):
+
+- training maps: ``maps_per_preset`` maps of every generator preset from ``train_map_seed``;
+- validation maps: ``val_maps_per_preset`` maps of every preset from ``val_map_seed`` (the epoch
+  count and the planner's options were chosen on these);
+- test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows — the real
+  mining windows are never trained on.
+
+The data are states of missions flown by truth-blind methods (:mod:`aoisearch.agents.belief_data`);
+the loss is the binary cross-entropy of the cell logits against the truth in [0, 1], over the
+unimaged cells. A run is resumable: after every epoch ``OUT/last.safetensors`` +
+``OUT/last.state.safetensors`` (optimizer) + ``OUT/last.json`` are written atomically, the data
+are cached in ``OUT/data.npz``, and the batch order of epoch e is a pure function of (seed, e),
+so a killed run resumed with ``resume=True`` ends with the same weights as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from torch.nn import functional as F  # noqa: N812
+from tqdm.auto import tqdm
+
+from aoisearch.agents.belief import (
+    BeliefNet,
+    BeliefNetConfig,
+    belief_features,
+    cell_logits,
+    load_belief,
+    save_belief,
+)
+from aoisearch.agents.belief_data import QUANT, BeliefSamples, collect
+from aoisearch.agents.checkpoint import _atomic_write, load_optimizer_tensors, optimizer_tensors
+from aoisearch.agents.logger import RunLogger
+from aoisearch.config import check_int, check_range
+from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.policies import viewplan_kernels
+from aoisearch.scenario.io import atomic_savez
+
+GENERATOR_PRESETS = ("paper", "uniform", "clustered", "sparse", "clean")
+NEAR_CELLS = 15
+"""Evaluation: unimaged cells within this many cells (3 footprints) of the imaged area."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class BeliefTrainConfig:
+    """Everything one belief training run uses."""
+
+    presets: tuple[str, ...] = GENERATOR_PRESETS
+    """Generator presets of the training and validation maps."""
+    maps_per_preset: int = 8
+    """Training maps per preset."""
+    val_maps_per_preset: int = 2
+    """Validation maps per preset."""
+    train_map_seed: int = 1000
+    """Base seed of the training maps (the test maps are seed 0)."""
+    val_map_seed: int = 2000
+    """Base seed of the validation maps."""
+    methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
+    """Truth-blind methods whose missions give the states."""
+    num_seeds: int = 1
+    """Missions per map and method."""
+    snapshots: int = 4
+    """States per mission, at log-uniform random steps."""
+    max_steps: int = 6000
+    """The latest snapshot step."""
+    network: BeliefNetConfig = field(default_factory=BeliefNetConfig)
+    """The network's shape."""
+    epochs: int = 12
+    """Passes over the training states."""
+    batch_size: int = 16
+    """States per gradient step."""
+    lr: float = 2e-3
+    """Adam's learning rate."""
+    seed: int = 0
+    """Seeds the network's initialisation, the data and the batch order."""
+    threads: int = 1
+    """Torch CPU threads (1 keeps the run reproducible and the shared machine usable)."""
+
+    def __post_init__(self) -> None:
+        owner = "BeliefTrainConfig"
+        object.__setattr__(self, "presets", tuple(self.presets))
+        object.__setattr__(self, "methods", tuple(self.methods))
+        unknown = sorted(set(self.presets) - set(GENERATOR_PRESETS))
+        if unknown or not self.presets:
+            raise ConfigError(
+                f"{owner}.presets must be generator presets ({', '.join(GENERATOR_PRESETS)}; the "
+                f"mining windows are test maps); got {self.presets}"
+            )
+        check_int(owner, "maps_per_preset", self.maps_per_preset, 1)
+        check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
+        check_int(owner, "num_seeds", self.num_seeds, 1)
+        check_int(owner, "snapshots", self.snapshots, 1)
+        check_int(owner, "max_steps", self.max_steps, 21)
+        check_int(owner, "epochs", self.epochs, 1)
+        check_int(owner, "batch_size", self.batch_size, 1)
+        check_range(owner, "lr", self.lr, 0.0, 1.0, low_open=True)
+        check_int(owner, "seed", self.seed, 0)
+        check_int(owner, "threads", self.threads, 1, 256)
+        if isinstance(self.network, dict):
+            object.__setattr__(self, "network", BeliefNetConfig(**self.network))
+
+
+def split_maps(config: BeliefTrainConfig, split: str) -> list[Any]:
+    """The training or validation maps of every preset."""
+    from aoisearch.scenario import load_maps
+
+    count = config.maps_per_preset if split == "train" else config.val_maps_per_preset
+    base = config.train_map_seed if split == "train" else config.val_map_seed
+    return [m for p in config.presets for m in load_maps(p, count=count, seed=base)]
+
+
+def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
+    """Fly the methods over the split's maps and photograph the missions."""
+    seed = config.seed * 2 + (0 if split == "train" else 1)
+    return collect(
+        split_maps(config, split), config.methods, num_seeds=config.num_seeds,
+        snapshots=config.snapshots, max_steps=config.max_steps, seed=seed,
+    )  # fmt: skip
+
+
+def _load_samples(path: Path) -> BeliefSamples:
+    with np.load(path, allow_pickle=False) as data:
+        return BeliefSamples(**{k: data[k] for k in data.files})
+
+
+def _batch(samples: BeliefSamples, idx: np.ndarray, flips: np.ndarray) -> tuple:
+    seen, known, truth = samples.seen[idx], samples.known[idx], samples.truth[idx]
+    if flips[0]:
+        seen, known, truth = seen[:, ::-1], known[:, ::-1], truth[:, ::-1]
+    if flips[1]:
+        seen, known, truth = seen[:, :, ::-1], known[:, :, ::-1], truth[:, :, ::-1]
+    if flips[2]:
+        seen, known, truth = (a.transpose(0, 2, 1) for a in (seen, known, truth))
+    known_f = known.astype(np.float32) / QUANT
+    label = torch.from_numpy(np.ascontiguousarray(truth, dtype=np.float32) / QUANT)
+    mask = torch.from_numpy(~np.ascontiguousarray(seen)).float()
+    return np.ascontiguousarray(seen), known_f, label, mask
+
+
+def masked_bce(logits: torch.Tensor, label: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """Mean binary cross-entropy over the masked (unimaged) cells."""
+    loss = F.binary_cross_entropy_with_logits(logits, label, reduction="none")
+    return (loss * mask).sum() / mask.sum().clamp_min(1.0)
+
+
+def auroc(scores: np.ndarray, labels: np.ndarray) -> float:
+    """Area under the ROC curve (Mann-Whitney U, ties counted half)."""
+    labels = labels.astype(bool)
+    pos, neg = int(labels.sum()), int((~labels).sum())
+    if pos == 0 or neg == 0:
+        return float("nan")
+    _, inverse, counts = np.unique(scores, return_inverse=True, return_counts=True)
+    ends = np.cumsum(counts)
+    ranks = (ends - (counts - 1) / 2.0)[inverse]  # average 1-based rank of each tie group
+    return float((ranks[labels].sum() - pos * (pos + 1) / 2.0) / (pos * neg))
+
+
+def local_estimate(
+    samples: BeliefSamples, idx: np.ndarray, radius: int = 4, prior_count: float = 4.0
+) -> np.ndarray:
+    """Greedy's local-mean estimate of every cell of the listed samples (the baseline)."""
+    seen = np.ascontiguousarray(samples.seen[idx])
+    known = samples.known[idx].astype(np.float32) / QUANT
+    n = len(idx)
+    prior = np.zeros(n)
+    from aoisearch.policies import greedy_kernels
+
+    all_idx = np.arange(n)
+    greedy_kernels.seen_means(all_idx, seen, known, prior)
+    shape = seen.shape
+    out = np.zeros(shape, np.float32)
+    viewplan_kernels.refresh_local(
+        all_idx, seen, known, radius, prior_count, prior, np.zeros(shape, np.float32), False,
+        np.zeros(shape, bool), np.zeros(shape, np.float32), np.zeros(shape, np.float32),
+        np.zeros(shape, np.float32), out,
+    )  # fmt: skip
+    return out
+
+
+def evaluate_belief(net: BeliefNet, samples: BeliefSamples, *, chunk: int = 16) -> dict[str, float]:
+    """Log-loss and AUROC (label: truth > 0.5) of the belief and of greedy's local mean, on the
+    unimaged cells within NEAR_CELLS of the imaged area."""
+    net.eval()
+    scores_b, scores_l, labels, soft = [], [], [], []
+    with torch.inference_mode():
+        for lo in range(0, len(samples), chunk):
+            idx = np.arange(lo, min(lo + chunk, len(samples)))
+            seen = samples.seen[idx]
+            known = samples.known[idx].astype(np.float32) / QUANT
+            x = belief_features(seen, known, net.config.pool)
+            prob = torch.sigmoid(cell_logits(net, x, seen.shape[1], seen.shape[2])).numpy()
+            local = local_estimate(samples, idx)
+            s = torch.from_numpy(seen.astype(np.float32))[:, None]
+            near = F.max_pool2d(s, 2 * NEAR_CELLS + 1, stride=1, padding=NEAR_CELLS)[:, 0].numpy()
+            mask = (near > 0) & ~seen
+            truth = samples.truth[idx].astype(np.float32) / QUANT
+            scores_b.append(prob[mask])
+            scores_l.append(local[mask])
+            soft.append(truth[mask])
+            labels.append(truth[mask] > 0.5)
+    y, t = np.concatenate(labels), np.concatenate(soft)
+
+    def logloss(p: np.ndarray) -> float:
+        p = np.clip(p.astype(np.float64), 1e-4, 1 - 1e-4)
+        return float(-np.mean(t * np.log(p) + (1 - t) * np.log(1 - p)))
+
+    pb, pl = np.concatenate(scores_b), np.concatenate(scores_l)
+    return {
+        "cells": float(y.size),
+        "belief_logloss": logloss(pb),
+        "local_logloss": logloss(pl),
+        "belief_auroc": auroc(pb, y),
+        "local_auroc": auroc(pl, y),
+    }
+
+
+def _state_path(out: Path) -> Path:
+    return out / "last.state.safetensors"
+
+
+def train_belief(
+    config: BeliefTrainConfig,
+    out: str | Path,
+    *,
+    resume: bool = False,
+    progress: bool = True,
+    stop_after_epochs: int | None = None,
+) -> dict[str, Any]:
+    """Train (or resume) a belief network into ``out``; returns the final record.
+
+    Args:
+        config: the run.
+        out: the run's folder (``data.npz``, ``last.*``, ``belief.*``, ``scalars.csv``, ``tb/``).
+        resume: continue from ``out/last.*``; otherwise ``out`` must not hold a run.
+        progress: show progress bars.
+        stop_after_epochs: stop after this many epochs of this call (for tests of resume).
+    """
+    out = Path(out)
+    torch.set_num_threads(config.threads)
+    last = out / "last"
+    if not resume and last.with_suffix(".json").exists():
+        raise CheckpointError(
+            f"{str(out)!r} already holds a belief run; pass resume or another --out"
+        )
+    t0 = time.perf_counter()
+    data_path = out / "data.npz"
+    out.mkdir(parents=True, exist_ok=True)
+    if data_path.exists():
+        train = _load_samples(data_path)
+        val = _load_samples(out / "val.npz")
+    else:
+        train = make_samples(config, "train")
+        val = make_samples(config, "val")
+        for path, s in ((data_path, train), (out / "val.npz", val)):
+            atomic_savez(path, **s.arrays())
+    data_s = time.perf_counter() - t0
+    torch.manual_seed(config.seed)
+    net = BeliefNet(config.network)
+    opt = torch.optim.Adam(net.parameters(), lr=config.lr)
+    start = 0
+    elapsed = 0.0
+    if resume and last.with_suffix(".json").exists():
+        loaded, doc = load_belief(last)
+        if doc.get("config") != json.loads(json.dumps(asdict(config))):
+            raise CheckpointError(
+                f"{str(last)!r} was trained with another config; resume with the same"
+            )
+        net.load_state_dict(loaded.state_dict())
+        load_optimizer_tensors(opt, load_file(str(_state_path(out))), "opt")
+        start = int(doc["epoch"])
+        elapsed = float(doc.get("train_s", 0.0))
+    logger = RunLogger(out, resume_step=start if resume else None)
+    n = len(train)
+    steps_per_epoch = -(-n // config.batch_size)
+    record: dict[str, Any] = {}
+    epochs = range(start, config.epochs)
+    if stop_after_epochs is not None:
+        epochs = range(start, min(config.epochs, start + stop_after_epochs))
+    for epoch in tqdm(epochs, desc="belief", unit="epoch", disable=not progress):
+        t_epoch = time.perf_counter()
+        rng = np.random.default_rng([config.seed, epoch])
+        order = rng.permutation(n)
+        net.train()
+        total = 0.0
+        for k in range(steps_per_epoch):
+            idx = np.sort(order[k * config.batch_size : (k + 1) * config.batch_size])
+            seen, known, label, mask = _batch(train, idx, rng.integers(0, 2, size=3))
+            logits = cell_logits(
+                net, belief_features(seen, known, config.network.pool), *seen.shape[1:]
+            )
+            loss = masked_bce(logits, label, mask)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach())
+        metrics = evaluate_belief(net, val)
+        elapsed += time.perf_counter() - t_epoch
+        step = (epoch + 1) * steps_per_epoch
+        logger.log(
+            step,
+            {"train/loss": total / steps_per_epoch, **{f"val/{k}": v for k, v in metrics.items()}},
+        )
+        record = {
+            "config": json.loads(json.dumps(asdict(config))), "epoch": epoch + 1,
+            "train_s": round(elapsed, 1), "data_s": round(data_s, 1), "val": metrics,
+            "train_states": n, "val_states": len(val),
+        }  # fmt: skip
+        tensors = optimizer_tensors(opt, "opt")
+        _atomic_write(_state_path(out), lambda p, t=tensors: save_file(t, p))
+        save_belief(last, net, record)
+    logger.close()
+    if record and record["epoch"] == config.epochs:
+        save_belief(out / "belief", net, record)
+    return record

@@ -1,0 +1,202 @@
+"""View planning on a belief: fly to the view with the most expected new AoI per step of travel.
+
+The planner keeps a belief b (B, H, W): the probability that each cell holds AoI, given what the
+drone has imaged. A view (an allowed drone cell) is worth the belief mass of the unimaged cells in
+its footprint (:func:`aoisearch.policies.viewplan_kernels.plan_views`); the drone flies to the
+view with the largest worth per step of travel among those it can still reach within the
+remaining budget T - t (the method knows T), and plans again on arrival or every
+:attr:`ViewPlanConfig.replan_every` steps.
+
+Two beliefs, one planner:
+
+- ``viewplan`` — the learned belief (:mod:`aoisearch.agents.belief`): a small U-Net from what the
+  drone knows (allocentric detector map, imaged mask, distance to the edge) to P(AoI) per cell,
+  re-run every :attr:`ViewPlanConfig.belief_every` steps (or sooner once
+  :attr:`ViewPlanConfig.belief_new_cells` new cells were imaged) so inference stays cheap;
+- ``viewplan-local`` — the ablation "belief off": greedy's shrunk local mean of the imaged
+  detector values (:func:`~aoisearch.policies.viewplan_kernels.local_mean_belief`).
+
+It reads ``world.seen``, ``world.known``, ``world.pos`` and ``world.steps`` only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from aoisearch.config import check_choice, check_int, check_range
+from aoisearch.policies import greedy_kernels, viewplan_kernels
+from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.moves import at_target, step_towards
+from aoisearch.sim import World
+from aoisearch.types import IntArray
+
+BELIEFS = ("cnn", "local")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViewPlanConfig:
+    """Options of the view planner."""
+
+    belief: str = "cnn"
+    """'cnn' (the learned belief) or 'local' (greedy's local-mean estimate)."""
+    weights: str | None = None
+    """Stem of the belief network's weights (None: the shipped ``weights/belief``)."""
+    belief_every: int = 100
+    """Re-run the belief at least every this many steps."""
+    belief_new_cells: int = 400
+    """... or as soon as a mission imaged this many new cells since its last belief."""
+    replan_every: int = 10
+    """Plan again after this many steps even before arriving."""
+    unseen_bonus: float = 1e-3
+    """Value per unimaged cell on top of the belief: breaks ties towards new ground."""
+    travel_exponent: float = 1.0
+    """A view's worth is divided by (travel + 1) ** this (above 1 favours near views)."""
+    smoothing_radius: int = 4
+    """Local belief: half side of the neighbourhood of imaged values that informs a cell."""
+    prior_count: float = 4.0
+    """Local belief: weight of the prior (the mean imaged value) against the neighbours (cells)."""
+    min_prior: float = 0.0
+    """Local belief: floor of the prior."""
+    local_weight: float = 1.0
+    """Learned belief: how much the local mean's change of odds since the last network run
+    moves the belief's odds (0: the network's output alone until its next run)."""
+
+    def __post_init__(self) -> None:
+        owner = "ViewPlanConfig"
+        check_choice(owner, "belief", self.belief, BELIEFS)
+        check_int(owner, "belief_every", self.belief_every, 1)
+        check_int(owner, "belief_new_cells", self.belief_new_cells, 1)
+        check_int(owner, "replan_every", self.replan_every, 1)
+        check_range(owner, "unseen_bonus", self.unseen_bonus, 0.0, None, low_open=True)
+        check_range(owner, "travel_exponent", self.travel_exponent, 0.0, 4.0)
+        check_int(owner, "smoothing_radius", self.smoothing_radius, 0, 1000)
+        check_range(owner, "prior_count", self.prior_count, 0.0, None, low_open=True)
+        check_range(owner, "min_prior", self.min_prior, 0.0, 1.0)
+        check_range(owner, "local_weight", self.local_weight, 0.0, 10.0)
+
+
+class BeliefModel(Protocol):
+    """A learned per-cell AoI belief computed from what the drones know (never the truth)."""
+
+    def logits(self, world: World, missions: IntArray, out: np.ndarray) -> None:
+        """Write the (H, W) logits of P(AoI) of each listed mission into ``out[missions]``."""
+        ...
+
+
+def load_belief_model(weights: str | None) -> BeliefModel:
+    """The learned belief (torch is imported only here)."""
+    from aoisearch.agents.belief import CnnBelief
+
+    return CnnBelief.load(weights)
+
+
+class ViewPlanPolicy:
+    """The view planner on a belief, vectorised over the batch.
+
+    The belief of a cell is greedy's shrunk local mean of the imaged detector values within
+    ``smoothing_radius`` (belief off), or the learned belief whose odds are moved, between two
+    runs of the network, by as much as the local mean's odds moved since the last run (so a
+    detection at the edge of the imaged area counts at once, and the network runs rarely). The
+    local statistics are updated around the drone at every step (``act`` must be called once per
+    world step, the protocol) and recounted in full at every belief refresh.
+    """
+
+    uses_ground_truth = False
+
+    def __init__(
+        self, config: ViewPlanConfig | None = None, model: BeliefModel | None = None
+    ) -> None:
+        self.config = config if config is not None else ViewPlanConfig()
+        learned = self.config.belief == "cnn"
+        self.name = "viewplan" if learned else "viewplan-local"
+        self.model = (
+            model if model is not None or not learned else load_belief_model(self.config.weights)
+        )
+
+    def reset(self, world: World) -> None:
+        """Compute every mission's belief and plan the first views."""
+        B, H, W = world.num_missions, world.height, world.width
+        self.belief = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) P(AoI) per cell
+        self.logits = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) network's last logits
+        self.l0 = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) local logit at that time
+        self.n_near = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) imaged cells near u
+        self.m_near = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) their detector sum
+        self.mine = np.zeros((B, H, W), dtype=np.bool_)  # (B, H, W) imaged cells counted
+        self.prior = np.zeros(B, dtype=np.float64)  # (B,) mean imaged detector value
+        self.targets = world.pos.copy()  # (B, 2) chosen view of each mission
+        self.gains = np.zeros(B, dtype=np.float64)  # (B,) worth of the chosen view
+        self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
+        self.belief_step = world.steps.copy()  # (B,) world step of the last refresh
+        self.belief_imaged = world.imaged_count.copy()  # (B,) imaged cells at the last refresh
+        self._imaged_last = world.imaged_count.copy()  # (B,) imaged cells at the last step
+        self._travel = np.zeros((1, 1, 1), dtype=np.int64)  # unused: Manhattan travel
+        all_missions = np.arange(B)
+        self._refresh(world, all_missions)
+        self._plan(world, all_missions)
+
+    def _refresh(self, world: World, missions: IntArray) -> None:
+        c = self.config
+        greedy_kernels.seen_means(missions, world.seen, world.known, self.prior)
+        np.maximum(self.prior, c.min_prior, out=self.prior)
+        if self.model is not None:
+            self.model.logits(world, missions, self.logits)
+        viewplan_kernels.refresh_local(
+            missions, world.seen, world.known, c.smoothing_radius, c.prior_count, self.prior,
+            self.logits, self.model is not None, self.mine, self.n_near, self.m_near, self.l0,
+            self.belief,
+        )  # fmt: skip
+        self.belief_step[missions] = world.steps[missions]
+        self.belief_imaged[missions] = world.imaged_count[missions]
+
+    def _observe(self, world: World) -> None:
+        c = self.config
+        missions = np.flatnonzero(world.imaged_count != self._imaged_last)
+        self._imaged_last[:] = world.imaged_count
+        if missions.size:
+            viewplan_kernels.observe_new(
+                missions, world.pos, world.config.camera_half_size, world.seen, world.known,
+                c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
+                self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
+            )  # fmt: skip
+
+    def _plan(self, world: World, missions: IntArray) -> None:
+        c = self.config
+        remaining = world.config.budget_steps - world.steps
+        viewplan_kernels.plan_views(
+            missions, world.pos, self.belief, world.seen, remaining,
+            world.config.camera_half_size, c.unseen_bonus, c.travel_exponent,
+            self._travel, False, self.targets, self.gains,
+        )  # fmt: skip
+        self.since_plan[missions] = 0
+
+    def act(self, world: World) -> IntArray:
+        """Fold in the new cells, refresh stale beliefs, plan where due, step to the views."""
+        c = self.config
+        live = ~world.done
+        stale = live & (
+            (world.steps - self.belief_step >= c.belief_every)
+            | (world.imaged_count - self.belief_imaged >= c.belief_new_cells)
+        )
+        self._observe(world)
+        if stale.any():
+            self._refresh(world, np.flatnonzero(stale))
+        due = at_target(world.pos, self.targets) | (self.since_plan >= c.replan_every) | stale
+        # a mission whose best view gains nothing has imaged all it can reach: it hovers
+        due &= live & ((self.gains > 0) | stale)
+        if due.any():
+            self._plan(world, np.flatnonzero(due))
+        self.since_plan += 1
+        return step_towards(world.pos, self.targets)
+
+
+def make_viewplan(**options: object) -> Policy:
+    """The view planner on the learned belief; options: :class:`ViewPlanConfig` fields."""
+    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "cnn", **options}))
+
+
+def make_viewplan_local(**options: object) -> Policy:
+    """The view planner on greedy's local-mean estimate (the 'belief off' ablation)."""
+    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "local", **options}))

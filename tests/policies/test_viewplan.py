@@ -1,0 +1,126 @@
+"""The view planner: truth-blind, world rules, shortest paths = BFS, budget-aware, exact belief."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from aoisearch.agents.belief import BeliefNet, BeliefNetConfig, CnnBelief
+from aoisearch.errors import ConfigError
+from aoisearch.policies import make_policy, viewplan_kernels
+from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
+from aoisearch.sim import World, WorldConfig
+from aoisearch.testing import check_policy, grid_map, random_map
+
+
+def _maps(n: int = 2, size: int = 40) -> list:
+    return [random_map(size, size, seed=i) for i in range(n)]
+
+
+def _cnn_policy(**options) -> ViewPlanPolicy:
+    import torch
+
+    torch.manual_seed(0)
+    net = BeliefNet(BeliefNetConfig(widths=(4, 8)))
+    return ViewPlanPolicy(ViewPlanConfig(belief="cnn", **options), model=CnnBelief(net))
+
+
+@pytest.mark.parametrize("which", ["local", "cnn"])
+def test_viewplan_obeys_the_world_and_never_reads_the_truth(which) -> None:
+    policy = make_policy("viewplan-local") if which == "local" else _cnn_policy(belief_every=7)
+    check = check_policy(policy, _maps(), num_missions=4, steps=200, max_stall_steps=60)
+    assert check.steps == 200 and (check.imaged_area > 0.3).all()
+
+
+def _bfs(allowed: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    dist = np.full(allowed.shape, -1, dtype=np.int64)
+    dist[start] = 0
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            nr, nc = r + dr, c + dc
+            inside = 0 <= nr < allowed.shape[0] and 0 <= nc < allowed.shape[1]
+            if inside and allowed[nr, nc] and dist[nr, nc] < 0:
+                dist[nr, nc] = dist[r, c] + 1
+                queue.append((nr, nc))
+    return dist
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_plan_is_the_best_view_by_bfs_travel(seed) -> None:
+    """The kernel's choice equals a brute-force argmax of gain / (BFS steps + 1) ** e."""
+    rng = np.random.default_rng(seed)
+    H, W, s = 23, 29, 2
+    belief = rng.random((1, H, W)).astype(np.float32) ** 3
+    seen = rng.random((1, H, W)) < 0.5
+    pos = np.array([[rng.integers(s, H - s), rng.integers(s, W - s)]])
+    remaining = np.array([int(rng.integers(3, 40))])
+    exponent, bonus = float(rng.choice([1.0, 1.5])), 1e-3
+    allowed = np.zeros((H, W), bool)
+    allowed[s : H - s, s : W - s] = True
+    dist = _bfs(allowed, (int(pos[0, 0]), int(pos[0, 1])))
+    best, expected = 0.0, (int(pos[0, 0]), int(pos[0, 1]))
+    value = np.where(seen[0], 0.0, belief[0].astype(np.float64) + bonus)
+    for r in range(s, H - s):
+        for c in range(s, W - s):
+            window = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
+            if seen[0][window].all() or dist[r, c] > remaining[0]:
+                continue
+            score = value[window].sum() / (dist[r, c] + 1.0) ** exponent
+            if score > best + 1e-12:
+                best, expected = score, (r, c)
+    targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
+    for use_travel in (False, True):
+        viewplan_kernels.plan_views(
+            np.array([0]), pos, belief, seen, remaining, s, bonus, exponent,
+            dist[None].astype(np.int64), use_travel, targets, gains,
+        )  # fmt: skip
+        r, c = targets[0]
+        assert abs(r - pos[0, 0]) + abs(c - pos[0, 1]) == dist[r, c] <= remaining[0]
+        window = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
+        score = value[window].sum() / (dist[r, c] + 1.0) ** exponent
+        assert score == pytest.approx(best, rel=1e-9), (tuple(targets[0]), expected)
+
+
+def test_near_views_win_when_the_budget_is_short() -> None:
+    truth = np.zeros((40, 40), np.float32)
+    truth[30:36, 30:36] = 1.0  # a rich patch far away
+    config = WorldConfig(budget_steps=10, region_rows=1, region_cols=1)
+    world = World([grid_map(truth)], 1, config)
+    world.reset([0], starts=[(5, 5)])
+    policy = make_policy("viewplan-local", min_prior=0.05)
+    policy.reset(world)
+    for _ in range(10):
+        target = policy.targets[0]
+        assert abs(target - world.pos[0]).sum() <= config.budget_steps - world.steps[0]
+        world.step(policy.act(world))
+
+
+def test_incremental_belief_equals_a_full_recount() -> None:
+    """observe_new (every step, around the drone) == refresh_local (whole map) at the same prior."""
+    world = World(_maps(3), 3, WorldConfig(budget_steps=200))
+    world.reset(np.arange(3))
+    policy = make_policy("viewplan-local", belief_every=10_000, belief_new_cells=10_000)
+    policy.reset(world)
+    for _ in range(150):
+        world.step(policy.act(world))
+    policy.act(world)  # folds in the last step's cells
+    c = policy.config
+    fresh = np.zeros_like(policy.belief)
+    shape = fresh.shape
+    viewplan_kernels.refresh_local(
+        np.arange(3), world.seen, world.known, c.smoothing_radius, c.prior_count, policy.prior,
+        np.zeros(shape, np.float32), False, np.zeros(shape, bool), np.zeros(shape, np.float32),
+        np.zeros(shape, np.float32), np.zeros(shape, np.float32), fresh,
+    )  # fmt: skip
+    np.testing.assert_allclose(policy.belief, fresh, atol=1e-5)
+
+
+def test_bad_options_are_refused() -> None:
+    with pytest.raises(ConfigError, match="belief"):
+        make_policy("viewplan-local", belief="oracle")
+    with pytest.raises(ConfigError, match="belief_every"):
+        make_policy("viewplan-local", belief_every=0)
