@@ -279,9 +279,9 @@ def train_belief(
         load_optimizer_tensors(opt, load_file(str(_state_path(out))), "opt")
         start = int(doc["epoch"])
         elapsed = float(doc.get("train_s", 0.0))
-    logger = RunLogger(out, resume_step=start if resume else None)
     n = len(train)
     steps_per_epoch = -(-n // config.batch_size)
+    logger = RunLogger(out, resume_step=start * steps_per_epoch if resume else None)
     record: dict[str, Any] = {}
     epochs = range(start, config.epochs)
     if stop_after_epochs is not None:

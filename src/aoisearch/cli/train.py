@@ -3,7 +3,7 @@
 Each command takes a preset (``fast``, the default, or ``paper``; or ``--config FILE``), the maps,
 the number of environment steps, a seed and an output folder; ``--resume`` continues a killed run
 from its last checkpoint (same final weights as an uninterrupted run). More commands (``mission``,
-``curiosity``) are added to this app by the modules that own them.
+``curiosity``, ``belief``) are added to this app below.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from collections.abc import Callable
 from pathlib import Path
 
 import typer
+
+from aoisearch.cli.train_belief import belief as belief_command
 
 app = typer.Typer(
     help="Train the learned sub-policies (recurrent DDQN for pi_n, recurrent A2C for pi_r).",
@@ -279,3 +281,6 @@ def mission(
     }
     typer.echo(json.dumps({"held_out": lines, "train_seconds": report["train_seconds"],
                            "out": str(out)}, indent=2))  # fmt: skip
+
+
+app.command("belief")(belief_command)

@@ -1,0 +1,45 @@
+"""``aoisearch train belief``: the supervised belief network of the ``viewplan`` method."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def belief(
+    out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
+    epochs: Annotated[int, typer.Option("--epochs", help="Passes over the training states.")] = 12,
+    maps_per_preset: Annotated[
+        int, typer.Option("--maps-per-preset", help="Training maps of every generator preset.")
+    ] = 8,
+    snapshots: Annotated[
+        int, typer.Option("--snapshots", help="States photographed per mission.")
+    ] = 8,
+    max_steps: Annotated[int, typer.Option("--max-steps", help="Latest snapshot step.")] = 5000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of init, data and batch order.")] = 0,
+    threads: Annotated[int, typer.Option("--threads", help="Torch CPU threads.")] = 1,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue from OUT/last.* if it exists.")
+    ] = False,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
+    ] = True,
+) -> None:
+    """Train the belief U-Net of `viewplan` on generated training maps of every preset.
+
+    Flies truth-blind methods over the maps, photographs the missions at random budgets and fits
+    P(AoI) of the unimaged cells to the ground truth. Writes OUT/belief.safetensors and
+    OUT/belief.json (copy both to weights/ to ship them), the checkpoint OUT/last.*,
+    OUT/scalars.csv and TensorBoard logs in OUT/tb.
+    """
+    from aoisearch.agents.belief_train import BeliefTrainConfig, train_belief
+
+    config = BeliefTrainConfig(
+        epochs=epochs, maps_per_preset=maps_per_preset, snapshots=snapshots,
+        max_steps=max_steps, seed=seed, threads=threads,
+    )  # fmt: skip
+    record = train_belief(config, out, resume=resume, progress=progress)
+    typer.echo(json.dumps({"out": str(out), **{k: record[k] for k in ("epoch", "val")}}, indent=2))
