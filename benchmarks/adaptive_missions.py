@@ -3,9 +3,10 @@
 Flies the ``adaptive`` method (shipped weights) over the 20 ``paper`` test maps x 5 seeds in one
 batched world in this process, after a short warm-up so Numba compilation and torch start-up are
 not counted; prints the time, the env-steps/s and the mission metrics, and writes
-``benchmarks/results/adaptive_missions.json`` stamped with the git revision.
+``benchmarks/results/<method>_missions.json`` stamped with the git revision.
 
-Run: ``.venv/bin/python benchmarks/adaptive_missions.py [--missions 100] [--steps 18000]``
+Run: ``.venv/bin/python benchmarks/adaptive_missions.py [--missions 100] [--steps 18000]
+[--method viewplan]`` (``viewplan``'s target: at most 60 s).
 """
 
 from __future__ import annotations
@@ -57,7 +58,7 @@ def main() -> None:
         "aoi_coverage": float(world.aoi_coverage.mean()),
         "flown_coverage": float(world.flown_coverage.mean()),
     }
-    out = Path(__file__).parent / "results" / "adaptive_missions.json"
+    out = Path(__file__).parent / "results" / f"{args.method}_missions.json"
     out.parent.mkdir(exist_ok=True)
     write_json(out, record)
     print(

@@ -27,9 +27,12 @@ def _cnn_policy(**options) -> ViewPlanPolicy:
     return ViewPlanPolicy(ViewPlanConfig(belief="cnn", **options), model=CnnBelief(net))
 
 
-@pytest.mark.parametrize("which", ["local", "cnn"])
+@pytest.mark.parametrize("which", ["local", "cnn", "shipped"])
 def test_viewplan_obeys_the_world_and_never_reads_the_truth(which) -> None:
-    policy = make_policy("viewplan-local") if which == "local" else _cnn_policy(belief_every=7)
+    if which == "shipped":
+        policy = make_policy("viewplan", belief_every=11)
+    else:
+        policy = make_policy("viewplan-local") if which == "local" else _cnn_policy(belief_every=7)
     check = check_policy(policy, _maps(), num_missions=4, steps=200, max_stall_steps=60)
     assert check.steps == 200 and (check.imaged_area > 0.3).all()
 

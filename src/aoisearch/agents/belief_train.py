@@ -73,6 +73,8 @@ class BeliefTrainConfig:
     """States per mission, at log-uniform random steps."""
     max_steps: int = 6000
     """The latest snapshot step."""
+    min_step: int = 20
+    """The earliest snapshot step."""
     network: BeliefNetConfig = field(default_factory=BeliefNetConfig)
     """The network's shape."""
     epochs: int = 12
@@ -100,7 +102,8 @@ class BeliefTrainConfig:
         check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
         check_int(owner, "num_seeds", self.num_seeds, 1)
         check_int(owner, "snapshots", self.snapshots, 1)
-        check_int(owner, "max_steps", self.max_steps, 21)
+        check_int(owner, "min_step", self.min_step, 1)
+        check_int(owner, "max_steps", self.max_steps, self.min_step + 1)
         check_int(owner, "epochs", self.epochs, 1)
         check_int(owner, "batch_size", self.batch_size, 1)
         check_range(owner, "lr", self.lr, 0.0, 1.0, low_open=True)
@@ -124,7 +127,8 @@ def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
     seed = config.seed * 2 + (0 if split == "train" else 1)
     return collect(
         split_maps(config, split), config.methods, num_seeds=config.num_seeds,
-        snapshots=config.snapshots, max_steps=config.max_steps, seed=seed,
+        snapshots=config.snapshots, max_steps=config.max_steps, min_step=config.min_step,
+        seed=seed,
     )  # fmt: skip
 
 

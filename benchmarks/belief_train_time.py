@@ -1,0 +1,58 @@
+"""Wall time to train the ``viewplan`` belief network from scratch (issue target: 30 minutes).
+
+Runs ``aoisearch train belief`` (in-process, the shipped weights' config: see
+``weights/belief.json``) into a fresh folder: flying the truth-blind methods for the training and
+validation states, then the epochs. Prints the data and training seconds and the validation
+log-loss / AUROC beside greedy's local mean; writes ``benchmarks/results/belief_train_time.json``
+stamped with the git revision and the load average (the machine may be shared).
+
+Run: ``.venv/bin/python benchmarks/belief_train_time.py [--out runs/belief_bench]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+from _common import revision, write_json
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/belief_bench", help="run folder (replaced)")
+    parser.add_argument("--epochs", type=int, default=None, help="default: the shipped run's")
+    args = parser.parse_args()
+    from aoisearch.agents.belief import load_belief
+    from aoisearch.agents.belief_train import BeliefTrainConfig, train_belief
+
+    _, doc = load_belief()
+    config = dict(doc["config"])
+    config["network"] = dict(config["network"])
+    if args.epochs is not None:
+        config["epochs"] = args.epochs
+    out = Path(args.out)
+    shutil.rmtree(out, ignore_errors=True)
+    start = time.perf_counter()
+    record = train_belief(BeliefTrainConfig(**config), out, progress=True)
+    seconds = time.perf_counter() - start
+    result = {
+        "revision": revision(),
+        "seconds": seconds,
+        "data_s": record["data_s"],
+        "train_s": record["train_s"],
+        "epochs": record["epoch"],
+        "val": record["val"],
+        "load_average": os.getloadavg(),
+        "cpus": os.cpu_count(),
+    }
+    write_json(Path(__file__).parent / "results" / "belief_train_time.json", result)
+    print(json.dumps(result, indent=2))
+    print(f"belief trained from scratch in {seconds / 60:.1f} min (target 30 min)")
+
+
+if __name__ == "__main__":
+    main()
