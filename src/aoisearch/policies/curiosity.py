@@ -1,7 +1,7 @@
 """The curiosity baseline (paper §V, Burda et al. 2018): a PPO agent trained on RND novelty alone.
 
 At act time this is the trained actor of ``aoisearch train curiosity`` (see
-:mod:`aoisearch.agents.curiosity_train`), run batched over the world's missions. Its input is
+:mod:`aoisearch.training.curiosity`), run batched over the world's missions. Its input is
 exactly the ``aoisearch/Mission-v0`` observation, built by :class:`MissionObserver` with the
 environment's own functions (:func:`aoisearch.envs.observations.observe_fresh` for ``state`` and
 ``ego``; the coarse ``global`` view kept up to date by the environment's kernels) rather than a
@@ -36,6 +36,7 @@ from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.learned import weights_dir
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
 from aoisearch.sim.constants import ACTION_DELTAS
@@ -50,8 +51,8 @@ _UNIT = 1 << 24
 
 
 def default_weights() -> Path:
-    """The shipped weights: ``weights/curiosity.*`` at the root of the source tree."""
-    return Path(__file__).resolve().parents[3] / "weights" / WEIGHTS_STEM
+    """The shipped weights: ``curiosity.*`` in :func:`~aoisearch.policies.learned.weights_dir`."""
+    return weights_dir() / WEIGHTS_STEM
 
 
 @contextmanager
