@@ -26,10 +26,11 @@ def main() -> None:
     parser.add_argument("--out", default="runs/belief_bench", help="run folder (replaced)")
     parser.add_argument("--epochs", type=int, default=None, help="default: the shipped run's")
     args = parser.parse_args()
-    from aoisearch.agents.belief import load_belief
-    from aoisearch.agents.belief_train import BeliefTrainConfig, train_belief
+    from aoisearch.agents.belief import WEIGHTS_STEM, load_belief
+    from aoisearch.policies.learned import weights_dir
+    from aoisearch.training.belief_train import BeliefTrainConfig, train_belief
 
-    _, doc = load_belief()
+    _, doc = load_belief(weights_dir() / WEIGHTS_STEM)
     config = dict(doc["config"])
     config["network"] = dict(config["network"])
     if args.epochs is not None:
@@ -37,7 +38,7 @@ def main() -> None:
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
     start = time.perf_counter()
-    record = train_belief(BeliefTrainConfig(**config), out, progress=True)
+    record = train_belief(BeliefTrainConfig(**config), out, overwrite=True, progress=True)
     seconds = time.perf_counter() - start
     result = {
         "revision": revision(),

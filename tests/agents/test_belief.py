@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
 
-from aoisearch.agents.belief import BeliefNet, BeliefNetConfig, CnnBelief, load_belief, save_belief
-from aoisearch.agents.belief_train import BeliefTrainConfig, auroc, train_belief
+from aoisearch.agents.belief import BeliefNet, BeliefNetConfig, load_belief, save_belief
 from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import random_map, replace_truth
+from aoisearch.training.belief_train import BeliefTrainConfig, auroc, train_belief
 
 
 def _world(maps) -> World:
@@ -73,8 +76,10 @@ TINY = BeliefTrainConfig(
 def test_resume_after_a_kill_gives_the_same_weights(tmp_path) -> None:
     whole = train_belief(TINY, tmp_path / "whole", progress=False)
     train_belief(TINY, tmp_path / "cut", progress=False, stop_after_epochs=1)  # killed here
-    with pytest.raises(CheckpointError, match="already holds a belief run"):
+    with pytest.raises(ConfigError, match="already holds a training run"):
         train_belief(TINY, tmp_path / "cut", progress=False)
+    with pytest.raises(ConfigError, match="other settings"):
+        train_belief(replace(TINY, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
     resumed = train_belief(TINY, tmp_path / "cut", progress=False, resume=True)
     assert whole["epoch"] == resumed["epoch"] == 3
     a, _ = load_belief(tmp_path / "whole" / "belief")

@@ -7,9 +7,10 @@ from collections import deque
 import numpy as np
 import pytest
 
-from aoisearch.agents.belief import BeliefNet, BeliefNetConfig, CnnBelief
+from aoisearch.agents.belief import BeliefNet, BeliefNetConfig
 from aoisearch.errors import ConfigError
 from aoisearch.policies import make_policy, viewplan_kernels
+from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import check_policy, grid_map, random_map

@@ -13,7 +13,7 @@ Output: logits of P(AoI) per block, upsampled bilinearly to cells. Trained with 
 truth in [0, 1] as soft labels, on the unimaged cells only (:mod:`aoisearch.agents.belief_train`).
 
 Weights are ``STEM.safetensors`` + ``STEM.json`` (the network's config and the training record),
-shipped as ``weights/belief``.
+shipped as ``weights/belief`` (read at act time by :mod:`aoisearch.policies.belief_cnn`).
 """
 
 from __future__ import annotations
@@ -31,10 +31,9 @@ from safetensors.torch import load_file, save_file
 from torch import Tensor, nn
 from torch.nn import functional as F  # noqa: N812
 
-from aoisearch.agents.checkpoint import _atomic_write
 from aoisearch.config import check_int
 from aoisearch.errors import CheckpointError
-from aoisearch.types import IntArray
+from aoisearch.fileio import atomic_write_text, atomic_write_via
 
 NUM_FEATURES = 5
 WEIGHTS_STEM = "belief"
@@ -140,21 +139,18 @@ def save_belief(stem: str | Path, net: BeliefNet, record: dict[str, Any]) -> Non
     stem = Path(stem)
     tensors = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
     w_path, j_path = stem.with_suffix(".safetensors"), stem.with_suffix(".json")
-    _atomic_write(w_path, lambda p: save_file(tensors, p))
+    atomic_write_via(w_path, lambda p: save_file(tensors, p))
     doc = {"format": FORMAT, "network": dataclasses.asdict(net.config), **record}
-    text = json.dumps(doc, indent=2, sort_keys=True)
-    _atomic_write(j_path, lambda p: Path(p).write_text(text + "\n"))
+    atomic_write_text(j_path, json.dumps(doc, indent=2, sort_keys=True) + "\n")
 
 
-def load_belief(stem: str | Path | None = None) -> tuple[BeliefNet, dict[str, Any]]:
-    """The belief network and its JSON record (default: the shipped ``weights/belief``).
+def load_belief(stem: str | Path) -> tuple[BeliefNet, dict[str, Any]]:
+    """The belief network and its JSON record from ``STEM.safetensors`` + ``STEM.json``.
 
     Raises:
         CheckpointError: missing, corrupt or mismatched files (the message names them).
     """
-    from aoisearch.agents.policy import weights_dir
-
-    stem = Path(stem) if stem is not None else weights_dir() / WEIGHTS_STEM
+    stem = Path(stem)
     w_path, j_path = stem.with_suffix(".safetensors"), stem.with_suffix(".json")
     try:
         doc = json.loads(j_path.read_text())
@@ -175,26 +171,3 @@ def load_belief(stem: str | Path | None = None) -> tuple[BeliefNet, dict[str, An
         raise CheckpointError(f"{str(w_path)!r} does not fit its network config: {exc}") from exc
     net.eval()
     return net, doc
-
-
-class CnnBelief:
-    """The learned belief for :class:`aoisearch.policies.viewplan.ViewPlanPolicy`."""
-
-    def __init__(self, net: BeliefNet, chunk: int = 64) -> None:
-        self.net = net.eval()
-        self.chunk = chunk
-
-    @classmethod
-    def load(cls, stem: str | Path | None = None) -> CnnBelief:
-        """The belief from saved weights (default: the shipped ones)."""
-        net, _ = load_belief(stem)
-        return cls(net)
-
-    def logits(self, world: Any, missions: IntArray, out: np.ndarray) -> None:
-        """Write the (H, W) logits of each listed mission into ``out[missions]``."""
-        pool = self.net.config.pool
-        with torch.inference_mode():
-            for lo in range(0, missions.size, self.chunk):
-                idx = missions[lo : lo + self.chunk]
-                x = belief_features(world.seen[idx], world.known[idx], pool)
-                out[idx] = cell_logits(self.net, x, world.height, world.width).numpy()

@@ -22,7 +22,10 @@ def belief(
     seed: Annotated[int, typer.Option("--seed", help="Seed of init, data and batch order.")] = 0,
     threads: Annotated[int, typer.Option("--threads", help="Torch CPU threads.")] = 1,
     resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from OUT/last.* if it exists.")
+        bool, typer.Option("--resume", help="Continue from the newest checkpoint in OUT.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Delete a run in OUT and start afresh.")
     ] = False,
     progress: Annotated[
         bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
@@ -32,14 +35,14 @@ def belief(
 
     Flies truth-blind methods over the maps, photographs the missions at random budgets and fits
     P(AoI) of the unimaged cells to the ground truth. Writes OUT/belief.safetensors and
-    OUT/belief.json (copy both to weights/ to ship them), the checkpoint OUT/last.*,
+    OUT/belief.json (copy both to weights/ to ship them), the checkpoints OUT/checkpoints/,
     OUT/scalars.csv and TensorBoard logs in OUT/tb.
     """
-    from aoisearch.agents.belief_train import BeliefTrainConfig, train_belief
+    from aoisearch.training.belief_train import BeliefTrainConfig, train_belief
 
     config = BeliefTrainConfig(
         epochs=epochs, maps_per_preset=maps_per_preset, snapshots=snapshots,
         max_steps=max_steps, seed=seed, threads=threads,
     )  # fmt: skip
-    record = train_belief(config, out, resume=resume, progress=progress)
+    record = train_belief(config, out, resume=resume, overwrite=overwrite, progress=progress)
     typer.echo(json.dumps({"out": str(out), **{k: record[k] for k in ("epoch", "val")}}, indent=2))

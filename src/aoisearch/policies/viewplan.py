@@ -9,10 +9,11 @@ remaining budget T - t (the method knows T), and plans again on arrival or every
 
 Two beliefs, one planner:
 
-- ``viewplan`` — the learned belief (:mod:`aoisearch.agents.belief`): a small U-Net from what the
-  drone knows (allocentric detector map, imaged mask, distance to the edge) to P(AoI) per cell,
-  re-run every :attr:`ViewPlanConfig.belief_every` steps (or sooner once
-  :attr:`ViewPlanConfig.belief_new_cells` new cells were imaged) so inference stays cheap;
+- ``viewplan`` — the learned belief (:mod:`aoisearch.agents.belief`, run at act time by
+  :mod:`aoisearch.policies.belief_cnn`): a small U-Net from what the drone knows (allocentric
+  detector map, imaged mask, distance to the edge) to P(AoI) per cell, re-run every
+  :attr:`ViewPlanConfig.belief_every` steps (or sooner once :attr:`ViewPlanConfig.belief_new_cells`
+  new cells were imaged) so inference stays cheap;
 - ``viewplan-local`` — the ablation "belief off": greedy's shrunk local mean of the imaged
   detector values (:func:`~aoisearch.policies.viewplan_kernels.local_mean_belief`).
 
@@ -88,7 +89,7 @@ class BeliefModel(Protocol):
 
 def load_belief_model(weights: str | None) -> BeliefModel:
     """The learned belief (torch is imported only here)."""
-    from aoisearch.agents.belief import CnnBelief
+    from aoisearch.policies.belief_cnn import CnnBelief
 
     return CnnBelief.load(weights)
 

@@ -8,17 +8,17 @@ Splits (never the test maps of the reports):
 - test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows — the real
   mining windows are never trained on.
 
-The data are states of missions flown by truth-blind methods (:mod:`aoisearch.agents.belief_data`);
-the loss is the binary cross-entropy of the cell logits against the truth in [0, 1], over the
-unimaged cells. A run is resumable: after every epoch ``OUT/last.safetensors`` +
-``OUT/last.state.safetensors`` (optimizer) + ``OUT/last.json`` are written atomically, the data
-are cached in ``OUT/data.npz``, and the batch order of epoch e is a pure function of (seed, e),
-so a killed run resumed with ``resume=True`` ends with the same weights as an uninterrupted one.
+The data are states of missions flown by truth-blind methods
+(:mod:`aoisearch.training.belief_data`); the loss is the binary cross-entropy of the cell logits
+against the truth in [0, 1], over the unimaged cells. A run is resumable: after every epoch a
+checkpoint (weights, Adam's moments, the record) is committed atomically with
+:func:`aoisearch.agents.checkpoint.save_resumable`, the data are cached in ``OUT/data.npz``, and
+the batch order of epoch e is a pure function of (seed, e), so a killed run resumed with
+``resume=True`` ends with the same weights as an uninterrupted one.
 """
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,25 +26,32 @@ from typing import Any
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
 from torch.nn import functional as F  # noqa: N812
 from tqdm.auto import tqdm
 
 from aoisearch.agents.belief import (
+    NUM_FEATURES,
     BeliefNet,
     BeliefNetConfig,
     belief_features,
     cell_logits,
-    load_belief,
     save_belief,
 )
-from aoisearch.agents.belief_data import QUANT, BeliefSamples, collect
-from aoisearch.agents.checkpoint import _atomic_write, load_optimizer_tensors, optimizer_tensors
-from aoisearch.agents.logger import RunLogger
+from aoisearch.agents.checkpoint import (
+    check_resume_settings,
+    jsonable,
+    load_optimizer_tensors,
+    load_resumable,
+    optimizer_tensors,
+    prepare_run,
+    save_resumable,
+)
 from aoisearch.config import check_int, check_range
-from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.errors import ConfigError
 from aoisearch.policies import viewplan_kernels
 from aoisearch.scenario.io import atomic_savez
+from aoisearch.training.belief_data import QUANT, BeliefSamples, collect
+from aoisearch.training.logger import RunLogger
 
 GENERATOR_PRESETS = ("paper", "uniform", "clustered", "sparse", "clean")
 NEAR_CELLS = 15
@@ -228,8 +235,9 @@ def evaluate_belief(net: BeliefNet, samples: BeliefSamples, *, chunk: int = 16) 
     }
 
 
-def _state_path(out: Path) -> Path:
-    return out / "last.state.safetensors"
+TASK = "belief"
+OUTPUTS = ("belief", "data.npz", "val.npz", "scalars.csv", "tb")
+"""What a run writes besides its checkpoints (``prepare_run`` guards and clears them)."""
 
 
 def train_belief(
@@ -237,6 +245,7 @@ def train_belief(
     out: str | Path,
     *,
     resume: bool = False,
+    overwrite: bool = False,
     progress: bool = True,
     stop_after_epochs: int | None = None,
 ) -> dict[str, Any]:
@@ -244,45 +253,40 @@ def train_belief(
 
     Args:
         config: the run.
-        out: the run's folder (``data.npz``, ``last.*``, ``belief.*``, ``scalars.csv``, ``tb/``).
-        resume: continue from ``out/last.*``; otherwise ``out`` must not hold a run.
+        out: the run's folder (``data.npz``, ``checkpoints/``, ``belief.*``, ``scalars.csv``,
+            ``tb/``).
+        resume: continue from the newest complete checkpoint (same settings required).
+        overwrite: delete a run in ``out`` and start afresh (else a run there is refused).
         progress: show progress bars.
         stop_after_epochs: stop after this many epochs of this call (for tests of resume).
     """
     out = Path(out)
+    exists = prepare_run(out, resume=resume, overwrite=overwrite, outputs=OUTPUTS)
     torch.set_num_threads(config.threads)
-    last = out / "last"
-    if not resume and last.with_suffix(".json").exists():
-        raise CheckpointError(
-            f"{str(out)!r} already holds a belief run; pass resume or another --out"
-        )
     t0 = time.perf_counter()
     data_path = out / "data.npz"
     out.mkdir(parents=True, exist_ok=True)
-    if data_path.exists():
+    if exists and data_path.exists() and (out / "val.npz").exists():
         train = _load_samples(data_path)
         val = _load_samples(out / "val.npz")
     else:
         train = make_samples(config, "train")
         val = make_samples(config, "val")
-        for path, s in ((data_path, train), (out / "val.npz", val)):
-            atomic_savez(path, **s.arrays())
+        atomic_savez(out / "val.npz", **val.arrays())
+        atomic_savez(data_path, **train.arrays())
     data_s = time.perf_counter() - t0
     torch.manual_seed(config.seed)
     net = BeliefNet(config.network)
     opt = torch.optim.Adam(net.parameters(), lr=config.lr)
     start = 0
     elapsed = 0.0
-    if resume and last.with_suffix(".json").exists():
-        loaded, doc = load_belief(last)
-        if doc.get("config") != json.loads(json.dumps(asdict(config))):
-            raise CheckpointError(
-                f"{str(last)!r} was trained with another config; resume with the same"
-            )
-        net.load_state_dict(loaded.state_dict())
-        load_optimizer_tensors(opt, load_file(str(_state_path(out))), "opt")
-        start = int(doc["epoch"])
-        elapsed = float(doc.get("train_s", 0.0))
+    checkpoint = load_resumable(out, task=TASK) if exists else None
+    if checkpoint is not None:
+        check_resume_settings(out, checkpoint.meta["config"], asdict(config))
+        net.load_state_dict(checkpoint.weights)
+        load_optimizer_tensors(opt, checkpoint.state or {}, "opt")
+        start = int(checkpoint.meta["epoch"])
+        elapsed = float(checkpoint.meta["train_s"])
     n = len(train)
     steps_per_epoch = -(-n // config.batch_size)
     logger = RunLogger(out, resume_step=start * steps_per_epoch if resume else None)
@@ -315,13 +319,16 @@ def train_belief(
             {"train/loss": total / steps_per_epoch, **{f"val/{k}": v for k, v in metrics.items()}},
         )
         record = {
-            "config": json.loads(json.dumps(asdict(config))), "epoch": epoch + 1,
+            "config": jsonable(asdict(config)), "epoch": epoch + 1,
             "train_s": round(elapsed, 1), "data_s": round(data_s, 1), "val": metrics,
             "train_states": n, "val_states": len(val),
         }  # fmt: skip
-        tensors = optimizer_tensors(opt, "opt")
-        _atomic_write(_state_path(out), lambda p, t=tensors: save_file(t, p))
-        save_belief(last, net, record)
+        meta = {
+            "task": TASK, "step": step, "network": asdict(config.network),
+            "state_size": NUM_FEATURES, "map_side": config.network.pool, "num_actions": 1,
+            **record,
+        }  # fmt: skip
+        save_resumable(out, net.state_dict(), meta, optimizer_tensors(opt, "opt"))
     logger.close()
     if record and record["epoch"] == config.epochs:
         save_belief(out / "belief", net, record)

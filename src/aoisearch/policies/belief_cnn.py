@@ -1,0 +1,42 @@
+"""The learned belief at act time: the shipped belief U-Net run over a batch of missions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from aoisearch.agents.belief import (
+    WEIGHTS_STEM,
+    BeliefNet,
+    belief_features,
+    cell_logits,
+    load_belief,
+)
+from aoisearch.policies.learned import weights_dir
+from aoisearch.types import IntArray
+
+
+class CnnBelief:
+    """The learned belief for :class:`aoisearch.policies.viewplan.ViewPlanPolicy`."""
+
+    def __init__(self, net: BeliefNet, chunk: int = 64) -> None:
+        self.net = net.eval()
+        self.chunk = chunk
+
+    @classmethod
+    def load(cls, stem: str | Path | None = None) -> CnnBelief:
+        """The belief from saved weights (default: the shipped ones)."""
+        net, _ = load_belief(stem if stem is not None else weights_dir() / WEIGHTS_STEM)
+        return cls(net)
+
+    def logits(self, world: Any, missions: IntArray, out: np.ndarray) -> None:
+        """Write the (H, W) logits of each listed mission into ``out[missions]``."""
+        pool = self.net.config.pool
+        with torch.inference_mode():
+            for lo in range(0, missions.size, self.chunk):
+                idx = missions[lo : lo + self.chunk]
+                x = belief_features(world.seen[idx], world.known[idx], pool)
+                out[idx] = cell_logits(self.net, x, world.height, world.width).numpy()
