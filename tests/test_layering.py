@@ -15,7 +15,7 @@ from pathlib import Path
 import aoisearch
 
 PACKAGE_DIR = Path(aoisearch.__file__).parent
-_BASE = {"config", "errors", "types"}
+_BASE = {"config", "errors", "types", "fileio"}
 _WORLD = _BASE | {"scenario", "sim"}
 
 #: package -> the packages it may import (besides itself).
@@ -23,6 +23,7 @@ ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "types": set(),
     "config": {"errors", "types"},
+    "fileio": {"errors"},
     "scenario": _BASE,
     "sim": _WORLD,
     "envs": _WORLD,

@@ -12,7 +12,8 @@ from aoisearch.errors import ConfigError
 from aoisearch.policies import make_policy, viewplan_kernels
 from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
-from aoisearch.sim import World, WorldConfig
+from aoisearch.sim import World, WorldConfig, flight
+from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.testing import check_policy, grid_map, random_map
 
 
@@ -55,35 +56,47 @@ def _bfs(allowed: np.ndarray, start: tuple[int, int]) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", range(6))
 def test_plan_is_the_best_view_by_bfs_travel(seed) -> None:
-    """The kernel's choice equals a brute-force argmax of gain / (BFS steps + 1) ** e."""
+    """The kernel's choice equals a brute-force argmax of gain / (BFS steps + 1) ** e, with the
+    travel from the world's distance fields (no-fly blocks) or Manhattan (none)."""
     rng = np.random.default_rng(seed)
     H, W, s = 23, 29, 2
     belief = rng.random((1, H, W)).astype(np.float32) ** 3
     seen = rng.random((1, H, W)) < 0.5
+    allowed = np.zeros((H, W), bool)
+    allowed[s : H - s, s : W - s] = True
     pos = np.array([[rng.integers(s, H - s), rng.integers(s, W - s)]])
     remaining = np.array([int(rng.integers(3, 40))])
     exponent, bonus = float(rng.choice([1.0, 1.5])), 1e-3
-    allowed = np.zeros((H, W), bool)
-    allowed[s : H - s, s : W - s] = True
-    dist = _bfs(allowed, (int(pos[0, 0]), int(pos[0, 1])))
-    best, expected = 0.0, (int(pos[0, 0]), int(pos[0, 1]))
-    value = np.where(seen[0], 0.0, belief[0].astype(np.float64) + bonus)
-    for r in range(s, H - s):
-        for c in range(s, W - s):
-            window = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
-            if seen[0][window].all() or dist[r, c] > remaining[0]:
-                continue
-            score = value[window].sum() / (dist[r, c] + 1.0) ** exponent
-            if score > best + 1e-12:
-                best, expected = score, (r, c)
-    targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
-    for use_travel in (False, True):
+    for zones in (False, True):
+        flyable = allowed.copy()
+        if zones:  # two walls with gaps, away from the drone
+            flyable[8, 2:20] = False
+            flyable[3:18, 15] = False
+            flyable[tuple(pos[0])] = True
+        dist = _bfs(flyable, (int(pos[0, 0]), int(pos[0, 1])))
+        best, expected = 0.0, (int(pos[0, 0]), int(pos[0, 1]))
+        value = np.where(seen[0], 0.0, belief[0].astype(np.float64) + bonus)
+        for r in range(s, H - s):
+            for c in range(s, W - s):
+                window = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
+                if dist[r, c] < 0 or seen[0][window].all() or dist[r, c] > remaining[0]:
+                    continue
+                score = value[window].sum() / (dist[r, c] + 1.0) ** exponent
+                if score > best + 1e-12:
+                    best, expected = score, (r, c)
+        if zones:
+            slot = np.array([0])
+            fields = flight.distance_fields(flyable[None], np.array([0]), pos)
+            assert np.array_equal(np.where(fields[0] == UNREACHABLE, -1, fields[0]), dist)
+        else:
+            slot, fields = np.array([-1]), np.zeros((0, H, W), np.int32)
+        targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
         viewplan_kernels.plan_views(
-            np.array([0]), pos, belief, seen, remaining, s, bonus, exponent,
-            dist[None].astype(np.int64), use_travel, targets, gains,
+            np.array([0]), pos, belief, seen, remaining, s, bonus, exponent, flyable[None],
+            np.array([0]), slot, fields, targets, gains,
         )  # fmt: skip
         r, c = targets[0]
-        assert abs(r - pos[0, 0]) + abs(c - pos[0, 1]) == dist[r, c] <= remaining[0]
+        assert 0 <= dist[r, c] <= remaining[0]
         window = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
         score = value[window].sum() / (dist[r, c] + 1.0) ** exponent
         assert score == pytest.approx(best, rel=1e-9), (tuple(targets[0]), expected)

@@ -22,9 +22,10 @@ from aoisearch.types import IntArray
 class CnnBelief:
     """The learned belief for :class:`aoisearch.policies.viewplan.ViewPlanPolicy`."""
 
-    def __init__(self, net: BeliefNet, chunk: int = 64) -> None:
+    def __init__(self, net: BeliefNet, chunk: int = 64, threads: int = 1) -> None:
         self.net = net.eval()
         self.chunk = chunk
+        self.threads = threads  # small convolutions: more threads cost more than they give
 
     @classmethod
     def load(cls, stem: str | Path | None = None) -> CnnBelief:
@@ -35,6 +36,14 @@ class CnnBelief:
     def logits(self, world: Any, missions: IntArray, out: np.ndarray) -> None:
         """Write the (H, W) logits of each listed mission into ``out[missions]``."""
         pool = self.net.config.pool
+        previous = torch.get_num_threads()
+        torch.set_num_threads(self.threads)
+        try:
+            self._logits(world, missions, out, pool)
+        finally:
+            torch.set_num_threads(previous)
+
+    def _logits(self, world: Any, missions: IntArray, out: np.ndarray, pool: int) -> None:
         with torch.inference_mode():
             for lo in range(0, missions.size, self.chunk):
                 idx = missions[lo : lo + self.chunk]

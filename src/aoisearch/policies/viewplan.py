@@ -3,7 +3,9 @@
 The planner keeps a belief b (B, H, W): the probability that each cell holds AoI, given what the
 drone has imaged. A view (an allowed drone cell) is worth the belief mass of the unimaged cells in
 its footprint (:func:`aoisearch.policies.viewplan_kernels.plan_views`); the drone flies to the
-view with the largest worth per step of travel among those it can still reach within the
+view with the largest worth per step of travel (the world's shortest flyable paths:
+:meth:`~aoisearch.sim.World.travel_fields`, flown with :meth:`~aoisearch.sim.World.step_towards`)
+among those it can still reach within the
 remaining budget T - t (the method knows T), and plans again on arrival or every
 :attr:`ViewPlanConfig.replan_every` steps.
 
@@ -30,7 +32,7 @@ import numpy as np
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.policies import greedy_kernels, viewplan_kernels
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.moves import at_target, step_towards
+from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -133,7 +135,6 @@ class ViewPlanPolicy:
         self.belief_step = world.steps.copy()  # (B,) world step of the last refresh
         self.belief_imaged = world.imaged_count.copy()  # (B,) imaged cells at the last refresh
         self._imaged_last = world.imaged_count.copy()  # (B,) imaged cells at the last step
-        self._travel = np.zeros((1, 1, 1), dtype=np.int64)  # unused: Manhattan travel
         all_missions = np.arange(B)
         self._refresh(world, all_missions)
         self._plan(world, all_missions)
@@ -166,10 +167,11 @@ class ViewPlanPolicy:
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         remaining = world.config.budget_steps - world.steps
+        slot, fields = world.travel_fields(missions)
         viewplan_kernels.plan_views(
             missions, world.pos, self.belief, world.seen, remaining,
-            world.config.camera_half_size, c.unseen_bonus, c.travel_exponent,
-            self._travel, False, self.targets, self.gains,
+            world.config.camera_half_size, c.unseen_bonus, c.travel_exponent, world.flyable,
+            world.map_index, slot, fields, self.targets, self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 
@@ -177,10 +179,11 @@ class ViewPlanPolicy:
         """Fold in the new cells, refresh stale beliefs, plan where due, step to the views."""
         c = self.config
         live = ~world.done
-        stale = live & (
-            (world.steps - self.belief_step >= c.belief_every)
-            | (world.imaged_count - self.belief_imaged >= c.belief_new_cells)
-        )
+        age = world.steps - self.belief_step
+        new = world.imaged_count - self.belief_imaged
+        stale = live & ((age >= c.belief_every) | (new >= c.belief_new_cells))
+        if stale.any():  # refresh the missions half-way there too: fewer, larger network calls
+            stale = live & ((2 * age >= c.belief_every) | (2 * new >= c.belief_new_cells))
         self._observe(world)
         if stale.any():
             self._refresh(world, np.flatnonzero(stale))
@@ -190,7 +193,7 @@ class ViewPlanPolicy:
         if due.any():
             self._plan(world, np.flatnonzero(due))
         self.since_plan += 1
-        return step_towards(world.pos, self.targets)
+        return world.step_towards(self.targets)
 
 
 def make_viewplan(**options: object) -> Policy:

@@ -7,14 +7,16 @@ footprint under the belief b, plus a small bonus per unimaged cell,
 
 and the planner flies to the view maximising G(x) / (d(x) + 1) ** travel_exponent among the views
 it can reach before the battery is spent (d(x) <= remaining steps), with d(x) the travel from the
-drone: the length of the shortest path in the allowed area. Footprint sums come from a
-summed-area table of the mission's value grid, so a plan is two scans of the map.
+drone: the length of the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`). Rows of
+views are scanned outwards from the drone and pruned by an upper bound of a view's worth.
 """
 
 from __future__ import annotations
 
 import numba as nb
 import numpy as np
+
+from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
 @nb.njit(cache=True, nogil=True)
@@ -37,8 +39,8 @@ def _row_sums(b, row, belief, seen, bonus, side, value_row, count_row):  # pragm
 
 @nb.njit(cache=True, nogil=True)
 def plan_views(
-    missions, pos, belief, seen, remaining, s, bonus, travel_exponent, travel, use_travel,
-    targets, gains,
+    missions, pos, belief, seen, remaining, s, bonus, travel_exponent, flyable, map_index, slot,
+    fields, targets, gains,
 ):  # pragma: no cover - jitted  # fmt: skip
     """The best reachable view of each listed mission (ties: the nearer row, then the first).
 
@@ -55,11 +57,11 @@ def plan_views(
         s: camera half size.
         bonus: value added per unimaged cell (breaks ties towards new ground).
         travel_exponent: the travel cost's exponent (1: gain per step of travel).
-        travel: (B, H, W) shortest-path steps from the drone to every cell, used where
-            ``use_travel`` (negative: unreachable); otherwise the Manhattan distance, the
-            shortest path in the obstacle-free allowed area (never shorter than Manhattan,
-            which the pruning relies on).
-        use_travel: read the travel distances from ``travel``.
+        flyable: (M, H, W) the world's flyable cells (the views).
+        map_index: (B,) map of each mission.
+        slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`): the
+            shortest flyable path, the Manhattan distance on maps without zones (a path is never
+            shorter than Manhattan, which the pruning relies on).
         targets: (B, 2) written: the chosen view (the drone's cell when nothing is left).
         gains: (B,) written: G of the chosen view (0 when nothing is left).
     """
@@ -72,6 +74,7 @@ def plan_views(
     done = np.zeros(height, dtype=np.bool_)  # row sums computed in this plan
     for i in range(missions.shape[0]):
         b = missions[i]
+        m = map_index[b]
         top = 0.0
         for r in range(height):
             done[r] = False
@@ -109,15 +112,10 @@ def plan_views(
                     for rr in range(r - s, r + s + 1):
                         new += counts[rr, k]
                         gain += values[rr, k]
-                    if new < 0.5:
-                        continue  # nothing unimaged in this footprint
-                    if use_travel:
-                        d = travel[b, r, c]
-                        if d < 0:
-                            continue
-                    else:
-                        d = dr + d_col
-                    if d > budget:
+                    if new < 0.5 or not flyable[m, r, c]:
+                        continue  # nothing unimaged in this footprint, or not a view
+                    d = travel_at(fields, slot[i], pr, pc, r, c)
+                    if d == UNREACHABLE or d > budget:
                         continue
                     score = gain / (d + 1.0) ** travel_exponent
                     if score > best and gain > 1e-12:
