@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-DEMO_METHODS = ("adaptive", "lawnmower", "sweep", "random", "greedy")
+DEMO_METHODS = ("viewplan", "adaptive", "lawnmower", "sweep", "random", "greedy")
 
 
 def demo(

@@ -24,7 +24,7 @@ from aoisearch.experiments.runner import EvalConfig, evaluate
 
 TABLE_I_METHODS = (
     "adaptive", "adaptive-paper", "sweep", "random", "curiosity", "rde", "lawnmower", "frontier",
-    "greedy", "oracle",
+    "greedy", "viewplan", "viewplan-local", "oracle",
 )  # fmt: skip
 ABLATION_METHODS = (
     "adaptive", "adaptive-no-V", "adaptive-binary-V", "adaptive-no-m", "adaptive-no-LSTM",

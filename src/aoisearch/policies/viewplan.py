@@ -47,9 +47,10 @@ class ViewPlanConfig:
     """'cnn' (the learned belief) or 'local' (greedy's local-mean estimate)."""
     weights: str | None = None
     """Stem of the belief network's weights (None: the shipped ``weights/belief``)."""
-    belief_every: int = 100
-    """Re-run the belief at least every this many steps."""
-    belief_new_cells: int = 400
+    belief_every: int = 300
+    """Re-run the belief at least every this many steps (100, 200 and 400 gave the same AoI
+    within noise on the validation maps; 400 is 5 x faster than 100)."""
+    belief_new_cells: int = 1200
     """... or as soon as a mission imaged this many new cells since its last belief."""
     replan_every: int = 10
     """Plan again after this many steps even before arriving."""
