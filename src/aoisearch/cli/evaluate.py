@@ -25,7 +25,14 @@ def evaluate(
         typer.Option("--methods", help="Comma-separated methods, e.g. sweep,lawnmower,oracle."),
     ] = "sweep,lawnmower,random,frontier,greedy,oracle",
     seeds: Annotated[int, typer.Option("--seeds", help="Missions (seeds) per map.")] = 5,
-    steps: Annotated[int, typer.Option("--steps", help="Budget T of every mission.")] = 18_000,
+    steps: Annotated[
+        str,
+        typer.Option(
+            "--steps",
+            help="Budget T of every mission; several, comma-separated (1000,3000,18000), run one "
+            "evaluation per budget into OUT/T<budget>/ and write OUT/budgets.md.",
+        ),
+    ] = "18000",
     out: Annotated[
         Path,
         typer.Option("--out", help="Folder for summary.json, curves.npz, report.md and the PNGs."),
@@ -51,10 +58,43 @@ def evaluate(
     no_report: Annotated[
         bool, typer.Option("--no-report", help="Write only summary.json and curves.npz.")
     ] = False,
+    resume: Annotated[
+        bool,
+        typer.Option(
+            "--resume", help="After an interrupted run of this command: fly only the rest."
+        ),
+    ] = False,
 ) -> None:
-    """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report."""
-    from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
+    """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report.
 
+    Every finished unit (a method over a batch of missions) is kept in OUT/units until the
+    results are written: Ctrl-C or SIGTERM stops the run, and the same command with --resume
+    flies only the units that were not finished.
+    """
+    from aoisearch.experiments.budgets import budget_dir, parse_budgets, write_budget_report
+
+    budgets = parse_budgets(steps)
+    for budget in budgets:
+        target = out if len(budgets) == 1 else budget_dir(out, budget)
+        if len(budgets) > 1:
+            typer.echo(f"budget T = {budget:,} steps -> {target}")
+        _evaluate_one(
+            methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
+            ray_address, target, no_report, resume,
+        )  # fmt: skip
+    if len(budgets) > 1:
+        typer.echo(f"wrote {write_budget_report(out, budgets)}")
+
+
+def _evaluate_one(
+    methods, maps, count, map_seed, seeds, seed, steps, batch, backend, workers, ray_address,
+    out, no_report, resume,
+) -> None:  # fmt: skip
+    from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
+    from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore
+    from aoisearch.fileio import check_out_dir
+
+    check_out_dir(out)
     config = EvalConfig(
         methods=tuple(m.strip() for m in methods.split(",") if m.strip()),
         maps=maps,
@@ -68,8 +108,13 @@ def evaluate(
         num_workers=workers,
         ray_address=ray_address,
     )
-    result = evaluate(config)
+    try:
+        result = evaluate(config, out=out, resume=resume)
+    except EvaluationInterruptedError as exc:
+        typer.echo(f"{exc}", err=True)
+        raise typer.Exit(130) from None
     summary_path, curves_path = save_results(result, out)
+    UnitStore.discard_folder(out)
     typer.echo(f"wrote {summary_path} and {curves_path}")
     if not no_report:
         typer.echo(f"wrote {build_report(out)}")

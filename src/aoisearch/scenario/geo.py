@@ -23,7 +23,7 @@ import numpy as np
 
 from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError, ImportFailedError
-from aoisearch.scenario.imagery import Box, cell_means, check_grid, map_from_mask, rule_mask
+from aoisearch.scenario.imagery import Box, check_grid
 from aoisearch.scenario.types import AoiMap
 
 #: Metres per degree of latitude (mean); used only to pre-select polygons and check bounds.
@@ -69,35 +69,97 @@ def local_projection(lon: float, lat: float) -> str:
 def read_geojson_polygons(path: str | Path) -> list[Any]:
     """Every Polygon/MultiPolygon of a GeoJSON file (lon/lat, WGS84) as shapely geometries.
 
+    Degenerate geometry is handled feature by feature (the messages name the feature's index):
+    coordinates that are not finite or lie outside WGS84's ranges (lon -180..180, lat -90..90:
+    projected metres, or swapped lat/lon beyond 90) are refused; a self-intersecting polygon is
+    repaired (``shapely.make_valid``) with a warning; a polygon of zero area is left out with a
+    warning (it would otherwise mark the cells its outline touches).
+
     Raises:
-        ImportFailedError: missing file, invalid JSON, or no polygon in it.
+        ImportFailedError: missing file, invalid JSON, malformed or out-of-range geometry, or no
+            polygon of positive area in it.
     """
+    shapely = _require("shapely")
     shapely_geometry = _require("shapely.geometry")
     path = Path(path)
     if not path.is_file():
         raise ImportFailedError(f"GeoJSON file {str(path)!r} does not exist")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise ImportFailedError(f"{str(path)!r} is not valid GeoJSON: {exc}") from exc
     if not isinstance(data, dict):
         raise ImportFailedError(f"{str(path)!r} is not a GeoJSON object")
     if data.get("type") == "FeatureCollection":
-        geometries = [f.get("geometry") for f in data.get("features", []) if isinstance(f, dict)]
+        features = data.get("features", [])
+        if not isinstance(features, list):
+            raise ImportFailedError(
+                f"{str(path)!r}: 'features' must be a list, got {type(features).__name__}"
+            )
+        geometries = [f.get("geometry") if isinstance(f, dict) else None for f in features]
     elif data.get("type") == "Feature":
         geometries = [data.get("geometry")]
     else:
         geometries = [data]
     polygons = []
-    for geometry in geometries:
+    for index, geometry in enumerate(geometries):
         if isinstance(geometry, dict) and geometry.get("type") in ("Polygon", "MultiPolygon"):
+            where = f"{str(path)!r} feature {index}"
             try:
-                polygons.append(shapely_geometry.shape(geometry))
-            except (ValueError, TypeError, AttributeError) as exc:
-                raise ImportFailedError(f"{str(path)!r} holds a malformed polygon: {exc}") from exc
+                polygon = shapely_geometry.shape(geometry)
+                coords = shapely.get_coordinates(polygon)
+            except Exception as exc:  # shapely/GEOS raise many kinds on malformed coordinates
+                raise ImportFailedError(f"{where} is a malformed polygon: {exc}") from exc
+            _check_lonlat(where, coords)
+            checked = _usable_polygon(where, shapely, polygon)
+            if checked is not None:
+                polygons.append(checked)
     if not polygons:
-        raise ImportFailedError(f"{str(path)!r} holds no Polygon or MultiPolygon geometry")
+        raise ImportFailedError(
+            f"{str(path)!r} holds no Polygon or MultiPolygon geometry of positive area"
+        )
     return polygons
+
+
+def _check_lonlat(where: str, coords: np.ndarray) -> None:
+    """Refuse coordinates that are not finite WGS84 lon/lat degrees."""
+    if coords.size == 0:
+        return
+    finite = np.isfinite(coords).all(axis=1)
+    if not finite.all():
+        k = int(np.flatnonzero(~finite)[0])
+        raise ImportFailedError(f"{where}: vertex {k} is not a finite number: {coords[k].tolist()}")
+    lon, lat = coords[:, 0], coords[:, 1]
+    bad = (np.abs(lon) > 180.0) | (np.abs(lat) > 90.0)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise ImportFailedError(
+            f"{where}: vertex {k} (lon {lon[k]:g}, lat {lat[k]:g}) lies outside WGS84's ranges "
+            "(lon -180..180, lat -90..90); GeoJSON holds lon/lat degrees (RFC 7946): reproject "
+            "projected coordinates to EPSG:4326 and write lon before lat"
+        )
+
+
+def _usable_polygon(where: str, shapely: Any, polygon: Any) -> Any | None:
+    """The polygon, repaired if self-intersecting; None (with a warning) if of zero area."""
+    if not polygon.is_empty and not polygon.is_valid:
+        reason = shapely.is_valid_reason(polygon)
+        repaired = shapely.make_valid(polygon)
+        parts = [g for g in getattr(repaired, "geoms", [repaired]) if g.area > 0]
+        warnings.warn(
+            f"{where} is not a valid polygon ({reason}); repaired with make_valid",
+            UserWarning,
+            stacklevel=3,
+        )
+        polygon = shapely.union_all(parts) if parts else shapely.Polygon()
+    if polygon.is_empty or not polygon.area > 0:
+        warnings.warn(
+            f"{where} has zero area (collinear or repeated vertices); left out",
+            UserWarning,
+            stacklevel=3,
+        )
+        return None
+    return polygon
 
 
 def rasterise_coverage(
@@ -195,6 +257,8 @@ def import_geojson(
         "window": {"lon": lon, "lat": lat, "km": km},
         "grid": [rows, cols],
         "projection": projection,
+        "crs": projection,
+        "geotransform": [2 * half / cols, 0.0, -half, 0.0, -2 * half / rows, half],
         "cell_size_m": [1000.0 * km / rows, 1000.0 * km / cols],
         "detector": "equals truth",
     }
@@ -204,91 +268,43 @@ def import_geojson(
 def import_geotiff(
     path: str | Path,
     *,
-    grid: tuple[int, int],
+    grid: tuple[int, int] | None = None,
+    cell_m: float | None = None,
     rgb_box: Box | None = None,
     hsv_box: Box | None = None,
     band: int | None = None,
+    min_px_per_cell: int = 0,
 ) -> AoiMap:
-    """Turn a GeoTIFF into a map.
+    """Turn a GeoTIFF (or COG) of any size into a map, reading it window by window.
 
     A single band (or the 1-based ``band``) holding values in [0, 1] is taken as a probability
     and each cell gets the mean of its pixels (nodata pixels count as 0, with a warning). An RGB
-    raster (8-bit bands 1–3) goes through the colour rule, as :func:`import_image` does.
+    (grey, palette, RGBA; 8 or 16-bit) raster goes through the colour rule, as
+    :func:`~aoisearch.scenario.imagery.import_image` does. ``grid`` or ``cell_m`` (a cell side
+    on the ground, metres) sets the cells; the meta keeps the CRS, the grid's geotransform and
+    the cell size.
 
     Raises:
         ImportFailedError: missing or unreadable file, raster smaller than the grid, a
-            probability band with values outside [0, 1], or a rule on a non-RGB raster.
+            probability band with values outside [0, 1], or a rule on a non-colour raster.
         ConfigError: an ambiguous choice (several bands and neither a rule nor ``band``), both a
             rule and ``band``, or a bad box or grid.
     """
-    rasterio = _require("rasterio")
-    grid = check_grid(grid)
-    path = Path(path)
-    if not path.is_file():
-        raise ImportFailedError(f"GeoTIFF file {str(path)!r} does not exist")
+    from aoisearch.scenario.raster_import import import_raster
+
     has_rule = rgb_box is not None or hsv_box is not None
     if has_rule and band is not None:
         raise ConfigError("give either a colour rule (RGB raster) or band (probability), not both")
-    try:
-        with rasterio.open(path) as dataset:
-            info = {
-                "crs": str(dataset.crs) if dataset.crs else None,
-                "bounds": list(dataset.bounds),
-            }
-            count, dtypes = dataset.count, dataset.dtypes
-            if has_rule:
-                if count < 3 or any(d != "uint8" for d in dtypes[:3]):
-                    raise ImportFailedError(
-                        f"{str(path)!r} has {count} band(s) of {dtypes}; a colour rule needs "
-                        f"8-bit R, G, B bands 1-3"
-                    )
-                rgb = np.moveaxis(dataset.read((1, 2, 3)), 0, -1)
-            else:
-                if band is None and count != 1:
-                    raise ConfigError(
-                        f"{str(path)!r} has {count} bands: give a colour rule for an RGB raster, "
-                        f"or band=K (1..{count}) for a probability band"
-                    )
-                chosen = 1 if band is None else band
-                check_int("import_geotiff", "band", chosen, 1, count)
-                values = dataset.read(chosen, masked=True)
-    except rasterio.errors.RasterioIOError as exc:
-        raise ImportFailedError(f"{str(path)!r} is not a readable GeoTIFF: {exc}") from exc
     if has_rule:
-        mask, rule = rule_mask(rgb, rgb_box=rgb_box, hsv_box=hsv_box)
-        aoi_map = map_from_mask(mask, grid, rule=rule, source="geotiff", path=path)
-        aoi_map.meta.update(info)
-        return aoi_map
-    return _probability_map(path, values, grid, chosen, info)
-
-
-def _probability_map(
-    path: Path, values: np.ma.MaskedArray, grid: tuple[int, int], band: int, info: dict[str, Any]
-) -> AoiMap:
-    data = np.ma.filled(values.astype(np.float64), np.nan)
-    missing = ~np.isfinite(data)
-    if missing.any():
-        warnings.warn(
-            f"{int(missing.sum())} nodata/NaN pixel(s) of {str(path)!r} band {band} count as 0",
-            UserWarning,
-            stacklevel=3,
+        return import_raster(
+            path,
+            grid=grid,
+            cell_m=cell_m,
+            rgb_box=rgb_box,
+            hsv_box=hsv_box,
+            min_px_per_cell=min_px_per_cell,
+            source="geotiff",
         )
-        data = np.where(missing, 0.0, data)
-    low, high = float(data.min()), float(data.max())
-    if low < 0.0 or high > 1.0:
-        raise ImportFailedError(
-            f"{str(path)!r} band {band} holds values {low:g}..{high:g}; a probability band must "
-            f"lie in [0, 1] (scale it first, or give a colour rule for an RGB raster)"
-        )
-    truth = np.clip(cell_means(data, grid), 0.0, 1.0).astype(np.float32)
-    meta = {
-        "source": "geotiff",
-        "name": path.stem,
-        "path": str(path),
-        "rule": {"kind": "probability_band", "band": band},
-        "grid": list(grid),
-        "pixels": list(data.shape),
-        "detector": "equals truth",
-        **info,
-    }
-    return AoiMap(truth=truth, detector=truth.copy(), meta=meta)
+    from aoisearch.scenario.raster_probability import import_probability
+
+    return import_probability(path, grid=grid, cell_m=cell_m, band=band)
