@@ -27,7 +27,7 @@ class ReferenceMission:
     path: list[tuple[int, int]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
-        self.path = [tuple(self.start)]
+        self.path = [(self.start[0], self.start[1])]
 
     def flyable(self, r: int, c: int) -> bool:
         """The footprint around (r, c) lies on the map and (r, c) is not a no-fly cell."""
