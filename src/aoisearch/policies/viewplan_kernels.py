@@ -96,13 +96,18 @@ def plan_views(
                 if dr == 0 and sign == 1:
                     continue
                 r = pr + sign * dr
-                if r < s or r > height - 1 - s:
+                if r < 0 or r >= height:
                     continue
-                for rr in range(r - s, r + s + 1):
-                    if not done[rr]:
-                        _row_sums(b, rr, belief, seen, bonus, side, values[rr], counts[rr])
-                        done[rr] = True
-                for c in range(s, width - s):
+                summed = False  # the footprint rows' sums, on the first view of the row
+                for c in range(width):
+                    if not flyable[m, r, c]:
+                        continue  # not a view (flyable cells keep their footprint on the map)
+                    if not summed:
+                        for rr in range(r - s, r + s + 1):
+                            if not done[rr]:
+                                _row_sums(b, rr, belief, seen, bonus, side, values[rr], counts[rr])
+                                done[rr] = True
+                        summed = True
                     d_col = abs(c - pc)
                     if best > 0.0 and g_max / (dr + d_col + 1.0) ** travel_exponent <= best:
                         continue
@@ -112,8 +117,8 @@ def plan_views(
                     for rr in range(r - s, r + s + 1):
                         new += counts[rr, k]
                         gain += values[rr, k]
-                    if new < 0.5 or not flyable[m, r, c]:
-                        continue  # nothing unimaged in this footprint, or not a view
+                    if new < 0.5:
+                        continue  # nothing unimaged in this footprint
                     d = travel_at(fields, slot[i], pr, pc, r, c)
                     if d == UNREACHABLE or d > budget:
                         continue
