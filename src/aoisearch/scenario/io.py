@@ -143,6 +143,11 @@ def _read_archive(path: Path, archive: Any) -> AoiMap:
                 raise MapFormatError(
                     f"{str(path)!r}: array {key!r} cannot be read: {_reason(exc)}"
                 ) from exc
+            if not isinstance(arrays[-1], np.ndarray):  # numpy hands back a non-.npy member raw
+                raise MapFormatError(
+                    f"{str(path)!r}: member {key}.npy is not a NumPy array file; write maps "
+                    "with aoisearch.scenario.save_map"
+                )
         truth, detector, meta_raw = arrays
     meta = _parse_meta(path, meta_raw)
     try:

@@ -179,6 +179,8 @@ def run_training(
             the trainer to make one update.
     """
     out = Path(out)
+    if resume and overwrite:
+        raise ConfigError("--resume and --overwrite exclude each other: choose one")
     _check_learning_starts(trainer, run)
     outputs = (trainer.task, "scalars.csv", "tb", "training_curve.png")
     prepare_run(out, resume=resume, overwrite=overwrite, outputs=outputs)
