@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from aoisearch.errors import ConfigError
-from aoisearch.fileio import atomic_write_text, check_out_dir, check_out_file
 
 
 @pytest.fixture(params=[0o022, 0o027])
@@ -59,13 +58,17 @@ def test_every_result_writer_respects_the_umask(tmp_path: Path, umask: int) -> N
         {"task": "t", "step": 1, "network": {}, "state_size": 1, "map_side": 1, "num_actions": 5},
     )
     written += [tmp_path / "w.safetensors", tmp_path / "w.json"]
-    written.append(atomic_write_text(tmp_path / "note.txt", "x"))
     for path in written:
         assert mode(path) == want, (path.name, oct(mode(path)))
+    from aoisearch.fileio import atomic_write_text
+
+    assert mode(atomic_write_text(tmp_path / "note.txt", "x")) == want
     assert not [p for p in tmp_path.rglob(".*") if p.is_file()], "temporary files were left"
 
 
 def test_out_that_is_a_file_or_under_a_file_is_refused(tmp_path: Path) -> None:
+    from aoisearch.fileio import check_out_dir, check_out_file
+
     afile = tmp_path / "taken"
     afile.write_text("x")
     with pytest.raises(ConfigError, match="is an existing file; give a folder"):
@@ -82,6 +85,8 @@ def test_out_that_is_a_file_or_under_a_file_is_refused(tmp_path: Path) -> None:
 
 @pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs /proc")
 def test_unwritable_out_is_refused() -> None:
+    from aoisearch.fileio import check_out_dir
+
     # /proc is not writable, even for root (os.access would say yes to root)
     with pytest.raises(ConfigError, match="is not writable"):
         check_out_dir("/proc/aoisearch-run")

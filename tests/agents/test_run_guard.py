@@ -9,11 +9,16 @@ from pathlib import Path
 import pytest
 from safetensors.torch import load_file
 
-from aoisearch.agents.checkpoint import checkpoint_dirs
 from aoisearch.errors import ConfigError
 from aoisearch.training.driver import RunConfig, run_training
 
 from .test_train import exp_trainer, nav_trainer
+
+
+def checkpoint_dirs(out: Path) -> list[Path]:
+    """The complete checkpoints of a run (as the docs describe the layout)."""
+    return sorted((out / "checkpoints").glob("step-*"))
+
 
 RUN = RunConfig(steps=256, round_steps=128, log_every=128, progress=False, eval_episodes=4)
 

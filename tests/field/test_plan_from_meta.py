@@ -57,7 +57,9 @@ def test_import_at_cell_m_then_plan_without_origin_stays_on_the_image(tmp_path: 
          "--cell-m", "2.5", "--rgb-box", "200,0,0:255,80,80"],
     )  # fmt: skip
     assert result.exit_code == 0, result.output
-    assert "48 x 160 cells" in result.output and "2.5 x 2.5 m cells, CRS EPSG:32737" in result.output
+    assert (
+        "48 x 160 cells" in result.output and "2.5 x 2.5 m cells, CRS EPSG:32737" in result.output
+    )
     plan = tmp_path / "strip.plan"
     result = runner.invoke(
         app, ["plan", "--maps", str(tmp_path / "strip.npz"), "--method", "lawnmower",
