@@ -17,12 +17,18 @@ from torch import Tensor, nn
 
 from aoisearch.agents.algorithms.td import gae
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
-from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet, TwoStreamTrunk
+from aoisearch.agents.networks import (
+    EXPLOIT_LAYOUT,
+    NetworkConfig,
+    RecurrentState,
+    TwoStreamNet,
+    TwoStreamTrunk,
+)
 from aoisearch.config import check_int, check_range, from_mapping
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
-EXPLOIT_NETWORK = NetworkConfig(state_size=29, offset_features=0)
+EXPLOIT_NETWORK = NetworkConfig(state_size=EXPLOIT_LAYOUT.size, offset_features=0)
 """The paper's exploitation network: o_t (25) and V of 4 neighbours, no target offset."""
 
 
@@ -269,5 +275,5 @@ def sample_actions(logits: Tensor, rng: np.random.Generator, greedy: bool = Fals
         return logits.argmax(dim=-1).numpy().astype(np.int64)
     probs = torch.softmax(logits.double(), dim=-1).numpy()
     cdf = np.cumsum(probs, axis=-1)
-    u = rng.random(probs.shape[0])[:, None] * cdf[:, -1:]
+    u = rng.random(int(probs.shape[0]))[:, None] * cdf[:, -1:]
     return np.minimum((u > cdf).sum(axis=-1), probs.shape[1] - 1).astype(np.int64)
