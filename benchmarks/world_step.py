@@ -66,7 +66,14 @@ def main() -> None:
                     "rate": _rate(world, actions, observe, args.seconds),
                 }
             )
-    print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
+    # the same B = 1024 run with observations over maps with no-fly zones (the `nofly` preset)
+    zoned = World(generate_maps(get_preset("nofly"), 8, seed=0), 1024, config)
+    zoned.reset(np.arange(1024))
+    actions = rng.integers(0, 5, size=(20, 1024))
+    zoned.step(actions[0])
+    zoned.observe()
+    zones_rate = _rate(zoned, actions, True, args.seconds)
+        print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
     for row in rows:
         print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>14,.0f}")
     out = Path(__file__).parent / "results" / "world_step.json"
@@ -77,8 +84,10 @@ def main() -> None:
         "cpus": os.cpu_count(),
         "results": rows,
     }
+    record["nofly_1024_observations"] = zones_rate
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
+    print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} env-steps/s")
     print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
 
 
