@@ -73,7 +73,7 @@ def main() -> None:
     zoned.step(actions[0])
     zoned.observe()
     zones_rate = _rate(zoned, actions, True, args.seconds)
-        print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
+    print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
     for row in rows:
         print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>14,.0f}")
     out = Path(__file__).parent / "results" / "world_step.json"
