@@ -120,7 +120,7 @@ def save_checkpoint(
     """Write a checkpoint atomically (see the module docstring).
 
     Args:
-        stem: path without suffix (``runs/nav/last`` -> ``last.safetensors`` + ``last.json``).
+        stem: path without suffix (``runs/nav/navigate`` -> ``navigate.safetensors`` + ``.json``).
         weights: the network's state dict.
         meta: JSON-able description; must hold ``task``, ``step``, ``network``, ``state_size``,
             ``map_side`` and ``num_actions``.

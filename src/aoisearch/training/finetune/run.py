@@ -101,9 +101,10 @@ def finetune_missions(
     """Evaluate, fine-tune in ``episodes`` full missions, write both policies, evaluate again.
 
     Writes ``OUT/navigate.*`` and ``OUT/exploit.*`` (the starting checkpoints' JSON plus a
-    ``finetune`` entry: config, history, counts), ``OUT/last.*`` (resume), ``OUT/mission.*`` (both
-    networks in one file), the logs of :func:`run_training` and ``OUT/mission_report.json``
-    (held-out AoI / flown coverage before and after). Returns the report.
+    ``finetune`` entry: config, history, counts), ``OUT/checkpoints/step-N/`` (resume),
+    ``OUT/mission.*`` (both networks in one file), the logs of :func:`run_training` and
+    ``OUT/mission_report.json`` (held-out AoI / flown coverage before and after). Returns the
+    report.
     """
     out = Path(out)
     check_int("finetune_missions", "eval_seeds", eval_seeds, 1, 100_000)
