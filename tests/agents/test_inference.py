@@ -79,3 +79,45 @@ def test_thread_count_untouched_and_buffers_grow() -> None:
 def test_refuses_other_modules() -> None:
     with pytest.raises(TypeError, match="TwoStreamNet"):
         FusedActor(torch.nn.Linear(3, 4))
+
+
+class TorchActor:
+    """The torch modules themselves behind FusedActor's call signature (the old act path)."""
+
+    def __init__(self, model: torch.nn.Module) -> None:
+        self.model = model
+        self.initial_state = FusedActor(model).initial_state
+
+    def __call__(self, state, ego, idx, starts, hidden):
+        h, c = hidden
+        with torch.inference_mode():
+            out = self.model(
+                torch.from_numpy(state[idx])[:, None], torch.from_numpy(ego[idx])[:, None],
+                (torch.from_numpy(h[idx])[None], torch.from_numpy(c[idx])[None]),
+                torch.from_numpy(starts)[:, None],
+            )  # fmt: skip
+        h[idx], c[idx] = out[-1][0][0].numpy(), out[-1][1][0].numpy()
+        return out[0][:, 0].numpy()
+
+
+def test_shipped_adaptive_flies_the_same_actions_as_the_torch_modules() -> None:
+    from aoisearch.policies import make_policy
+    from aoisearch.scenario import load_maps
+    from aoisearch.sim import World, WorldConfig
+
+    maps = load_maps("paper", count=2)
+    flown = []
+    for backend in ("fused", "torch"):
+        policy = make_policy("adaptive")
+        if backend == "torch":
+            for sub in (policy.navigate_fn, policy.exploit_fn):
+                sub.actor = TorchActor(sub.model)
+        world = World(maps, 4, WorldConfig(budget_steps=400))
+        world.reset(np.arange(4))
+        policy.reset(world)
+        actions = []
+        while not world.done.all():
+            actions.append(policy.act(world))
+            world.step(actions[-1])
+        flown.append(np.stack(actions))
+    np.testing.assert_array_equal(flown[0], flown[1])
