@@ -181,6 +181,14 @@ def import_(
             "large cells; 0: always full resolution).",
         ),
     ] = 0,
+    nofly: Annotated[
+        Path | None,
+        typer.Option(
+            "--nofly",
+            help="GeoJSON only: a GeoJSON of no-fly polygons (lon/lat); a cell any of them "
+            "touches is closed to flight.",
+        ),
+    ] = None,
 ) -> None:
     """Turn imagery into a map: per cell, the fraction of pixels passing the rule (or covered)."""
     from aoisearch.fileio import check_out_file
@@ -211,6 +219,10 @@ def import_(
             f"recall {scores['recall']:.3f} over {int(scores['truth_cells'])} truth cells "
             f"(cells > {scores['threshold']:g})"
         )
+    if nofly is not None:
+        from aoisearch.scenario.zones import import_nofly_geojson
+
+        aoi_map = import_nofly_geojson(aoi_map, nofly)
     save_map(out, aoi_map)
     size = aoi_map.meta.get("cell_size_m")
     where = (
