@@ -1,8 +1,9 @@
 """The map file format: one ``.npz`` per map holding ``truth``, ``detector`` and ``meta``.
 
 ``truth`` and ``detector`` are float32 (H, W) grids in [0, 1]; ``meta`` is a JSON string (a 0-d
-unicode array) describing where the map came from. Files are written atomically and read with
-``allow_pickle=False``, so loading a map never executes code.
+unicode array) describing where the map came from; an optional bool ``nofly`` (H, W) marks the
+cells a drone may not enter (older files have none: everything is flyable). Files are written
+atomically and read with ``allow_pickle=False``, so loading a map never executes code.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from aoisearch.fileio import atomic_write
 from aoisearch.scenario.types import AoiMap, map_georef
 
 MAP_KEYS: tuple[str, ...] = ("truth", "detector", "meta")
+NOFLY_KEY = "nofly"
+"""Optional bool (H, W) layer of no-fly cells; files without it load with every cell flyable."""
 
 
 def save_map(path: str | Path, aoi_map: AoiMap) -> None:
@@ -34,11 +37,13 @@ def save_map(path: str | Path, aoi_map: AoiMap) -> None:
         raise MapFormatError(f"map files must end in .npz, got {str(path)!r}")
     if not isinstance(aoi_map, AoiMap):
         raise MapFormatError(f"save_map needs an AoiMap, got {type(aoi_map).__name__}")
+    layers = {} if aoi_map.nofly is None else {NOFLY_KEY: aoi_map.nofly}
     atomic_savez(
         path,
         truth=aoi_map.truth,
         detector=aoi_map.detector,
         meta=np.array(json.dumps(aoi_map.meta, sort_keys=True)),
+        **layers,
     )
 
 
@@ -149,10 +154,16 @@ def _read_archive(path: Path, archive: Any) -> AoiMap:
                     "with aoisearch.scenario.save_map"
                 )
         truth, detector, meta_raw = arrays
+        try:
+            nofly = archive[NOFLY_KEY] if NOFLY_KEY in archive.files else None
+        except Exception as exc:
+            raise MapFormatError(
+                f"{str(path)!r}: array {NOFLY_KEY!r} cannot be read: {_reason(exc)}"
+            ) from exc
     meta = _parse_meta(path, meta_raw)
     try:
         map_georef(meta)  # older files without the keys load as maps that know no place
-        return AoiMap(truth=truth, detector=detector, meta=meta)
+        return AoiMap(truth=truth, detector=detector, meta=meta, nofly=nofly)
     except MapFormatError as exc:
         raise MapFormatError(f"{str(path)!r}: {exc}") from exc
 

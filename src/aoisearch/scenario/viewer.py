@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from aoisearch.errors import ConfigError
 from aoisearch.scenario.types import AoiMap, map_georef
 
@@ -16,12 +18,16 @@ def render_map(aoi_map: AoiMap, out: str | Path, *, dpi: int = 120) -> Path:
 
     A map that knows where it lies (a north-up geotransform in its meta) is drawn on its CRS's
     axes, in metres or degrees; any other map on rows and columns.
+    No-fly zones, if the map has any, are drawn over both in translucent cyan with an outline.
 
     Raises:
         ConfigError: ``out`` does not end in .png, .pdf or .svg.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import ListedColormap
     from matplotlib.figure import Figure
+
+    _ZONE = ListedColormap(["cyan"])
 
     out = Path(out)
     if out.suffix.lower() not in FORMATS:
@@ -42,6 +48,13 @@ def render_map(aoi_map: AoiMap, out: str | Path, *, dpi: int = 120) -> Path:
                 grid, vmin=0.0, vmax=1.0, cmap="magma", interpolation="nearest", extent=extent
             )
         )
+        if aoi_map.nofly is not None and aoi_map.nofly.any():  # zones: cyan, outlined
+            zones = np.ma.masked_where(~aoi_map.nofly, aoi_map.nofly)
+            ax.imshow(zones, cmap=_ZONE, alpha=0.45, vmin=0, vmax=1, interpolation="nearest",
+                      extent=extent)  # fmt: skip
+            ax.contour(aoi_map.nofly.astype(float), levels=[0.5], colors="cyan",
+                       linewidths=0.8, extent=extent, origin="upper")  # fmt: skip
+            title += f", no-fly {100 * aoi_map.nofly.mean():.1f} %"
         ax.set_title(title)
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
