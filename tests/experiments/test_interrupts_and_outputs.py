@@ -92,6 +92,8 @@ def test_resume_of_another_evaluation_is_refused(tmp_path: Path, maps_dir: Path)
         ["evaluate", "--maps", "sparse", "--count", "1", "--seeds", "1", "--steps", "50"],
         ["scenario", "generate", "--preset", "sparse", "--count", "1"],
         ["train", "exploit", "--steps", "64"],
+        ["demo", "--count", "1", "--seeds", "1", "--steps", "50"],
+        ["reproduce", "--steps", "50", "--scale", "0.2"],
     ],
 )
 def test_an_out_that_is_a_file_is_refused_before_any_work(tmp_path: Path, command: list) -> None:

@@ -34,9 +34,11 @@ def demo(
     """Fly the adaptive method and the main baselines; write report.md, PNGs and a GIF."""
     from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
     from aoisearch.experiments.animation import animate_mission
+    from aoisearch.fileio import check_out_dir
     from aoisearch.policies import make_policy, policy_names
     from aoisearch.scenario import load_maps
 
+    check_out_dir(out)
     t0 = time.perf_counter()
     wanted = [m.strip() for m in methods.split(",") if m.strip()]
     available = set(policy_names())

@@ -33,7 +33,9 @@ def reproduce(
     """Run Table I (paper and mining maps) and Table II; one report beside the paper's numbers."""
     from aoisearch.errors import ConfigError
     from aoisearch.experiments.reproduce import PARTS, reproduce
+    from aoisearch.fileio import check_out_dir
 
+    check_out_dir(out)
     parts = PARTS
     if only is not None:
         wanted = [p.strip() for p in only.split(",") if p.strip()]
