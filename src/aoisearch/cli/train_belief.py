@@ -11,10 +11,10 @@ import typer
 
 def belief(
     out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
-    epochs: Annotated[int, typer.Option("--epochs", help="Passes over the training states.")] = 12,
+    epochs: Annotated[int, typer.Option("--epochs", help="Passes over the training states.")] = 10,
     maps_per_preset: Annotated[
         int, typer.Option("--maps-per-preset", help="Training maps of every generator preset.")
-    ] = 8,
+    ] = 6,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,

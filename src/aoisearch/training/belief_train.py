@@ -64,7 +64,7 @@ class BeliefTrainConfig:
 
     presets: tuple[str, ...] = GENERATOR_PRESETS
     """Generator presets of the training and validation maps."""
-    maps_per_preset: int = 8
+    maps_per_preset: int = 6
     """Training maps per preset."""
     val_maps_per_preset: int = 2
     """Validation maps per preset."""
@@ -76,15 +76,15 @@ class BeliefTrainConfig:
     """Truth-blind methods whose missions give the states."""
     num_seeds: int = 1
     """Missions per map and method."""
-    snapshots: int = 4
+    snapshots: int = 8
     """States per mission, at log-uniform random steps."""
-    max_steps: int = 6000
+    max_steps: int = 5000
     """The latest snapshot step."""
     min_step: int = 20
     """The earliest snapshot step."""
     network: BeliefNetConfig = field(default_factory=BeliefNetConfig)
     """The network's shape."""
-    epochs: int = 12
+    epochs: int = 10
     """Passes over the training states."""
     batch_size: int = 16
     """States per gradient step."""
