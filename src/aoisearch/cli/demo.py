@@ -13,7 +13,7 @@ from typing import Annotated
 
 import typer
 
-DEMO_METHODS = ("viewplan", "adaptive", "lawnmower", "sweep", "random", "greedy")
+DEMO_METHODS = ("adaptive", "lawnmower", "sweep", "random", "greedy", "viewplan")
 
 
 def demo(
