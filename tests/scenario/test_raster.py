@@ -319,3 +319,31 @@ print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
     print(f"peak RSS {peak_mb:.0f} MB for {height * width:.3g} pixels")
     assert peak_mb < 1024
     assert json.dumps(aoi.meta["geotransform"])  # the map knows where it lies
+
+
+def test_bad_inputs_on_the_command_line_print_one_error_line(tmp_path: Path) -> None:
+    """No traceback: each bad input is one ``error: ...`` line and exit status 2."""
+    rgb, _ = _two_colours((40, 60))
+    _save(tmp_path / "plain.png", rgb)
+    _save(tmp_path / "blank.png", np.full((40, 60, 3), 7, dtype=np.uint8))
+    noisy = np.random.default_rng(0).integers(0, 256, (300, 300, 3), dtype=np.uint8)
+    _save(tmp_path / "cut.jpg", noisy)
+    cut = tmp_path / "cut.jpg"
+    cut.write_bytes(cut.read_bytes()[: cut.stat().st_size // 2])
+    tif = write_tiff(tmp_path / "geo.tif", np.moveaxis(rgb, -1, 0))
+    cases = [
+        (["plain.png", "--cell-m", "2"], "has no georeferencing"),
+        (["blank.png", "--grid", "4x4"], "same colour"),
+        (["cut.jpg", "--grid", "4x4"], "truncated or corrupt"),
+        ([str(tif), "--cell-m", "0.01"], "smaller than a pixel"),
+        ([str(tif), "--cell-m", "500"], "larger than the image"),
+    ]
+    for args, message in cases:
+        proc = subprocess.run(
+            [sys.executable, "-c", "from aoisearch.cli import main; main()", "scenario", "import",
+             *args, "--rgb-box", "200,0,0:255,80,80", "--out", "m.npz"],
+            capture_output=True, text=True, cwd=tmp_path, timeout=120,
+        )  # fmt: skip
+        assert proc.returncode == 2, (args, proc.stderr[-2000:])
+        assert proc.stderr.startswith("error: ") and message in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr
