@@ -347,3 +347,36 @@ def test_bad_inputs_on_the_command_line_print_one_error_line(tmp_path: Path) -> 
         assert proc.returncode == 2, (args, proc.stderr[-2000:])
         assert proc.stderr.startswith("error: ") and message in proc.stderr, proc.stderr
         assert "Traceback" not in proc.stderr
+
+
+def test_show_draws_a_placed_map_on_its_crs_axes(tmp_path: Path) -> None:
+    from aoisearch.scenario.viewer import _ground_axes, render_map
+
+    rgb, _ = _two_colours((40, 60))
+    aoi = import_geotiff(write_tiff(tmp_path / "g.tif", np.moveaxis(rgb, -1, 0)), cell_m=5.0,
+                         rgb_box=RED_BOX)  # fmt: skip
+    extent, labels = _ground_axes(aoi)
+    assert labels == ("easting (m, EPSG:32633)", "northing (m)")
+    assert extent == pytest.approx(
+        (500_000.0, 500_000.0 + 6 * 4.998, 4e6 - 4 * 4.998, 4e6), rel=1e-6
+    )
+    plain = import_image(_save(tmp_path / "p.png", rgb), grid=(4, 6), rgb_box=RED_BOX)
+    assert _ground_axes(plain) == (None, ("column", "row"))
+    assert render_map(aoi, tmp_path / "m.png").stat().st_size > 1000
+
+
+def test_a_geojson_window_knows_where_it_lies() -> None:
+    from aoisearch.field.map_geo import GridGeoReference
+    from aoisearch.scenario import data_path, import_geojson
+
+    lon, lat = -70.38, -12.96
+    aoi = import_geojson(
+        data_path("madre_de_dios_2024.geojson"), window=(lon, lat, 8.0), grid=(180, 180)
+    )
+    geo = GridGeoReference(map_georef(aoi.meta))
+    # the window's centre is the corner shared by cells (89, 89) and (90, 90)
+    centre_lat, centre_lon = geo.cell_to_latlon(89.5, 89.5)
+    assert float(centre_lat) == pytest.approx(lat, abs=1e-9)
+    assert float(centre_lon) == pytest.approx(lon, abs=1e-9)
+    north_lat, _ = geo.cell_to_latlon(-0.5, 89.5)  # the top edge: 4 km north
+    assert (float(north_lat) - lat) * 110_574 == pytest.approx(4000, rel=2e-3)
