@@ -2,7 +2,7 @@
 
 At act time this is the trained actor of ``aoisearch train curiosity`` (see
 :mod:`aoisearch.training.curiosity`), run batched over the world's missions. Its input is
-exactly the ``aoisearch/Mission-v0`` observation, built by :class:`MissionObserver` with the
+exactly the ``aoisearch/Mission-v1`` observation, built by :class:`MissionObserver` with the
 environment's own functions (:func:`aoisearch.envs.observations.observe_fresh` for ``state`` and
 ``ego``; the coarse ``global`` view kept up to date by the environment's kernels) rather than a
 second copy of them.
@@ -72,7 +72,7 @@ def _single_threaded(num_missions: int) -> Iterator[None]:
 
 
 class MissionObserver:
-    """The ``Mission-v0`` observation of every mission of a world, built incrementally.
+    """The ``Mission-v1`` observation of every mission of a world, built incrementally.
 
     ``state`` and ``ego`` come from :func:`~aoisearch.envs.observations.observe_fresh` as in the
     environment; ``global`` is rebuilt with :func:`aoisearch.envs.kernels.full_view` for new
@@ -240,6 +240,8 @@ class CuriosityPolicy:
         with _single_threaded(world.num_missions), torch.inference_mode():
             obs = self.observer.observe(world)
             logits = self.actor({k: torch.from_numpy(v) for k, v in obs.items()}).numpy()
+        # never a move into a no-fly zone (maps without zones: every action, as trained)
+        logits = np.where(world.action_mask(zoned_only=True), logits, -np.inf)
         if self.config.deterministic:
             actions = logits.argmax(axis=1).astype(np.int64)
         else:

@@ -6,6 +6,7 @@ Gymnasium environments are views over it, never a second copy of the dynamics (S
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
@@ -122,8 +123,13 @@ class World:
         flyable = flight.flyable_masks(height, width, s, nofly)
         self.flyable = np.ascontiguousarray(np.broadcast_to(flyable, self.truth.shape))
         """(M, H, W) cells a drone may stand on (:mod:`aoisearch.sim.flight`)."""
+        flight.check_maps_flyable(self.flyable)
         self.zoned = flight.has_zones(self.flyable, s)
         """(M,) maps whose flyable area has no-fly zones (paths there are searched)."""
+        self.imageable = np.stack([flight.imageable_cells(f, s) for f in self.flyable])
+        """(M, H, W) cells some flyable cell's footprint covers (all of them without zones)."""
+        self.nofly = self.flyable != flight.allowed_area(height, width, s)[None]
+        """(M, H, W) no-fly cells of the allowed area (marked in m_t)."""
         self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
         self._allocate()
 
@@ -151,6 +157,8 @@ class World:
         self.ego_mode = np.full(B, int(EgoMode.FOLLOW), dtype=np.int64)  # (B,) EgoMode
         self._path_target = np.full((B, 2), -1, dtype=np.int64)  # (B, 2) target of a cached field
         self._path_fields: Int32Array | None = None  # (B, H, W) fields of those targets (lazy)
+        self.unreachable = np.zeros(B, dtype=np.bool_)  # (B,) last step_towards had no path
+        self._warned: set[tuple[int, int, int]] = set()  # (map, row, col) starts warned about
         T = self.config.budget_steps + 1 if self.config.record_history else 1
         self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
         self.hist_flown = np.zeros((B, T), dtype=np.float32)  # (B, T+1) flown coverage
@@ -219,9 +227,17 @@ class World:
             return np.arange(self.num_missions, dtype=np.int64)
         return np.asarray(missions, dtype=np.int64).reshape(-1)
 
-    def action_mask(self) -> BoolArray:
-        """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed."""
-        return flight.action_mask(self.flyable, self.map_index, self.pos)
+    def action_mask(self, *, zoned_only: bool = False) -> BoolArray:
+        """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed.
+
+        Args:
+            zoned_only: allow every action on maps without no-fly zones (a move off the edge is
+                a hover there, as ever), so policies trained before zones act as trained.
+        """
+        mask = flight.action_mask(self.flyable, self.map_index, self.pos)
+        if zoned_only:
+            mask[~self.zoned[self.map_index]] = True
+        return mask
 
     def is_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> BoolArray:
         """(K, ...) whether cells (K, ..., 2) are flyable on the maps of the listed missions."""
@@ -229,6 +245,11 @@ class World:
         cells = np.asarray(cells, dtype=np.int64)
         lead = (idx.size,) + (1,) * (cells.ndim - 2)
         return flight.cells_flyable(self.flyable, self.map_index[idx].reshape(lead), cells)
+
+    def nearest_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> IntArray:
+        """(K, 2) each cell (K, 2), or the nearest flyable cell of its mission's map."""
+        idx = self._missions(missions)
+        return flight.nearest_flyable(self.flyable, self.map_index[idx], np.asarray(cells))
 
     def travel(self, cells: ArrayLike, missions: ArrayLike | None = None) -> IntArray:
         """(K, ...) shortest flyable path steps from each listed drone to ``cells`` (K, ..., 2)."""
@@ -259,20 +280,31 @@ class World:
         """(B,) one step of each drone along a shortest flyable path to its target (B, 2).
 
         On a map without zones this is the monotone staircase that closes the rows first (or the
-        columns); a drone on its target, or with no path to it, hovers.
+        columns); a drone on its target, or with no path to it, hovers, and
+        :attr:`unreachable` marks the latter (a planner should pick another target).
         """
         goal = np.asarray(targets, dtype=np.int64).reshape(self.num_missions, 2)
         actions = paths.staircase(self.pos, goal, rows_first)
+        self.unreachable[:] = False
         zoned = np.flatnonzero(self.zoned[self.map_index] & ~self.done)
         if zoned.size:
             if self._path_fields is None:
                 shape = (self.num_missions, self.height, self.width)
                 self._path_fields = np.empty(shape, dtype=np.int32)
-            stale = zoned[np.any(self._path_target[zoned] != goal[zoned], axis=1)]
-            if stale.size:
-                self._path_fields[stale] = self.distance_fields(goal[stale], stale)
-                self._path_target[stale] = goal[stale]
+            at = (zoned, self.pos[zoned, 0], self.pos[zoned, 1])
+            stale = np.any(self._path_target[zoned] != goal[zoned], axis=1)
+            # a field searched up to the drone holds the path from every cell of it, not others
+            stale |= self._path_fields[at] == paths.UNREACHABLE
+            redo = zoned[stale]
+            if redo.size:
+                fields = np.empty((redo.size, self.height, self.width), dtype=np.int32)
+                paths.path_fields(
+                    self.flyable, self.map_index[redo], goal[redo], self.pos[redo], fields
+                )
+                self._path_fields[redo] = fields
+                self._path_target[redo] = goal[redo]
             paths.steps_along(zoned, self._path_fields, self.pos, goal, rows_first, actions)
+            self.unreachable[zoned] = self._path_fields[at] == paths.UNREACHABLE
         return actions
 
     # ------------------------------------------------------------------ reset
@@ -320,7 +352,7 @@ class World:
         if maps.size and (maps.min() < 0 or maps.max() >= self.num_maps):
             raise ConfigError(f"map indices must lie in [0, {self.num_maps}); got {maps}")
         if starts is None:
-            start_arr = self.start_cells(seeds_arr)
+            start_arr = flight.nearest_flyable(self.flyable, maps, self.start_cells(seeds_arr))
         else:
             start_arr = np.asarray(starts, dtype=np.int64).reshape(idx.size, 2)
             ok = flight.cells_flyable(self.flyable, maps, start_arr)
@@ -332,6 +364,7 @@ class World:
                     f"got {start_arr[~ok].tolist()}"
                 )
         self._path_target[idx] = -1
+        self._check_reach(maps, start_arr)
         self.seeds[idx] = seeds_arr
         self.map_index[idx] = maps
         self.ego_mode[idx] = int(EgoMode.FOLLOW)
@@ -339,7 +372,7 @@ class World:
         c = self.config
         self._run(
             kernels.reset_kernel,
-            idx, start_arr, self.map_index, c.camera_half_size, c.ego_half_size,
+            idx, start_arr, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
             self.pos, self.steps, self.done, self.seen, self.visits, self.known,
@@ -348,6 +381,25 @@ class World:
             self.ego_center, self.local_target, self.target_region,
             self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
         )  # fmt: skip
+
+    def _check_reach(self, maps: IntArray, starts: IntArray) -> None:
+        """Warn when zones cut a start off from most of its map's AoI (legal, but dubious)."""
+        zoned = np.flatnonzero(self.zoned[maps])
+        if zoned.size == 0:
+            return
+        pairs = np.unique(np.column_stack([maps[zoned], starts[zoned]]), axis=0)
+        shares = flight.imageable_share(
+            self.flyable, self.truth, pairs[:, 0], pairs[:, 1:], self.config.camera_half_size
+        )
+        for (m, r, c), share in zip(pairs, shares, strict=True):
+            if share < 0.5 and (m, r, c) not in self._warned:
+                self._warned.add((m, r, c))
+                warnings.warn(
+                    f"map {m}: from the start ({r}, {c}) a drone can image only "
+                    f"{100 * share:.0f} % of the AoI; no-fly zones cut the rest off",
+                    UserWarning,
+                    stacklevel=3,
+                )
 
     # ------------------------------------------------------------------ step
     def step(self, actions: ArrayLike) -> StepInfo:
@@ -414,8 +466,8 @@ class World:
             o = out
         self._run(
             kernels.observe_kernel,
-            self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
-            c.visit_encoding == "binary", c.mark_drone,
+            self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+            c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
             self.local_target, o.state, o.ego,
         )  # fmt: skip
@@ -495,7 +547,7 @@ class World:
         self._run(
             kernels.retarget_kernel,
             idx, regs, modes, c.camera_half_size, c.ego_half_size, self.segmentation.centroids,
-            self.height, self.width, self.pos, self.ego_center, self.local_target,
+            self.flyable, self.map_index, self.pos, self.ego_center, self.local_target,
             self.target_region, self.ego_mode, work=idx.size,
         )  # fmt: skip
 
