@@ -221,3 +221,15 @@ def test_cli_refuses_bad_input(args, message, tmp_path, monkeypatch, capsys) -> 
 def test_cli_report_on_an_empty_folder_says_what_to_do(tmp_path, monkeypatch, capsys) -> None:
     code, _, err = _cli(monkeypatch, capsys, "report", str(tmp_path))
     assert code == 2 and "run 'aoisearch evaluate" in err
+
+
+def test_work_units_carry_the_maps_no_fly_zones() -> None:
+    from aoisearch.experiments.runner import EvalConfig, plan_units
+    from aoisearch.scenario import load_maps
+
+    maps = load_maps("nofly", count=2)
+    config = EvalConfig(maps="nofly", methods=("lawnmower",), num_seeds=1, budget_steps=10)
+    units = plan_units(config, maps, single_thread=True)
+    for grid in units[0].maps:
+        assert grid.nofly is not None and grid.nofly.any()
+        assert any(np.array_equal(grid.nofly, m.nofly) for m in maps)

@@ -150,7 +150,9 @@ def plan_units(config: EvalConfig, maps: Sequence[Any], *, single_thread: bool) 
     map_of, _, seeds = mission_table(config, len(maps))
     n = map_of.size
     ids = np.arange(n, dtype=np.int64)
-    grids = [Grid(np.asarray(m.truth), np.asarray(m.detector)) for m in maps]
+    grids = [
+        Grid(np.asarray(m.truth), np.asarray(m.detector), getattr(m, "nofly", None)) for m in maps
+    ]
     units = []
     for method in config.methods:
         options = dict(config.method_options.get(method, {}))

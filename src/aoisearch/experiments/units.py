@@ -20,10 +20,11 @@ from aoisearch.sim import World, WorldConfig
 
 @dataclass(frozen=True)
 class Grid:
-    """A map reduced to the two grids the world needs."""
+    """A map reduced to the grids the world needs."""
 
     truth: np.ndarray  # (H, W) float32
     detector: np.ndarray  # (H, W) float32
+    nofly: np.ndarray | None = None  # (H, W) bool no-fly cells, or None
 
 
 @dataclass(frozen=True)
