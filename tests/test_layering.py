@@ -15,13 +15,14 @@ from pathlib import Path
 import aoisearch
 
 PACKAGE_DIR = Path(aoisearch.__file__).parent
-_BASE = {"config", "errors", "types", "fileio"}
+_BASE = {"config", "errors", "types", "fileio", "lazy"}
 _WORLD = _BASE | {"scenario", "sim"}
 
 #: package -> the packages it may import (besides itself).
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "types": set(),
+    "lazy": set(),
     "config": {"errors", "types"},
     "fileio": {"errors"},
     "scenario": _BASE,

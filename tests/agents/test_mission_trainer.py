@@ -13,13 +13,14 @@ from safetensors.torch import load_file
 from typer.testing import CliRunner
 
 from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.experiments.runner import mission_seeds
 from aoisearch.policies import Phase, RegionController, make_policy
 from aoisearch.policies.adaptive import AdaptiveConfig
 from aoisearch.policies.learned import weights_dir
 from aoisearch.sim import World, WorldConfig
 from aoisearch.training.driver import RunConfig, run_training
 from aoisearch.training.finetune.config import MissionTrainConfig
-from aoisearch.training.finetune.run import evaluate_adaptive, finetune_missions, mission_seeds
+from aoisearch.training.finetune.run import evaluate_adaptive, finetune_missions
 from aoisearch.training.finetune.trainer import MissionTrainer
 from aoisearch.training.logger import read_scalars
 

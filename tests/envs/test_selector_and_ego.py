@@ -83,9 +83,9 @@ def test_exploit_ego_map_recentres_when_the_drone_leaves_it() -> None:
 
 
 def test_selector_kernel_equals_the_worlds_numpy_selector() -> None:
-    from aoisearch.envs.core import best_regions
     from aoisearch.sim import SelectorConfig, World
     from aoisearch.sim.regions import region_features, region_scores
+    from aoisearch.sim.selector import best_regions
 
     from .conftest import blob_maps
 

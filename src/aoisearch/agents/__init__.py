@@ -17,8 +17,7 @@ Names are imported lazily, so ``import aoisearch.agents`` does not import torch.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from aoisearch.lazy import lazy_exports
 
 _EXPORTS = {
     "NetworkConfig": "aoisearch.agents.networks",
@@ -36,14 +35,4 @@ _EXPORTS = {
     "load_checkpoint": "aoisearch.agents.checkpoint",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'aoisearch.agents' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

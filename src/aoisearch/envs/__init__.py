@@ -15,8 +15,7 @@ Names are imported lazily so that ``import aoisearch`` (which registers the ids)
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from aoisearch.lazy import lazy_exports
 
 _EXPORTS = {
     "AblationConfig": "aoisearch.envs.config",
@@ -41,14 +40,4 @@ _EXPORTS = {
     "ENV_IDS": "aoisearch.envs.registration",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'aoisearch.envs' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

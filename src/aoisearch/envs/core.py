@@ -15,10 +15,9 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.config import from_mapping
-from aoisearch.envs import kernels
 from aoisearch.envs.config import MapSourceConfig, StartConfig
 from aoisearch.errors import ConfigError, MapFormatError
-from aoisearch.sim import Action, SelectorConfig, StepInfo, World
+from aoisearch.sim import Action, StepInfo, World
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
@@ -125,25 +124,6 @@ def step_world(world: World, actions: np.ndarray, hold: IntArray) -> StepInfo:
         return world.step(actions)
     finally:
         world.done[hold] = saved
-
-
-def best_regions(
-    world: World, missions: IntArray, config: SelectorConfig, exclude_current: bool
-) -> IntArray:
-    """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions."""
-    if not config.is_paper:  # the compiled pass knows the authors' measures only
-        scores = world.selector_scores(config)[missions]
-        if exclude_current:
-            scores[np.arange(missions.size), world.current_region[missions]] = -np.inf
-        return np.argmax(scores, axis=1).astype(np.int64)
-    seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
-    kernels.best_regions(
-        missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,
-        seg.region_id, world.pos, float(config.coverage_weight), float(config.aoi_weight),
-        float(config.distance_weight), float(config.current_region_weight),
-        bool(exclude_current), out,
-    )  # fmt: skip
-    return out
 
 
 def metrics_info(world: World) -> dict[str, np.ndarray]:

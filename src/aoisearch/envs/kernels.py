@@ -112,39 +112,3 @@ def unmark_target(
         j = tc - ego_center[b, 1] + ego_half
         if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
             ego[b, i, j] = known[b, tr, tc]
-
-
-@nb.njit(cache=True, nogil=True)
-def best_regions(
-    missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
-    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, out,
-):  # fmt: skip  # pragma: no cover - jitted
-    """out[i]: the selector's best region (paper Eq. 5) for mission ``missions[i]``.
-
-    The same scores as :func:`aoisearch.sim.regions.region_scores` over
-    :func:`aoisearch.sim.regions.region_features` (the tests check it against them), in one
-    pass over the few missions that restart each step; ties go to the lowest region index.
-    """
-    for i in range(missions.shape[0]):
-        b = missions[i]
-        r = pos[b, 0]
-        c = pos[b, 1]
-        current = region_id[r, c]
-        best = -np.inf
-        arg = 0
-        for k in range(num_cells.shape[0]):
-            if exclude_current and k == current:
-                continue
-            flown = np.float64(region_flown[b, k])
-            alpha = flown / num_cells[k]
-            beta = region_aoi_seen[b, k] / max(flown, 1.0)
-            dr = r - centroids[k, 0]
-            dc = c - centroids[k, 1]
-            zeta = np.sqrt(dr * dr + dc * dc)
-            score = coverage_weight * alpha + aoi_weight * beta + distance_weight * zeta
-            if k == current:
-                score += current_region_weight
-            if score > best:
-                best = score
-                arg = k
-        out[i] = arg

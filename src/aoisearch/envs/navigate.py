@@ -15,7 +15,6 @@ from aoisearch.envs.core import (
     MapsArg,
     MissionStarter,
     as_config,
-    best_regions,
     check_options,
     metrics_info,
     resolve_maps,
@@ -25,6 +24,7 @@ from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import cell_values, navigate_reward
 from aoisearch.errors import ConfigError
 from aoisearch.sim import EgoMode, World
+from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 OPTIONS = (*START_OPTIONS, "target_region")

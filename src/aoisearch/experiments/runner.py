@@ -122,14 +122,17 @@ def mission_seed(base: int, map_index: int, seed_index: int) -> int:
     return int(state[0])
 
 
+def mission_seeds(base: int, map_of: np.ndarray, seed_of: np.ndarray) -> np.ndarray:
+    """(n,) int64 :func:`mission_seed` of missions (map_of[i], seed_of[i])."""
+    seeds = [mission_seed(base, int(m), int(j)) for m, j in zip(map_of, seed_of, strict=True)]
+    return np.asarray(seeds, dtype=np.int64)
+
+
 def mission_table(config: EvalConfig, num_maps: int) -> tuple[np.ndarray, ...]:
     """(map index, seed index, seed), each (n,) int64, of missions 0..n-1."""
     ids = np.arange(num_maps * config.num_seeds, dtype=np.int64)
     map_of, seed_of = np.divmod(ids, config.num_seeds)
-    seeds = [
-        mission_seed(config.seed, int(m), int(j)) for m, j in zip(map_of, seed_of, strict=True)
-    ]
-    return map_of, seed_of, np.asarray(seeds, dtype=np.int64)
+    return map_of, seed_of, mission_seeds(config.seed, map_of, seed_of)
 
 
 @dataclass

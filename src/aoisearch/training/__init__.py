@@ -17,8 +17,7 @@ Names are imported lazily, so ``import aoisearch.training`` does not import torc
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from aoisearch.lazy import lazy_exports
 
 _EXPORTS = {
     "RunConfig": "aoisearch.training.driver",
@@ -30,14 +29,4 @@ _EXPORTS = {
     "get_preset": "aoisearch.training.presets",
 }
 
-__all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _EXPORTS:
-        return getattr(importlib.import_module(_EXPORTS[name]), name)
-    raise AttributeError(f"module 'aoisearch.training' has no attribute {name!r}")
-
-
-def __dir__() -> list[str]:
-    return __all__
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -23,6 +23,7 @@ from tqdm.auto import tqdm
 
 from aoisearch.agents.checkpoint import paths, prepare_run, save_checkpoint
 from aoisearch.config import check_int
+from aoisearch.experiments.runner import mission_seeds
 from aoisearch.fileio import atomic_write_text
 from aoisearch.policies.adaptive import AdaptiveConfig
 from aoisearch.sim import World, WorldConfig
@@ -30,15 +31,6 @@ from aoisearch.sim.world import MapLike
 from aoisearch.training.driver import RunConfig, run_training
 from aoisearch.training.finetune.config import TASKS, ControllerFactory, MissionTrainConfig
 from aoisearch.training.finetune.trainer import MissionTrainer
-from aoisearch.types import IntArray
-
-
-def mission_seeds(base: int, map_of: IntArray, seed_of: IntArray) -> IntArray:
-    """Seeds of missions (map i, seed j): the evaluation harness's ``mission_seed`` formula."""
-    return np.array(
-        [np.random.SeedSequence([base, int(m), int(j)]).generate_state(1)[0]
-         for m, j in zip(map_of, seed_of, strict=True)], dtype=np.int64,
-    )  # fmt: skip
 
 
 def evaluate_adaptive(

@@ -1,0 +1,71 @@
+"""The region selector of paper Eq. 5 for the few missions that pick a region this step.
+
+:func:`best_regions` is the selector the environments call when some missions start a leg: a
+compiled pass over just those missions for the authors' measures, the NumPy scores of
+:meth:`World.selector_scores` (:func:`aoisearch.sim.regions.region_scores`) for the others; the
+tests check the two agree. Ties go to the lowest region index.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from aoisearch.sim.config import SelectorConfig
+from aoisearch.sim.world import World
+from aoisearch.types import IntArray
+
+
+def best_regions(
+    world: World, missions: IntArray, config: SelectorConfig, exclude_current: bool
+) -> IntArray:
+    """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions."""
+    if not config.is_paper:  # the compiled pass knows the authors' measures only
+        scores = world.selector_scores(config)[missions]
+        if exclude_current:
+            scores[np.arange(missions.size), world.current_region[missions]] = -np.inf
+        return np.argmax(scores, axis=1).astype(np.int64)
+    seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
+    _best_regions(
+        missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,
+        seg.region_id, world.pos, float(config.coverage_weight), float(config.aoi_weight),
+        float(config.distance_weight), float(config.current_region_weight),
+        bool(exclude_current), out,
+    )  # fmt: skip
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _best_regions(
+    missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
+    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, out,
+):  # fmt: skip  # pragma: no cover - jitted
+    """out[i]: the selector's best region (paper Eq. 5) for mission ``missions[i]``.
+
+    The same scores as :func:`aoisearch.sim.regions.region_scores` over
+    :func:`aoisearch.sim.regions.region_features` (the tests check it against them), in one
+    pass over the few missions that restart each step; ties go to the lowest region index.
+    """
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        r = pos[b, 0]
+        c = pos[b, 1]
+        current = region_id[r, c]
+        best = -np.inf
+        arg = 0
+        for k in range(num_cells.shape[0]):
+            if exclude_current and k == current:
+                continue
+            flown = np.float64(region_flown[b, k])
+            alpha = flown / num_cells[k]
+            beta = region_aoi_seen[b, k] / max(flown, 1.0)
+            dr = r - centroids[k, 0]
+            dc = c - centroids[k, 1]
+            zeta = np.sqrt(dr * dr + dc * dc)
+            score = coverage_weight * alpha + aoi_weight * beta + distance_weight * zeta
+            if k == current:
+                score += current_region_weight
+            if score > best:
+                best = score
+                arg = k
+        out[i] = arg
