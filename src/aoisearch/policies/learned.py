@@ -191,6 +191,8 @@ class LearnedSubPolicy:
         state, ego = observe_fresh(world, self.ablation, with_offset=navigate, show_target=navigate)
         new = leg_starts(world, idx, self._legs)
         logits = self.actor(state, ego, idx, new, (self._h, self._c))
+        # never a move into a no-fly zone (maps without zones: every action, as trained)
+        logits = np.where(world.action_mask(zoned_only=True)[idx], logits, -np.inf)
         actions[idx] = logits.argmax(-1) if self.greedy else self._sample(logits, world, idx)
         remember_legs(world, idx, self._legs)
         return actions
