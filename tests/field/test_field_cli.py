@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import pytest
@@ -110,6 +111,11 @@ def test_fly_a_simulated_camera_over_a_scene(tmp_path: Path, synthetic_scene) ->
              "--method", "lawnmower", "--scene", str(tmp_path / "field.png"), "--cell-px", "6",
              "--steps", "12", "--heartbeat-timeout", "2"],
         )  # fmt: skip
+        # RTL is sent without waiting (best effort); on a loaded machine the fake's thread may not
+        # have read it yet when the command returns, so give it a moment before stopping the fake.
+        deadline = time.monotonic() + 5.0
+        while vehicle.modes[-1:] != [RTL] and time.monotonic() < deadline:
+            time.sleep(0.01)
     assert result.exit_code == 0, result.output
     assert "done: 13 cells flown" in result.output
     assert vehicle.errors == [] and vehicle.modes[-1] == RTL
