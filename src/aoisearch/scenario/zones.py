@@ -130,7 +130,7 @@ def import_nofly_geojson(aoi_map: AoiMap, path: str | Path) -> AoiMap:
     fine = geo.rasterise_coverage(
         local, (-half, -half, half, half), (rows * supersample, cols * supersample)
     )
-    nofly = fine.reshape(rows, supersample, cols, supersample).any(axis=(1, 3))
+    nofly = np.asarray(fine.reshape(rows, supersample, cols, supersample).any(axis=(1, 3)))
     return with_zones(aoi_map, nofly, f"geojson:{Path(path).name}")
 
 
