@@ -13,6 +13,8 @@ from aoisearch.policies import make_policy
 from aoisearch.scenario import AoiMap, load_maps
 from aoisearch.scenario.zones import random_zones
 from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.flight import imageable_cells
+from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.testing import check_policy, random_map
 
 PLANNERS = ("sweep", "lawnmower", "frontier", "greedy", "oracle", "rde")
@@ -46,10 +48,13 @@ def test_planners_never_stand_in_a_zone_and_image_what_they_can(name, seed, coun
     policy = make_policy(name)
     policy.reset(world)
     start_imaged = world.imaged_area.copy()
+    # what each drone can image from the cells it can reach (a start may be walled in by zones)
+    reachable = world.distance_fields(world.pos.copy()) < UNREACHABLE
+    s = world.config.camera_half_size
+    reach = np.array([imageable_cells(cells, s).mean() for cells in reachable])
     for _ in range(steps):
         world.step(policy.act(world))
         assert world.is_flyable(world.pos).all()
-    reach = world.imageable[world.map_index].reshape(3, -1).mean(axis=1)
     gained = world.imaged_area - start_imaged
     # each keeps imaging new ground until it has covered a fair share of what it can reach
     assert np.all((gained > 0.05) | (world.imaged_area > 0.5 * reach)), (name, gained)
