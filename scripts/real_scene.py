@@ -63,7 +63,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=REPO / "runs/zanzibar")
     parser.add_argument("--cell-m", type=float, default=2.0)
     parser.add_argument("--steps", type=int, default=3000, help="battery of the drawn missions")
-    parser.add_argument("--methods", default="adaptive,greedy,lawnmower,frontier")
+    parser.add_argument("--methods", default="adaptive,greedy,lawnmower,frontier,viewplan")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     photo = args.data / "zanzibar_village_oam.tif"
