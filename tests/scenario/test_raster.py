@@ -301,15 +301,13 @@ resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
 from aoisearch.scenario import import_geotiff, save_map
 aoi = import_geotiff(sys.argv[1], cell_m={cell_m!r}, rgb_box={RED_BOX!r})
 save_map(sys.argv[2], aoi)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+# VmHWM is this process's own peak: ru_maxrss also counts the parent's peak RSS from before the
+# exec (Linux keeps it across vfork + exec), which inside a big pytest worker is over 1 GB.
+status = open("/proc/self/status").read().split("VmHWM:")
+own_peak_kb = status[1].split()[0] if len(status) > 1 else None
+print(own_peak_kb or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
 """
     env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    # Numba compiles the colour-rule kernel on its first call in a fresh checkout, and LLVM's
-    # compile alone peaks near 1 GB RSS: warm the on-disk cache with a small image of the same
-    # layout first, so the peak measured below is the import's own.
-    _make_big_tiff(tmp_path / "small.tif", 8 * tile, 8 * tile, tile)
-    warm = [sys.executable, "-c", script, str(tmp_path / "small.tif"), str(tmp_path / "s.npz")]
-    assert subprocess.run(warm, capture_output=True, env=env, timeout=600).returncode == 0
     done = subprocess.run(
         [sys.executable, "-c", script, str(tmp_path / "big.tif"), str(tmp_path / "big.npz")],
         capture_output=True,
