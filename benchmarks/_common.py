@@ -1,4 +1,4 @@
-"""What every benchmark script shares: the git revision stamp and an atomic JSON result file."""
+"""What every benchmark script shares: the git revision and machine stamp, an atomic JSON result."""
 
 from __future__ import annotations
 
@@ -7,6 +7,8 @@ import os
 import subprocess
 from pathlib import Path
 from typing import Any
+
+from aoisearch.fileio import atomic_write_text
 
 
 def revision() -> str:
@@ -20,9 +22,15 @@ def revision() -> str:
         return "unknown"
 
 
+def machine_stamp(load_before: float) -> dict[str, Any]:
+    """Revision, core count and the load average before and after the run (a shared machine)."""
+    return {
+        "revision": revision(),
+        "load_average": [load_before, os.getloadavg()[0]],
+        "cpus": os.cpu_count(),
+    }
+
+
 def write_json(path: Path, record: dict[str, Any]) -> None:
     """Write ``record`` to ``path`` atomically (temp file + rename), creating the folder."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(record, indent=2, default=str) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(record, indent=2, default=str) + "\n")

@@ -25,7 +25,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from _common import revision, write_json
+from _common import machine_stamp, write_json
 from aoisearch.policies import make_policy
 from aoisearch.sim import SelectorConfig, World, WorldConfig
 from aoisearch.testing import random_map
@@ -106,11 +106,9 @@ def main() -> None:
             )
         rows[side] = row
     record = {
-        "revision": revision(),
+        **machine_stamp(load_before),
         "missions": args.missions,
         "steps": args.steps,
-        "load_average": [load_before, os.getloadavg()[0]],
-        "cpus": os.cpu_count(),
         "sides": rows,
     }
     write_json(Path(__file__).parent / "results" / "big_maps.json", record)

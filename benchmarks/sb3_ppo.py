@@ -27,7 +27,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import VecEnv
 
 import aoisearch  # noqa: F401  (registers the ids)
-from _common import revision, write_json
+from _common import machine_stamp, write_json
 from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEnvConfig
 from aoisearch.envs.exploit import ExploitVectorEnv
 from aoisearch.envs.mission import MissionVectorEnv
@@ -98,11 +98,9 @@ def main() -> None:
         ppo_ratio = native["ppo_learn"] / single["ppo_learn"]
         print(f"{task} native / make_vec_env: step x{step_ratio:.1f}, PPO x{ppo_ratio:.2f}")
     record = {
-        "revision": revision(),
+        **machine_stamp(load_before),
         "envs": args.envs,
         "steps": args.steps,
-        "load_average": [load_before, os.getloadavg()[0]],
-        "cpus": os.cpu_count(),
         "results": results,
     }
     write_json(Path(__file__).parent / "results" / "sb3_ppo.json", record)

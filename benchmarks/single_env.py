@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import aoisearch
-from _common import revision, write_json
+from _common import machine_stamp, write_json
 from aoisearch.envs.registration import ENV_IDS
 from aoisearch.scenario import load_maps
 from aoisearch.sim import World, WorldConfig
@@ -75,10 +75,8 @@ def main() -> None:
     for name, rate in rates.items():
         print(f"{name} stepped one at a time: {rate:,.0f} steps/s")
     record = {
-        "revision": revision(),
+        **machine_stamp(load_before),
         "package": aoisearch.__file__,
-        "load_average": [load_before, os.getloadavg()[0]],
-        "cpus": os.cpu_count(),
         "steps_per_second": rates,
     }
     write_json(Path(__file__).parent / "results" / "single_env.json", record)

@@ -56,21 +56,12 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], object]) -> Path
         path: the file to (re)place; its folder is created if missing.
         write: called with the open binary temporary file.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
+
+    def write_file(tmp: str) -> None:
+        with open(tmp, "wb") as handle:
             write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return path
+
+    return atomic_write_via(path, write_file)
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
