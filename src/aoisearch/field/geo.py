@@ -46,8 +46,30 @@ class Placement(Protocol):
     ) -> list[tuple[float, float]]: ...
 
 
+class CellLookups:
+    """The point lookups every placement derives from its two conversions (written once)."""
+
+    def cell_to_latlon(self, rows: ArrayLike, cols: ArrayLike) -> tuple[Float64Array, Float64Array]:
+        """(lat, lon) of fractional (row, col) cell coordinates."""
+        raise NotImplementedError
+
+    def latlon_to_cell(self, lat: ArrayLike, lon: ArrayLike) -> tuple[Float64Array, Float64Array]:
+        """Fractional (row, col) of the given latitudes/longitudes."""
+        raise NotImplementedError
+
+    def cell_of(self, lat: float, lon: float) -> tuple[int, int]:
+        """The (row, col) of the cell containing a point (nearest cell centre)."""
+        r, c = self.latlon_to_cell(lat, lon)
+        return int(np.floor(float(r) + 0.5)), int(np.floor(float(c) + 0.5))
+
+    def centre_latlon(self, row: int, col: int) -> tuple[float, float]:
+        """(lat, lon) of the centre of one cell."""
+        lat, lon = self.cell_to_latlon(row, col)
+        return float(lat), float(lon)
+
+
 @dataclass(frozen=True, kw_only=True)
-class GeoReference:
+class GeoReference(CellLookups):
     """Where a map lies on the earth (see the module notes for the conventions)."""
 
     origin_lat: float
@@ -108,16 +130,6 @@ class GeoReference:
             np.asarray(lon, dtype=np.float64), np.asarray(lat, dtype=np.float64), errcheck=True
         )
         return self.local_to_cell(east, north)
-
-    def cell_of(self, lat: float, lon: float) -> tuple[int, int]:
-        """The (row, col) of the cell containing a point (nearest cell centre)."""
-        r, c = self.latlon_to_cell(lat, lon)
-        return int(np.floor(float(r) + 0.5)), int(np.floor(float(c) + 0.5))
-
-    def centre_latlon(self, row: int, col: int) -> tuple[float, float]:
-        """(lat, lon) of the centre of one cell."""
-        lat, lon = self.cell_to_latlon(row, col)
-        return float(lat), float(lon)
 
     def outline(self, shape: tuple[int, int], margin_m: float = 0.0) -> list[tuple[float, float]]:
         """(lat, lon) corners of a map of ``shape`` cells (cell edges), grown by ``margin_m``.

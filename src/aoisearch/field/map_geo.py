@@ -18,12 +18,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from aoisearch.errors import FieldError
+from aoisearch.field.geo import CellLookups
 from aoisearch.scenario.types import MapGeoref
 from aoisearch.types import Float64Array
 
 
 @dataclass(frozen=True)
-class GridGeoReference:
+class GridGeoReference(CellLookups):
     """Where a map lies, from its meta: cell (row, col) ↔ (lat, lon) through its CRS."""
 
     georef: MapGeoref
@@ -71,16 +72,6 @@ class GridGeoReference:
         col = (e * dx - b * dy) / det
         row = (-d * dx + a * dy) / det
         return row - 0.5, col - 0.5
-
-    def cell_of(self, lat: float, lon: float) -> tuple[int, int]:
-        """The (row, col) of the cell containing a point (nearest cell centre)."""
-        r, c = self.latlon_to_cell(lat, lon)
-        return int(np.floor(float(r) + 0.5)), int(np.floor(float(c) + 0.5))
-
-    def centre_latlon(self, row: int, col: int) -> tuple[float, float]:
-        """(lat, lon) of the centre of one cell."""
-        lat, lon = self.cell_to_latlon(row, col)
-        return float(lat), float(lon)
 
     def outline(self, shape: tuple[int, int], margin_m: float = 0.0) -> list[tuple[float, float]]:
         """(lat, lon) corners of a map of ``shape`` cells, grown by ``margin_m`` (clockwise from
