@@ -36,6 +36,11 @@ class WorldConfig:
     """Mark the drone's own cell in the egocentric map (it moves inside the window)."""
     record_history: bool = True
     """Keep the per-step history of every metric (for curves); costs (B, T+1) floats per metric."""
+    return_home: bool = False
+    """Fly each drone home when its remaining budget comes down to the shortest flyable path
+    home plus ``reserve_steps``; the mission ends on landing (:mod:`aoisearch.sim.battery`)."""
+    reserve_steps: int = 0
+    """Budget steps a drone still holds when it lands home (with ``return_home``)."""
 
     def __post_init__(self) -> None:
         owner = "WorldConfig"
@@ -47,6 +52,7 @@ class WorldConfig:
         check_int(owner, "start_high", self.start_high, self.start_low)
         check_range(owner, "aoi_threshold", self.aoi_threshold, 0.0, 1.0)
         check_choice(owner, "visit_encoding", self.visit_encoding, VISIT_ENCODINGS)
+        check_int(owner, "reserve_steps", self.reserve_steps, 0, self.budget_steps - 1)
 
     @property
     def footprint_side(self) -> int:

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from aoisearch.errors import ConfigError, MapFormatError
-from aoisearch.sim import flight, kernels, paths
+from aoisearch.sim import battery, flight, kernels, paths
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, EgoMode
 from aoisearch.sim.regions import measured_features, region_features, region_scores, segment
@@ -49,7 +49,7 @@ class StepInfo:
     new_detector: Float64Array  # (B,) detector mass imaged for the first time
     reached_target: BoolArray  # (B,) the local target T_L is inside the camera footprint
     in_target_region: BoolArray  # (B,) the drone stands in its target region
-    done: BoolArray  # (B,) the budget is spent
+    done: BoolArray  # (B,) the budget is spent, or the drone landed home (return_home)
 
 
 @dataclass(frozen=True)
@@ -131,6 +131,8 @@ class World:
         self.nofly = self.flyable != flight.allowed_area(height, width, s)[None]
         """(M, H, W) no-fly cells of the allowed area (marked in m_t)."""
         self.aoi_total = self.truth.reshape(num_maps, -1).sum(axis=1, dtype=np.float64)
+        self.map_homes = battery.map_homes(maps, self.flyable)
+        """(M, 2) the home cell each map names, (-1, -1) where it names none (the start)."""
         self._allocate()
 
     # ------------------------------------------------------------------ state
@@ -141,7 +143,7 @@ class World:
         self.seeds = np.zeros(B, dtype=np.int64)  # (B,) seed of each mission
         self.pos = np.zeros((B, 2), dtype=np.int64)  # (B, 2) drone cell (row, col)
         self.steps = np.zeros(B, dtype=np.int64)  # (B,) actions taken
-        self.done = np.ones(B, dtype=np.bool_)  # (B,) budget spent (True until reset)
+        self.done = np.ones(B, dtype=np.bool_)  # (B,) budget spent or landed (True until reset)
         self.seen = np.zeros((B, H, W), dtype=np.bool_)  # (B, H, W) ever inside the footprint
         self.visits = np.zeros((B, H, W), dtype=np.uint16)  # (B, H, W) times stood on (saturating)
         self.known = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) allocentric map M
@@ -158,6 +160,7 @@ class World:
         self._path_target = np.full((B, 2), -1, dtype=np.int64)  # (B, 2) target of a cached field
         self._path_fields: Int32Array | None = None  # (B, H, W) fields of those targets (lazy)
         self.unreachable = np.zeros(B, dtype=np.bool_)  # (B,) last step_towards had no path
+        self._home = battery.HomeState(B)  # home (B, 2), landed (B,), returning (B,), fields
         self._warned: set[tuple[int, int, int]] = set()  # (map, row, col) starts warned about
         T = self.config.budget_steps + 1 if self.config.record_history else 1
         self.hist_aoi = np.zeros((B, T), dtype=np.float32)  # (B, T+1) AoI coverage per step
@@ -307,6 +310,57 @@ class World:
             self.unreachable[zoned] = self._path_fields[at] == paths.UNREACHABLE
         return actions
 
+    # ------------------------------------------------------------------ home and battery
+    @property
+    def home(self) -> IntArray:
+        """(B, 2) each drone's launch and landing cell (:mod:`aoisearch.sim.battery`)."""
+        return self._home.home
+
+    @property
+    def landed(self) -> BoolArray:
+        """(B,) drones that flew home and landed (``WorldConfig.return_home``): done there."""
+        return self._home.landed
+
+    @property
+    def returning(self) -> BoolArray:
+        """(B,) drones the last step (or :meth:`resolve_actions`) flew home by the rule."""
+        return self._home.returning
+
+    @property
+    def remaining(self) -> IntArray:
+        """(B,) budget steps each drone may still take."""
+        return self.config.budget_steps - self.steps
+
+    def steps_home(self, missions: ArrayLike | None = None) -> IntArray:
+        """(K,) shortest flyable path from each listed drone to its home.
+
+        On maps with zones it is read from the home fields searched at reset, which exist
+        only with ``WorldConfig.return_home`` or an explicit home; else it is searched here.
+        """
+        idx = self._missions(missions)
+        if self.config.return_home or not self.zoned.any():
+            return self._home.steps_home(idx, self.pos, self.map_index, self.zoned)
+        field = self.distance_fields(self.home[idx], idx)
+        return field[np.arange(idx.size), self.pos[idx, 0], self.pos[idx, 1]].astype(np.int64)
+
+    def resolve_actions(self, actions: ArrayLike) -> IntArray:
+        """(B,) the actions :meth:`step` will fly for ``actions``: one step home where
+        :func:`aoisearch.sim.battery.must_return` says so (with ``return_home``), else theirs.
+
+        A caller that must know the move before it is made (a live mission's next waypoint)
+        asks this; :attr:`returning` then marks the drones flown home.
+        """
+        return self._resolve(self._check_actions(actions)).copy()
+
+    def _resolve(self, acts: IntArray) -> IntArray:
+        if not self.config.return_home:
+            return acts
+        c = self.config
+        return self._home.resolve(
+            acts, self.done, self.steps, self.pos, self.map_index, self.zoned,
+            c.budget_steps, c.reserve_steps,
+        )  # fmt: skip
+
     # ------------------------------------------------------------------ reset
     def start_cells(self, seeds: IntArray) -> IntArray:
         """(len(seeds), 2) start cells drawn from each mission's own seed (BRIEF §2)."""
@@ -328,6 +382,7 @@ class World:
         *,
         missions: ArrayLike | None = None,
         starts: ArrayLike | None = None,
+        homes: ArrayLike | None = None,
     ) -> None:
         """(Re)start missions: all of them, or those listed in ``missions``.
 
@@ -336,6 +391,11 @@ class World:
             map_indices: the map of each (listed) mission; default mission i -> map i % num_maps.
             missions: indices of the missions to reset; default all.
             starts: explicit (row, col) start cells, overriding the seeded draw.
+            homes: explicit (row, col) home cells; default the map's home, else the start.
+
+        Raises:
+            ConfigError: a start or home cell that is not flyable; a home that no flyable path
+                joins to the start, or farther from it than the budget less the reserve.
         """
         idx = (
             np.arange(self.num_missions, dtype=np.int64)
@@ -363,8 +423,20 @@ class World:
                     f"footprint stays on the map, and outside no-fly zones; "
                     f"got {start_arr[~ok].tolist()}"
                 )
+        if homes is None:
+            home_arr = np.where(self.map_homes[maps] >= 0, self.map_homes[maps], start_arr)
+        else:
+            home_arr = np.asarray(homes, dtype=np.int64).reshape(idx.size, 2)
+        fields = None
+        if self.config.return_home or homes is not None or (self.map_homes[maps] >= 0).any():
+            c = self.config
+            fields = self._home.check(
+                self.flyable, self.zoned, maps, start_arr, home_arr, c.budget_steps,
+                c.reserve_steps,
+            )  # fmt: skip
         self._path_target[idx] = -1
         self._check_reach(maps, start_arr)
+        self._home.set(idx, maps, home_arr, self.zoned, (self.height, self.width), fields)
         self.seeds[idx] = seeds_arr
         self.map_index[idx] = maps
         self.ego_mode[idx] = int(EgoMode.FOLLOW)
@@ -405,8 +477,34 @@ class World:
     def step(self, actions: ArrayLike) -> StepInfo:
         """Apply one action per mission; missions already done ignore theirs.
 
+        With ``WorldConfig.return_home`` a drone due home flies there instead
+        (:meth:`resolve_actions`) and its mission is done when it lands.
         Returns the world's :class:`StepInfo` buffers (overwritten by the next step).
         """
+        acts = self._resolve(self._check_actions(actions))
+        c, o = self.config, self._out
+        self._run(
+            kernels.step_kernel,
+            acts, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size, c.budget_steps,
+            self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
+            c.aoi_threshold,
+            self.pos, self.steps, self.done, self.seen, self.visits, self.known,
+            self.region_flown, self.region_imaged, self.region_aoi_seen,
+            self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
+            self.ego_center, self.local_target, self.target_region, self.ego_mode,
+            self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
+            o.active, o.moved, o.prev_visits, o.cell_value, o.new_cells, o.new_truth,
+            o.new_detector, o.reached_target, o.in_target_region,
+        )  # fmt: skip
+        if c.return_home:
+            battery.land_kernel(
+                o.active, self.done, self.steps, c.budget_steps, c.reserve_steps, self.pos,
+                self.home, self.landed, self.hist_aoi, self.hist_flown, self.hist_imaged,
+                c.record_history,
+            )  # fmt: skip
+        return o
+
+    def _check_actions(self, actions: ArrayLike) -> IntArray:
         acts = np.asarray(actions)
         if acts.shape != (self.num_missions,):
             raise ConfigError(f"actions must have shape ({self.num_missions},); got {acts.shape}")
@@ -423,21 +521,7 @@ class World:
                 f"actions must lie in [0, {NUM_ACTIONS}) (see aoisearch.sim.Action); "
                 f"got values in [{acts.min()}, {acts.max()}]"
             )
-        c, o = self.config, self._out
-        self._run(
-            kernels.step_kernel,
-            acts, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size, c.budget_steps,
-            self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
-            c.aoi_threshold,
-            self.pos, self.steps, self.done, self.seen, self.visits, self.known,
-            self.region_flown, self.region_imaged, self.region_aoi_seen,
-            self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
-            self.ego_center, self.local_target, self.target_region, self.ego_mode,
-            self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
-            o.active, o.moved, o.prev_visits, o.cell_value, o.new_cells, o.new_truth,
-            o.new_detector, o.reached_target, o.in_target_region,
-        )  # fmt: skip
-        return o
+        return acts
 
     # ------------------------------------------------------------------ observations
     def observe(self, out: Observation | None = None) -> Observation:
