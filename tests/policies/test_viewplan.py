@@ -136,6 +136,44 @@ def test_incremental_belief_equals_a_full_recount() -> None:
     np.testing.assert_allclose(policy.belief, fresh, atol=1e-5)
 
 
+@pytest.mark.parametrize("which", ["local", "cnn"])
+def test_incremental_view_values_equal_a_full_recount(which) -> None:
+    """update_view_values (around the drone, every step) == view_values (every view) on the
+    policy's current belief, bit for bit, and a plan on them equals plan_views from scratch."""
+    world = World(_maps(3), 3, WorldConfig(budget_steps=300))
+    world.reset(np.arange(3))
+    options = {"belief_every": 10_000, "belief_new_cells": 10_000}
+    local = which == "local"
+    policy = make_policy("viewplan-local", **options) if local else _cnn_policy(**options)
+    policy.reset(world)
+    for _ in range(250):
+        world.step(policy.act(world))
+    policy._observe(world)
+    values, row_max = np.zeros_like(policy.values), np.zeros_like(policy.row_max)
+    s, bonus = world.config.camera_half_size, policy.config.unseen_bonus
+    missions = np.arange(3)
+    viewplan_kernels.view_values(
+        missions, policy.belief, world.seen, s, bonus, world.flyable, world.map_index, values,
+        row_max,
+    )  # fmt: skip
+    assert values.max() > 0 and (values == 0).any()
+    np.testing.assert_array_equal(policy.values, values)
+    np.testing.assert_array_equal(policy.row_max, row_max)
+    remaining = world.config.budget_steps - world.steps
+    slot, fields = world.travel_fields(missions)
+    t1, g1 = np.zeros((3, 2), np.int64), np.zeros(3)
+    t2, g2 = np.zeros((3, 2), np.int64), np.zeros(3)
+    viewplan_kernels.plan_on_values(
+        missions, world.pos, policy.values, policy.row_max, remaining, 1.0, slot, fields, t1, g1
+    )
+    viewplan_kernels.plan_views(
+        missions, world.pos, policy.belief, world.seen, remaining, s, bonus, 1.0, world.flyable,
+        world.map_index, slot, fields, t2, g2,
+    )  # fmt: skip
+    np.testing.assert_array_equal(t1, t2)
+    np.testing.assert_array_equal(g1, g2)
+
+
 def test_bad_options_are_refused() -> None:
     with pytest.raises(ConfigError, match="belief"):
         make_policy("viewplan-local", belief="oracle")

@@ -136,6 +136,8 @@ class ViewPlanPolicy:
         self.belief_step = world.steps.copy()  # (B,) world step of the last refresh
         self.belief_imaged = world.imaged_count.copy()  # (B,) imaged cells at the last refresh
         self._imaged_last = world.imaged_count.copy()  # (B,) imaged cells at the last step
+        self.values = np.zeros((B, H, W), dtype=np.float64)  # (B, H, W) every view's worth G
+        self.row_max = np.zeros((B, H), dtype=np.float64)  # (B, H) largest G of each row
         all_missions = np.arange(B)
         self._refresh(world, all_missions)
         self._plan(world, all_missions)
@@ -153,6 +155,10 @@ class ViewPlanPolicy:
         )  # fmt: skip
         self.belief_step[missions] = world.steps[missions]
         self.belief_imaged[missions] = world.imaged_count[missions]
+        viewplan_kernels.view_values(
+            missions, self.belief, world.seen, world.config.camera_half_size, c.unseen_bonus,
+            world.flyable, world.map_index, self.values, self.row_max,
+        )  # fmt: skip
 
     def _observe(self, world: World) -> None:
         c = self.config
@@ -164,15 +170,21 @@ class ViewPlanPolicy:
                 c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
                 self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
             )  # fmt: skip
+            # the belief moved within s + radius of the drone, the imaged cells within s: the
+            # views whose footprint holds such a cell lie within 2 s + radius
+            s = world.config.camera_half_size
+            viewplan_kernels.update_view_values(
+                missions, world.pos, 2 * s + c.smoothing_radius, self.belief, world.seen, s,
+                c.unseen_bonus, world.flyable, world.map_index, self.values, self.row_max,
+            )  # fmt: skip
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         remaining = world.config.budget_steps - world.steps
         slot, fields = world.travel_fields(missions)
-        viewplan_kernels.plan_views(
-            missions, world.pos, self.belief, world.seen, remaining,
-            world.config.camera_half_size, c.unseen_bonus, c.travel_exponent, world.flyable,
-            world.map_index, slot, fields, self.targets, self.gains,
+        viewplan_kernels.plan_on_values(
+            missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
+            fields, self.targets, self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 

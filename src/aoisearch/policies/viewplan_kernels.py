@@ -7,8 +7,10 @@ footprint under the belief b, plus a small bonus per unimaged cell,
 
 and the planner flies to the view maximising G(x) / (d(x) + 1) ** travel_exponent among the views
 it can reach before the battery is spent (d(x) <= remaining steps), with d(x) the travel from the
-drone: the length of the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`). Rows of
-views are scanned outwards from the drone and pruned by an upper bound of a view's worth.
+drone: the length of the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`). The
+policy keeps every view's G (:func:`view_values`) and recounts only the views around the drone
+after each step (:func:`update_view_values`); a plan scans rows of views outwards from the drone,
+pruned by upper bounds of a view's worth (:func:`plan_on_values`).
 """
 
 from __future__ import annotations
@@ -20,33 +22,180 @@ from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
 @nb.njit(cache=True, nogil=True)
-def _row_sums(b, row, belief, seen, bonus, side, value_row, count_row):  # pragma: no cover
-    """Sums of (belief + bonus) and of unimaged cells over every run of ``side`` columns."""
-    width = seen.shape[2]
-    acc = 0.0
-    n = 0.0
-    for c in range(width):
-        if not seen[b, row, c]:
-            acc += belief[b, row, c] + bonus
-            n += 1.0
-        if c >= side and not seen[b, row, c - side]:
-            acc -= belief[b, row, c - side] + bonus
-            n -= 1.0
-        if c >= side - 1:
-            value_row[c - side + 1] = acc
-            count_row[c - side + 1] = n
+def _cost(x, exponent):  # pragma: no cover - jitted
+    return x if exponent == 1.0 else x**exponent
 
 
 @nb.njit(cache=True, nogil=True)
+def _view_box(
+    b, r0, r1, c0, c1, belief, seen, s, bonus, flyable_m, values, row_max, scratch
+):  # pragma: no cover - jitted
+    """Recompute ``values[b, r, c]`` of the views r in [r0, r1), c in [c0, c1) and the row maxima
+    of those rows (each value summed in one fixed order, so a box equals a full recount)."""
+    height = seen.shape[1]
+    width = seen.shape[2]
+    r0 = max(r0, s)
+    r1 = min(r1, height - s)
+    c0 = max(c0, s)
+    c1 = min(c1, width - s)
+    if r0 >= r1 or c0 >= c1:
+        return
+    for rr in range(r0 - s, r1 + s):
+        for c in range(c0, c1):
+            acc = 0.0
+            for cc in range(c - s, c + s + 1):
+                if not seen[b, rr, cc]:
+                    acc += belief[b, rr, cc] + bonus
+            scratch[rr, c] = acc
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            g = 0.0
+            if flyable_m[r, c]:
+                for rr in range(r - s, r + s + 1):
+                    g += scratch[rr, c]
+            values[b, r, c] = g
+        top = 0.0
+        for c in range(width):
+            if values[b, r, c] > top:
+                top = values[b, r, c]
+        row_max[b, r] = top
+
+
+@nb.njit(cache=True, nogil=True)
+def view_values(
+    missions, belief, seen, s, bonus, flyable, map_index, values, row_max
+):  # pragma: no cover - jitted
+    """Every view's worth G(x) of the listed missions, and each row's largest.
+
+    Args:
+        missions: (K,) missions to count.
+        belief: (B, H, W) float32 expected AoI value of every cell (only unimaged cells count).
+        seen: (B, H, W) imaged cells.
+        s: camera half size.
+        bonus: value added per unimaged cell (> 0, so G > 0 exactly where a cell is unimaged).
+        flyable: (M, H, W) the world's flyable cells (the views; others are worth 0).
+        map_index: (B,) map of each mission.
+        values: (B, H, W) float64 written: G of every view (0: not a view, or nothing new).
+        row_max: (B, H) float64 written: the largest G of each row.
+    """
+    height = seen.shape[1]
+    width = seen.shape[2]
+    scratch = np.zeros((height, width), dtype=np.float64)
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        values[b] = 0.0
+        row_max[b] = 0.0
+        _view_box(
+            b, 0, height, 0, width, belief, seen, s, bonus, flyable[map_index[b]], values,
+            row_max, scratch,
+        )  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True)
+def update_view_values(
+    missions, pos, reach, belief, seen, s, bonus, flyable, map_index, values, row_max
+):  # pragma: no cover - jitted
+    """Recount the views within ``reach`` (Chebyshev) of each listed drone: where the belief or
+    the imaged cells changed since :func:`view_values` (equal to a full recount: a test)."""
+    height = seen.shape[1]
+    width = seen.shape[2]
+    scratch = np.zeros((height, width), dtype=np.float64)
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        pr = pos[b, 0]
+        pc = pos[b, 1]
+        _view_box(
+            b, pr - reach, pr + reach + 1, pc - reach, pc + reach + 1, belief, seen, s, bonus,
+            flyable[map_index[b]], values, row_max, scratch,
+        )  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True)
+def plan_on_values(
+    missions, pos, values, row_max, remaining, travel_exponent, slot, fields, targets, gains
+):  # pragma: no cover - jitted
+    """The best reachable view of each listed mission from its view values (:func:`view_values`).
+
+    The view maximising G(x) / (d(x) + 1) ** travel_exponent with d(x) <= remaining (ties: the
+    nearer row, the row above, then the first column). Rows are scanned outwards from the drone;
+    the scan stops once the largest G of the map cannot beat the best found that far out, a row
+    is skipped when its largest G cannot, and a view when its G over its Manhattan distance
+    cannot (a flyable path is never shorter than Manhattan), so a plan reads a few rows.
+
+    Args:
+        missions: (K,) missions to plan.
+        pos: (B, 2) drone cells.
+        values, row_max: the view values and row maxima (:func:`view_values`).
+        remaining: (B,) steps left in each mission's budget.
+        travel_exponent: the travel cost's exponent (1: gain per step of travel).
+        slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
+        targets: (B, 2) written: the chosen view (the drone's cell when nothing is left).
+        gains: (B,) written: G of the chosen view (0 when nothing is left).
+    """
+    height = values.shape[1]
+    width = values.shape[2]
+    e = travel_exponent
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        g_max = 0.0
+        for r in range(height):
+            if row_max[b, r] > g_max:
+                g_max = row_max[b, r]
+        pr = pos[b, 0]
+        pc = pos[b, 1]
+        budget = remaining[b]
+        best = 0.0
+        best_gain = 0.0
+        br = pr
+        bc = pc
+        for dr in range(height):
+            if dr > budget or g_max <= 1e-12 or (best > 0.0 and g_max / _cost(dr + 1.0, e) <= best):
+                break
+            for sign in (-1, 1):
+                if dr == 0 and sign == 1:
+                    continue
+                r = pr + sign * dr
+                if r < 0 or r >= height:
+                    continue
+                top = row_max[b, r]
+                if top <= 1e-12 or (best > 0.0 and top / _cost(dr + 1.0, e) <= best):
+                    continue
+                lo = 0
+                hi = width
+                if best > 0.0:  # |c - pc| beyond span cannot beat best
+                    span = (top / best) ** (1.0 / e) - 1.0 - dr
+                    reach = int(span) + 1
+                    lo = max(pc - reach, 0)
+                    hi = min(pc + reach + 1, width)
+                for c in range(lo, hi):
+                    g = values[b, r, c]
+                    if g <= 1e-12:
+                        continue
+                    near = dr + abs(c - pc)
+                    if near > budget or (best > 0.0 and g / _cost(near + 1.0, e) <= best):
+                        continue
+                    d = travel_at(fields, slot[i], pr, pc, r, c)
+                    if d == UNREACHABLE or d > budget:
+                        continue
+                    score = g / _cost(d + 1.0, e)
+                    if score > best:
+                        best = score
+                        best_gain = g
+                        br = r
+                        bc = c
+        targets[b, 0] = br
+        targets[b, 1] = bc
+        gains[b] = best_gain
+
+
 def plan_views(
     missions, pos, belief, seen, remaining, s, bonus, travel_exponent, flyable, map_index, slot,
     fields, targets, gains,
-):  # pragma: no cover - jitted  # fmt: skip
-    """The best reachable view of each listed mission (ties: the nearer row, then the first).
+):  # fmt: skip
+    """The best reachable view of each listed mission, counted from scratch.
 
-    Rows of views are scanned outwards from the drone and the scan stops once no view further
-    out can beat the best found (a footprint holds at most (2s+1)^2 (max belief + bonus)), so a
-    plan usually reads a few rows of the map, not all of it.
+    :func:`view_values` + :func:`plan_on_values` (the policy keeps the values between plans and
+    recounts only around the drone: :func:`update_view_values`).
 
     Args:
         missions: (K,) missions to plan.
@@ -60,77 +209,16 @@ def plan_views(
         flyable: (M, H, W) the world's flyable cells (the views).
         map_index: (B,) map of each mission.
         slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`): the
-            shortest flyable path, the Manhattan distance on maps without zones (a path is never
-            shorter than Manhattan, which the pruning relies on).
+            shortest flyable path, the Manhattan distance on maps without zones.
         targets: (B, 2) written: the chosen view (the drone's cell when nothing is left).
         gains: (B,) written: G of the chosen view (0 when nothing is left).
     """
-    height = seen.shape[1]
-    width = seen.shape[2]
-    side = 2 * s + 1
-    num_cols = width - side + 1
-    values = np.zeros((height, num_cols), dtype=np.float64)  # row sums of (belief + bonus)
-    counts = np.zeros((height, num_cols), dtype=np.float64)  # row counts of unimaged cells
-    done = np.zeros(height, dtype=np.bool_)  # row sums computed in this plan
-    for i in range(missions.shape[0]):
-        b = missions[i]
-        m = map_index[b]
-        top = 0.0
-        for r in range(height):
-            done[r] = False
-            for c in range(width):
-                if not seen[b, r, c] and belief[b, r, c] > top:
-                    top = belief[b, r, c]
-        g_max = side * side * (top + bonus)
-        pr = pos[b, 0]
-        pc = pos[b, 1]
-        budget = remaining[b]
-        best = 0.0
-        best_gain = 0.0
-        br = pr
-        bc = pc
-        for dr in range(height):
-            if dr > budget or (best > 0.0 and g_max / (dr + 1.0) ** travel_exponent <= best):
-                break
-            for sign in (-1, 1):
-                if dr == 0 and sign == 1:
-                    continue
-                r = pr + sign * dr
-                if r < 0 or r >= height:
-                    continue
-                summed = False  # the footprint rows' sums, on the first view of the row
-                for c in range(width):
-                    if not flyable[m, r, c]:
-                        continue  # not a view (flyable cells keep their footprint on the map)
-                    if not summed:
-                        for rr in range(r - s, r + s + 1):
-                            if not done[rr]:
-                                _row_sums(b, rr, belief, seen, bonus, side, values[rr], counts[rr])
-                                done[rr] = True
-                        summed = True
-                    d_col = abs(c - pc)
-                    if best > 0.0 and g_max / (dr + d_col + 1.0) ** travel_exponent <= best:
-                        continue
-                    k = c - s
-                    new = 0.0
-                    gain = 0.0
-                    for rr in range(r - s, r + s + 1):
-                        new += counts[rr, k]
-                        gain += values[rr, k]
-                    if new < 0.5:
-                        continue  # nothing unimaged in this footprint
-                    d = travel_at(fields, slot[i], pr, pc, r, c)
-                    if d == UNREACHABLE or d > budget:
-                        continue
-                    score = gain / (d + 1.0) ** travel_exponent
-                    if score > best and gain > 1e-12:
-                        best = score
-                        best_gain = gain
-                        br = r
-                        bc = c
-        targets[b, 0] = br
-        targets[b, 1] = bc
-        gains[b] = best_gain
+    values = np.zeros(belief.shape, dtype=np.float64)
+    row_max = np.zeros(belief.shape[:2], dtype=np.float64)
+    view_values(missions, belief, seen, s, bonus, flyable, map_index, values, row_max)
+    plan_on_values(
+        missions, pos, values, row_max, remaining, travel_exponent, slot, fields, targets, gains
+    )
 
 
 @nb.njit(cache=True, nogil=True)
