@@ -17,7 +17,8 @@ def evaluate(
         str,
         typer.Option(
             "--maps",
-            help="A preset (paper, uniform, clustered, sparse, mining) or a folder of .npz maps.",
+            help="A preset (paper, uniform, clustered, sparse, mining, nofly) or a folder of .npz "
+            "maps.",
         ),
     ] = "paper",
     methods: Annotated[
@@ -64,6 +65,19 @@ def evaluate(
             "--resume", help="After an interrupted run of this command: fly only the rest."
         ),
     ] = False,
+    return_home: Annotated[
+        bool,
+        typer.Option(
+            "--return-home",
+            help="Fly each drone home when its budget comes down to the shortest path home plus "
+            "the reserve; a mission ends on landing (AoI measured there), one that does not land "
+            "is a failure.",
+        ),
+    ] = False,
+    reserve: Annotated[
+        int,
+        typer.Option("--reserve", help="Budget steps kept at landing (with --return-home)."),
+    ] = 0,
 ) -> None:
     """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report.
 
@@ -80,7 +94,7 @@ def evaluate(
             typer.echo(f"budget T = {budget:,} steps -> {target}")
         _evaluate_one(
             methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
-            ray_address, target, no_report, resume,
+            ray_address, target, no_report, resume, return_home, reserve,
         )  # fmt: skip
     if len(budgets) > 1:
         typer.echo(f"wrote {write_budget_report(out, budgets)}")
@@ -88,12 +102,17 @@ def evaluate(
 
 def _evaluate_one(
     methods, maps, count, map_seed, seeds, seed, steps, batch, backend, workers, ray_address,
-    out, no_report, resume,
+    out, no_report, resume, return_home, reserve,
 ) -> None:  # fmt: skip
+    from aoisearch.errors import ConfigError
     from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
     from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore
     from aoisearch.fileio import check_out_dir
+    from aoisearch.sim import WorldConfig
 
+    if reserve and not return_home:
+        raise ConfigError(f"--reserve {reserve} needs --return-home (the reserve is kept home)")
+    world = WorldConfig(budget_steps=steps, return_home=return_home, reserve_steps=reserve)
     check_out_dir(out)
     config = EvalConfig(
         methods=tuple(m.strip() for m in methods.split(",") if m.strip()),
@@ -107,6 +126,7 @@ def _evaluate_one(
         backend=backend,
         num_workers=workers,
         ray_address=ray_address,
+        world=world,
     )
     try:
         result = evaluate(config, out=out, resume=resume)
@@ -120,9 +140,11 @@ def _evaluate_one(
         typer.echo(f"wrote {build_report(out)}")
     for info in result.summary["methods"].values():
         aoi, flown = info["aoi_coverage"], info["flown_coverage"]
+        home = info.get("return_home")
+        landing = "" if home is None else f"   landed {home['landed']}, failed {home['failed']}"
         typer.echo(
             f"  {info['label']:<20} AoI {aoi['mean']:.3f} ± {aoi['std']:.3f}   "
-            f"flown {flown['mean']:.3f} ± {flown['std']:.3f}   (n = {info['n']})"
+            f"flown {flown['mean']:.3f} ± {flown['std']:.3f}   (n = {info['n']}){landing}"
         )
     typer.echo(f"wall time {result.summary['wall_time_s']:.1f} s")
 

@@ -107,3 +107,30 @@ def method_summary(
         "aoi_at": {str(b): stat(per[f"aoi_at_{b}"]) for b in AOI_BUDGETS if b <= T},
         "aoi_auc": stat(per["aoi_auc"]),
     }
+
+
+def landing_summary(
+    landed: np.ndarray, steps_flown: np.ndarray, budget: int, reserve: int
+) -> dict[str, Any]:
+    """The return-to-home entry of a method's summary (``WorldConfig.return_home``).
+
+    A mission that did not land home by the end of its budget is a failure. With the rule on,
+    the curves hold each mission's value at landing to the end, so the AoI coverage of the
+    summary is the AoI coverage at landing.
+
+    Args:
+        landed: (n,) bool, the missions that landed home.
+        steps_flown: (n,) steps each mission took (to its landing, or the budget).
+        budget: T.
+        reserve: the reserve every landing keeps (``WorldConfig.reserve_steps``).
+    """
+    landed = np.asarray(landed, dtype=np.bool_)
+    steps = np.asarray(steps_flown, dtype=np.int64)
+    return {
+        "reserve_steps": int(reserve),
+        "landed": int(landed.sum()),
+        "failed": int((~landed).sum()),
+        "landed_share": float(landed.mean()) if landed.size else 0.0,
+        "steps_flown": stat(steps),
+        "budget_left": stat(budget - steps),
+    }

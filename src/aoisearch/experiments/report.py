@@ -115,6 +115,36 @@ def steps_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def return_home_table(summary: dict[str, Any]) -> str:
+    """AoI at landing, landings and failures of each method (``--return-home``); "" without."""
+    rows = [(n, i) for n, i in summary["methods"].items() if "return_home" in i]
+    if not rows:
+        return ""
+    reserve = rows[0][1]["return_home"]["reserve_steps"]
+    lines = [
+        f"## Return to home (reserve {reserve:,} steps)",
+        "",
+        "| Method | n | AoI at landing | Landed | Failed | Steps flown | Budget left |",
+        "|---|---:|---|---:|---:|---|---|",
+    ]
+    for name, info in rows:
+        home = info["return_home"]
+        lines.append(
+            f"| {_label(name, info)} | {info['n']} | {_pm(info['aoi_coverage'])} | "
+            f"{100 * home['landed_share']:.0f} % | {home['failed']} | "
+            f"{_steps(home['steps_flown'], 0)} | {_steps(home['budget_left'], 0)} |"
+        )
+    lines += [
+        "",
+        "The world flew each drone home along its shortest flyable path once its budget came down "
+        "to that path plus the reserve (`aoisearch.sim.battery`); a mission that did not land "
+        "home is a failure. Every AoI figure of this report is measured at landing.",
+        "",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def _no_aoi_note(summary: dict[str, Any]) -> str:
     empty = summary.get("maps_without_aoi", [])
     if not empty:
@@ -156,7 +186,7 @@ Maps: `{summary.get("source", "?")}` ({len(summary["maps"])} maps × {len(summar
 Values are mean ± standard deviation over missions. "(oracle)" marks a method that knows the
 ground truth: an upper reference, not a competitor.{_no_aoi_note(summary)}
 
-## Coverage at the budget (Table I)
+{return_home_table(summary)}## Coverage at the budget (Table I)
 
 {table_one(summary)}
 

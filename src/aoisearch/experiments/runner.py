@@ -16,6 +16,10 @@ A map whose truth holds no AoI (Σ g = 0) has no AoI coverage (0/0): it is named
 in ``summary["maps_without_aoi"]``, its missions count in flown coverage and imaged area but are
 left out of every AoI metric (``n_aoi`` missions); an evaluation whose maps all lack AoI is refused.
 
+With ``WorldConfig.return_home`` (``aoisearch evaluate --return-home``) a mission ends when its
+drone lands home (:mod:`aoisearch.sim.battery`); its curves hold their landing values to step T,
+so every AoI metric is measured at landing, and ``return_home`` counts landings and failures.
+
 ``summary.json`` (written by :func:`aoisearch.experiments.results.save_results`)::
 
     {"methods": {NAME: {"n": int, "label": str, "uses_ground_truth": bool, "unit_time_s": float,
@@ -24,7 +28,10 @@ left out of every AoI metric (``n_aoi`` missions); an evaluation whose maps all 
                         "steps_to_aoi": {"50": {...}, "70": {...}, "90": {...}},
                         "steps_to_aoi_not_reached": {"50": int, "70": int, "90": int},
                         "aoi_at": {"1000": {...}, "3000": {...}, "6000": {...}, "18000": {...}},
-                        "aoi_auc": {...}}},
+                        "aoi_auc": {...},
+                        "return_home": {"reserve_steps": int, "landed": int, "failed": int,
+                                        "landed_share": float, "steps_flown": {...},
+                                        "budget_left": {...}}}},  # with return_home only
      "steps": T, "maps": [map names], "seeds": [seed indices], "mission_seeds": [[...] per map],
      "maps_without_aoi": [map names], "source": str,
      "config": {... "world": the world actually flown (budget_steps = T)}, "wall_time_s": float}
@@ -49,11 +56,12 @@ from tqdm.auto import tqdm
 
 from aoisearch.config import check_choice, check_int, to_dict
 from aoisearch.errors import ConfigError
-from aoisearch.experiments.metrics import CURVE_NAMES, method_summary
+from aoisearch.experiments.metrics import CURVE_NAMES, landing_summary, method_summary
 from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore, fingerprint
 from aoisearch.experiments.units import Grid, UnitResult, WorkUnit, quiet_worker, run_unit
 from aoisearch.policies import check_policy_names, make_policy
 from aoisearch.sim import WorldConfig
+from aoisearch.sim.battery import map_home
 
 BACKENDS = ("local", "ray")
 
@@ -154,7 +162,8 @@ def plan_units(config: EvalConfig, maps: Sequence[Any], *, single_thread: bool) 
     n = map_of.size
     ids = np.arange(n, dtype=np.int64)
     grids = [
-        Grid(np.asarray(m.truth), np.asarray(m.detector), getattr(m, "nofly", None)) for m in maps
+        Grid(np.asarray(m.truth), np.asarray(m.detector), getattr(m, "nofly", None), map_home(m, i))
+        for i, m in enumerate(maps)
     ]
     units = []
     for method in config.methods:
@@ -359,15 +368,21 @@ def evaluate(
     visits: dict[str, np.ndarray] = {}
     uses_truth: dict[str, bool] = {}
     unit_seconds = dict.fromkeys(config.methods, 0.0)
+    landed = {m: np.zeros(n, np.bool_) for m in config.methods}
+    steps_flown = {m: np.full(n, T, np.int64) for m in config.methods}
     for res in results:
         unit_seconds[res.method] += res.wall_s
         for c in CURVE_NAMES:
             curves[res.method][c][res.mission_ids] = res.curves[c]
+        if res.landed is not None and res.steps_flown is not None:
+            landed[res.method][res.mission_ids] = res.landed
+            steps_flown[res.method][res.mission_ids] = res.steps_flown
         if res.visits is not None:
             visits[res.method] = res.visits
         uses_truth[res.method] = res.uses_ground_truth
     map_of, seed_of, seeds = mission_table(config, len(maps))
     with_aoi = ~np.isin(map_of, empty)
+    world = config.world_config
     methods = {}
     for m in config.methods:
         label = f"{m} (oracle)" if uses_truth[m] else m
@@ -377,6 +392,10 @@ def evaluate(
             "unit_time_s": round(unit_seconds[m], 3),
             **method_summary(curves[m], aoi_missions=with_aoi if empty else None),
         }
+        if world.return_home:
+            methods[m]["return_home"] = landing_summary(
+                landed[m], steps_flown[m], T, world.reserve_steps
+            )
     summary = {
         "methods": methods,
         "steps": T,

@@ -100,9 +100,10 @@ class UnitStore:
             with np.load(path, allow_pickle=False) as data:
                 curves = {c: data[c] for c in CURVE_NAMES}
                 visits = data["visits"] if "visits" in data.files else None
+                ends = [data[k] if k in data.files else None for k in ("landed", "steps_flown")]
                 result = UnitResult(
                     str(data["method"]), bool(data["uses_ground_truth"]),
-                    data["mission_ids"], curves, visits, float(data["wall_s"]),
+                    data["mission_ids"], curves, visits, float(data["wall_s"]), *ends,
                 )  # fmt: skip
         except Exception:  # a damaged unit is flown again
             return None
@@ -119,8 +120,9 @@ class UnitStore:
             "wall_s": np.array(result.wall_s),
             **result.curves,
         }
-        if result.visits is not None:
-            arrays["visits"] = result.visits
+        for key in ("visits", "landed", "steps_flown"):
+            if getattr(result, key) is not None:
+                arrays[key] = getattr(result, key)
 
         def write(handle: io.BufferedIOBase) -> None:
             np.savez_compressed(handle, **arrays)

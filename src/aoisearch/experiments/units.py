@@ -25,6 +25,7 @@ class Grid:
     truth: np.ndarray  # (H, W) float32
     detector: np.ndarray  # (H, W) float32
     nofly: np.ndarray | None = None  # (H, W) bool no-fly cells, or None
+    home: tuple[int, int] | None = None  # the map's home cell, or None (the start)
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,8 @@ class UnitResult:
     curves: dict[str, np.ndarray]  # curve name -> (n, T+1) float32
     visits: np.ndarray | None  # (H, W) uint16 visit counts of the kept mission
     wall_s: float
+    landed: np.ndarray | None = None  # (n,) bool landed home (WorldConfig.return_home)
+    steps_flown: np.ndarray | None = None  # (n,) int64 steps each mission took
 
 
 def quiet_worker() -> None:
@@ -62,7 +65,7 @@ def quiet_worker() -> None:
 
 
 def run_unit(unit: WorkUnit) -> UnitResult:
-    """Fly every mission of the unit to the end of its budget."""
+    """Fly every mission of the unit to the end of its budget (or its landing)."""
     if unit.single_thread:
         import numba
 
@@ -90,4 +93,6 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         curves,
         visits,
         time.perf_counter() - t0,
+        world.landed.copy(),
+        world.steps.copy(),
     )
