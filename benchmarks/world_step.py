@@ -1,6 +1,7 @@
 """Env-steps per second of the batched world on 180 x 180 maps.
 
-Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024,
+Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024 (and
+1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``),
 after a warm-up so Numba compilation is not counted. Prints a table whose last line reads
 ``B=1024 with observations: N env-steps/s`` and writes ``benchmarks/results/world_step.json``
 stamped with the git revision.
@@ -21,6 +22,7 @@ import numpy as np
 from _common import revision, write_json
 from aoisearch.scenario import generate_maps, get_preset
 from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.fleet import FleetWorld
 
 BATCHES = (1, 64, 1024)
 
@@ -37,7 +39,7 @@ def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> f
                 world.observe()
         steps += actions.shape[0] * batch
         if world.done.any():  # a spent mission does no work: start it again (not timed away)
-            world.reset(world.seeds)
+            world.reset(world.seeds[world.lead] if isinstance(world, FleetWorld) else world.seeds)
         elapsed = time.perf_counter() - start
         if elapsed >= seconds:
             return steps / elapsed
@@ -73,6 +75,12 @@ def main() -> None:
     zoned.step(actions[0])
     zoned.observe()
     zones_rate = _rate(zoned, actions, True, args.seconds)
+    # 1,024 drones as 256 missions x 4 drones sharing each mission's map (sim/fleet.py)
+    fleet = FleetWorld(maps, 256, config, drones=4)
+    fleet.reset(np.arange(256))
+    fleet.step(actions[0])
+    fleet.observe()
+    fleet_rate = _rate(fleet, actions, True, args.seconds)
     print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
     for row in rows:
         print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>14,.0f}")
@@ -85,8 +93,13 @@ def main() -> None:
         "results": rows,
     }
     record["nofly_1024_observations"] = zones_rate
+    record["fleet_256x4_observations"] = fleet_rate
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
+    print(
+        f"256 missions x 4 drones with observations: {int(fleet_rate)} drone-steps/s "
+        f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
+    )
     print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} env-steps/s")
     print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
 

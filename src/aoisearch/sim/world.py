@@ -180,6 +180,11 @@ class World:
             state=np.zeros((B, self.config.state_size), dtype=np.float32),
             ego=np.zeros((B, E, E), dtype=np.float32),
         )
+        # one drone per mission: row b is mission b (a FleetWorld groups K rows, sim/fleet.py)
+        self._first = np.arange(B + 1, dtype=np.int64)  # (missions + 1,) first row of each
+        self.share_cells = True  # drones of a mission may stand on one cell
+        self._owner = np.zeros((0, 1, 1), dtype=np.int8)  # first drone to image a cell (fleet)
+        self._overlap = np.zeros(0, dtype=np.int64)  # cells imaged by two drones (fleet)
 
     def _run(self, kernel: Any, *args: Any, work: int | None = None) -> None:
         """Call a kernel, or its serial twin for small batches (see PARALLEL_MIN_MISSIONS).
@@ -308,13 +313,19 @@ class World:
         return actions
 
     # ------------------------------------------------------------------ reset
-    def start_cells(self, seeds: IntArray) -> IntArray:
-        """(len(seeds), 2) start cells drawn from each mission's own seed (BRIEF §2)."""
+    @property
+    def start_box(self) -> tuple[int, int, int, int]:
+        """(first row, last row, first col, last col), inclusive, of the seeded start draw."""
         lo_r, hi_r, lo_c, hi_c = self.allowed_box
         low_r = min(max(self.config.start_low, lo_r), hi_r)
         high_r = min(max(self.config.start_high, low_r), hi_r)
         low_c = min(max(self.config.start_low, lo_c), hi_c)
         high_c = min(max(self.config.start_high, low_c), hi_c)
+        return low_r, high_r, low_c, high_c
+
+    def start_cells(self, seeds: IntArray) -> IntArray:
+        """(len(seeds), 2) start cells drawn from each mission's own seed (BRIEF §2)."""
+        low_r, high_r, low_c, high_c = self.start_box
         starts = np.empty((len(seeds), 2), dtype=np.int64)
         for i, seed in enumerate(seeds):
             rng = np.random.default_rng(int(seed))
@@ -363,23 +374,30 @@ class World:
                     f"footprint stays on the map, and outside no-fly zones; "
                     f"got {start_arr[~ok].tolist()}"
                 )
-        self._path_target[idx] = -1
-        self._check_reach(maps, start_arr)
-        self.seeds[idx] = seeds_arr
-        self.map_index[idx] = maps
-        self.ego_mode[idx] = int(EgoMode.FOLLOW)
-        self.target_region[idx] = self.segmentation.region_id[start_arr[:, 0], start_arr[:, 1]]
+        self._start(idx, idx, seeds_arr, maps, start_arr)
+
+    def _start(
+        self, missions: IntArray, rows: IntArray, seeds: IntArray, maps: IntArray, starts: IntArray
+    ) -> None:
+        """Start the listed missions; ``rows`` are their drones' rows, with a seed, map, start."""
+        self._path_target[rows] = -1
+        self._check_reach(maps, starts)
+        self.seeds[rows] = seeds
+        self.map_index[rows] = maps
+        self.ego_mode[rows] = int(EgoMode.FOLLOW)
+        self.target_region[rows] = self.segmentation.region_id[starts[:, 0], starts[:, 1]]
         c = self.config
         self._run(
             kernels.reset_kernel,
-            idx, start_arr, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
-            self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
-            c.aoi_threshold,
+            missions, self._first, starts, self.map_index, self.flyable, c.camera_half_size,
+            c.ego_half_size, self.truth, self.detector, self.segmentation.region_id,
+            self.segmentation.centroids, c.aoi_threshold,
             self.pos, self.steps, self.done, self.seen, self.visits, self.known,
             self.region_flown, self.region_imaged, self.region_aoi_seen,
             self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
             self.ego_center, self.local_target, self.target_region,
             self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
+            self._owner, self._overlap,
         )  # fmt: skip
 
     def _check_reach(self, maps: IntArray, starts: IntArray) -> None:
@@ -426,7 +444,8 @@ class World:
         c, o = self.config, self._out
         self._run(
             kernels.step_kernel,
-            acts, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size, c.budget_steps,
+            acts, self._first, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
+            c.budget_steps,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
             self.pos, self.steps, self.done, self.seen, self.visits, self.known,
@@ -434,6 +453,7 @@ class World:
             self.aoi_mass, self.imaged_count, self.flown_count, self.aoi_total,
             self.ego_center, self.local_target, self.target_region, self.ego_mode,
             self.hist_aoi, self.hist_flown, self.hist_imaged, c.record_history,
+            self.share_cells, self._owner, self._overlap,
             o.active, o.moved, o.prev_visits, o.cell_value, o.new_cells, o.new_truth,
             o.new_detector, o.reached_target, o.in_target_region,
         )  # fmt: skip
