@@ -177,17 +177,27 @@ def plan(
     picture: Annotated[
         Path | None, typer.Option("--picture", help="--scene: also draw the path (PNG).")
     ] = None,
+    end: Annotated[
+        str,
+        typer.Option("--end", help="Last command, at home: rtl (return to launch) or land."),
+    ] = "rtl",
 ) -> None:
-    """Fly a mission in the simulator and write its flight plan (.plan and .waypoints)."""
+    """Fly a mission in the simulator and write its flight plan (.plan and .waypoints).
+
+    The plan flies the mission's path, then the shortest flyable path home, and ends with
+    return-to-launch (or a landing) at home; its geofence is the map's outline (inclusion) and
+    each no-fly zone (exclusion polygons).
+    """
     from aoisearch.field.flightplan import (
         MAV_AUTOPILOT_ARDUPILOTMEGA,
         MAV_AUTOPILOT_PX4,
+        PLAN_ENDS,
         plan_from_path,
         waypoint_warning,
         write_plan,
     )
     from aoisearch.field.geo import altitude_for_footprint
-    from aoisearch.field.simulate import simulate_mission
+    from aoisearch.field.simulate import path_home, simulate_mission
     from aoisearch.fileio import check_out_file
 
     check_out_file(out)
@@ -197,6 +207,8 @@ def plan(
     firmwares = {"ardupilot": MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV_AUTOPILOT_PX4}
     if firmware not in firmwares:
         raise ConfigError(f"--firmware must be ardupilot or px4, got {firmware!r}")
+    if end not in PLAN_ENDS:
+        raise ConfigError(f"--end must be one of {', '.join(PLAN_ENDS)}, got {end!r}")
     aoi_map, imagery, cell_size = _load(maps, scene, cell_px, cell_m, metres_per_px)
     if picture is not None and imagery is None and _photo_of(aoi_map) is None:
         raise ConfigError(
@@ -211,12 +223,16 @@ def plan(
     flown_steps = int(moved[-1]) + 1 if moved.size else 0  # then it hovers for good
     side_m = config.footprint_side * geo.cell_m
     alt = altitude if altitude is not None else round(altitude_for_footprint(side_m, fov), 2)
+    flown = mission.path[: flown_steps + 1]
+    home = path_home([aoi_map], flown[-1], flown[0], config)
     flight = plan_from_path(
-        mission.path[: flown_steps + 1],
+        np.concatenate([flown, home[1:]]),
         geo,
         alt,
         map_shape=aoi_map.shape,
         fence_margin_m=fence_margin,
+        nofly=aoi_map.nofly,
+        end=end,
         firmware_type=firmwares[firmware],
         cruise_speed_m_s=speed,
     )
@@ -224,9 +240,11 @@ def plan(
     typer.echo(
         f"{method}: {mission.steps} steps ({flown_steps} before it hovers for good), AoI "
         f"coverage {mission.aoi_coverage:.3f}, imaged area {mission.imaged_area:.3f}; "
-        f"{len(flight.waypoints)} waypoints at {alt:.1f} m ({side_m:.1f} m footprint); "
-        f"{flight.length_m() / 1000:.2f} km, {flight.flight_time_s() / 60:.1f} min at "
-        f"{speed:g} m/s"
+        f"{len(flight.waypoints)} waypoints at {alt:.1f} m ({side_m:.1f} m footprint), "
+        f"the last {len(home) - 1} steps home; {flight.length_m() / 1000:.2f} km, "
+        f"{flight.flight_time_s() / 60:.1f} min at {speed:g} m/s; geofence: the map "
+        f"(inclusion) and {len(flight.exclusions)} no-fly polygons "
+        f"({sum(len(p) for p in flight.exclusions)} vertices)"
     )
     warning = waypoint_warning(flight)
     if warning is not None:

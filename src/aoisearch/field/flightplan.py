@@ -3,9 +3,16 @@
 The path (T, 2) of (row, col) cells is reduced to its turning points: hovers (repeated cells) are
 dropped and each straight run of moves in one direction becomes one waypoint at its end. The plan
 is take-off at the first cell (MAV_CMD_NAV_TAKEOFF, 22), one MAV_CMD_NAV_WAYPOINT (16) per turning
-point, and MAV_CMD_NAV_RETURN_TO_LAUNCH (20), all at one altitude relative to home
-(MAV_FRAME_GLOBAL_RELATIVE_ALT, 3). The ``.plan`` also carries an inclusion geofence around the
-map (its outline grown by a margin), which ``aoisearch fly`` expects the vehicle to enforce.
+point, and at the end MAV_CMD_NAV_RETURN_TO_LAUNCH (20) or MAV_CMD_NAV_LAND (21) at home, all at
+one altitude relative to home (MAV_FRAME_GLOBAL_RELATIVE_ALT, 3).
+
+The ``.plan`` also carries a geofence as QGroundControl writes it (``geoFence``: version 2,
+``circles``, ``polygons`` of ``{"inclusion", "polygon": [[lat, lon], ...], "version": 1}``): an
+inclusion polygon around the map (its outline grown by a margin), which ``aoisearch fly`` expects
+the vehicle to enforce, and one exclusion polygon per piece of each no-fly zone
+(:mod:`aoisearch.field.geofence`). A plan over a map with zones must fly only flyable cells, one
+cell move at a time, and end at home, so no leg (nor the return to launch) crosses a zone: checked
+in :func:`plan_from_path`.
 
 Both files are written atomically (a temporary file beside the target, then ``os.replace``) and
 are readable by others (:mod:`aoisearch.fileio`: 0644 under the usual umask), as a ground
@@ -32,10 +39,11 @@ from aoisearch.config import check_range
 from aoisearch.errors import FieldError
 from aoisearch.field.geo import Placement
 from aoisearch.fileio import atomic_write_text
-from aoisearch.types import IntArray
+from aoisearch.types import BoolArray, IntArray
 
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_RETURN_TO_LAUNCH = 20
+MAV_CMD_NAV_LAND = 21
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -45,6 +53,8 @@ MAV_TYPE_QUADROTOR = 2
 QGC_ALTITUDE_RELATIVE = 1  # QGroundControl's AltitudeMode "relative to launch"
 #: Mission items an ArduPilot board without SD storage holds (issue 15's figure; see the notes).
 MISSION_ITEMS_LIMIT = 700
+#: How a plan ends: the last mission command at home.
+PLAN_ENDS = {"rtl": MAV_CMD_NAV_RETURN_TO_LAUNCH, "land": MAV_CMD_NAV_LAND}
 
 
 def merge_path(path: ArrayLike) -> IntArray:
@@ -89,6 +99,10 @@ class FlightPlan:
     """Flight altitude relative to home, metres."""
     fence: list[tuple[float, float]] = field(default_factory=list)
     """(lat, lon) vertices of the inclusion geofence; empty for none."""
+    exclusions: list[list[tuple[float, float]]] = field(default_factory=list)
+    """(lat, lon) vertices of each exclusion geofence polygon (the no-fly zones)."""
+    end: str = "rtl"
+    """The last command: 'rtl' (return to launch) or 'land' (land at home)."""
     cruise_speed_m_s: float = 5.0
     """Cruise speed written in the .plan (m/s)."""
     hover_speed_m_s: float = 3.0
@@ -102,6 +116,11 @@ class FlightPlan:
         check_range("FlightPlan", "altitude_m", self.altitude_m, 0.0, 500.0, low_open=True)
         check_range("FlightPlan", "cruise_speed_m_s", self.cruise_speed_m_s, 0.0, 100.0)
         check_range("FlightPlan", "hover_speed_m_s", self.hover_speed_m_s, 0.0, 100.0)
+        if self.end not in PLAN_ENDS:
+            raise FieldError(f"FlightPlan.end must be one of {sorted(PLAN_ENDS)}, got {self.end!r}")
+        for k, polygon in enumerate(self.exclusions):
+            if len(polygon) < 3:
+                raise FieldError(f"exclusion polygon {k} has {len(polygon)} vertices; at least 3")
 
     def items(self) -> list[tuple[int, int, list[float]]]:
         """(command, frame, [param1..4, lat, lon, alt]) of every mission item, in order."""
@@ -114,7 +133,12 @@ class FlightPlan:
             out.append(
                 (MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL_RELATIVE_ALT, [0, 0, 0, nan, lat, lon, alt])
             )
-        out.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT, [0.0] * 7))
+        if self.end == "rtl":
+            out.append((MAV_CMD_NAV_RETURN_TO_LAUNCH, MAV_FRAME_GLOBAL_RELATIVE_ALT, [0.0] * 7))
+        else:  # land at home: abort altitude 0, normal landing, yaw unchanged
+            out.append(
+                (MAV_CMD_NAV_LAND, MAV_FRAME_GLOBAL_RELATIVE_ALT, [0, 0, 0, nan, lat0, lon0, 0])
+            )
         return [(cmd, frame, [float(p) for p in params]) for cmd, frame, params in out]
 
     def length_m(self) -> float:
@@ -153,26 +177,95 @@ def plan_from_path(
     *,
     map_shape: tuple[int, int] | None = None,
     fence_margin_m: float = 5.0,
+    nofly: BoolArray | None = None,
+    end: str = "rtl",
     **kwargs: Any,
 ) -> FlightPlan:
     """Geo-reference a path of cells into a :class:`FlightPlan`.
 
     Args:
-        path: (T, 2) (row, col) cells of the mission.
+        path: (T, 2) (row, col) cells of the mission; home is its first cell.
         geo: where the map lies.
         altitude_m: flight altitude relative to home.
         map_shape: (H, W) of the map; when given, the plan carries its outline, grown by
             ``fence_margin_m``, as an inclusion geofence.
         fence_margin_m: margin of the geofence around the map, metres.
+        nofly: (H, W) no-fly cells of the map; when any, the plan carries them as exclusion
+            polygons and the path is checked: one cell move (or hover) at a time, never on a
+            no-fly cell, and back at home at the end (so the return to launch is no leg at all).
+        end: 'rtl' (return to launch) or 'land' (land at home).
         **kwargs: other :class:`FlightPlan` fields (speeds, firmware and vehicle types).
+
+    Raises:
+        FieldError: the path crosses a no-fly zone (the message names the cell and the zone),
+            jumps, or does not end at home on a map with zones.
     """
-    turns = merge_path(path)
-    lat, lon = geo.cell_to_latlon(turns[:, 0], turns[:, 1])
+    cells = merge_path(path)  # validates the path
+    exclusions: list[list[tuple[float, float]]] = []
+    if nofly is not None and np.asarray(nofly).any():
+        check_path_clear(path, nofly)
+        from aoisearch.field.geofence import fence_polygons, zone_polygons
+
+        exclusions = fence_polygons(zone_polygons(np.asarray(nofly)), geo)
+    lat, lon = geo.cell_to_latlon(cells[:, 0], cells[:, 1])
     points = [(float(a), float(b)) for a, b in zip(lat, lon, strict=True)]
     fence = geo.outline(map_shape, fence_margin_m) if map_shape is not None else []
     return FlightPlan(
-        home=points[0], waypoints=points[1:], altitude_m=altitude_m, fence=fence, **kwargs
+        home=points[0],
+        waypoints=points[1:],
+        altitude_m=altitude_m,
+        fence=fence,
+        exclusions=exclusions,
+        end=end,
+        **kwargs,
     )
+
+
+def check_path_clear(path: ArrayLike, nofly: BoolArray) -> None:
+    """Refuse a path that a plan with exclusion fences could not fly safely.
+
+    Every leg of a plan is a straight run of the path's cells (:func:`merge_path`), so the path
+    is safe when it moves one cell at a time (or hovers), never stands on a no-fly cell, and ends
+    at its first cell (home: the return to launch is then no leg at all).
+
+    Raises:
+        FieldError: naming the first offending move or cell (and its zone).
+    """
+    cells = np.asarray(path, dtype=np.int64).reshape(-1, 2)
+    mask = np.asarray(nofly, dtype=np.bool_)
+    jumps = np.flatnonzero(np.abs(np.diff(cells, axis=0)).sum(axis=1) > 1)
+    if jumps.size:
+        k = int(jumps[0])
+        raise FieldError(
+            f"the path jumps from cell {tuple(cells[k].tolist())} to "
+            f"{tuple(cells[k + 1].tolist())} (step {k + 1}); a plan over a map with no-fly zones "
+            "needs one cell move at a time, so no straight leg can cut a zone"
+        )
+    height, width = mask.shape
+    inside = (
+        (cells[:, 0] >= 0) & (cells[:, 0] < height) & (cells[:, 1] >= 0) & (cells[:, 1] < width)
+    )
+    if not inside.all():
+        raise FieldError(
+            f"the path leaves the {height} x {width} map at cell "
+            f"{tuple(cells[np.argmin(inside)].tolist())}"
+        )
+    blocked = np.flatnonzero(mask[cells[:, 0], cells[:, 1]])
+    if blocked.size:
+        from aoisearch.field.geofence import describe_zone
+
+        cell = (int(cells[blocked[0], 0]), int(cells[blocked[0], 1]))
+        raise FieldError(
+            f"the path enters cell {cell} (step {int(blocked[0])}) in "
+            f"{describe_zone(mask, cell)}; plans must route around no-fly zones"
+        )
+    if np.any(cells[-1] != cells[0]):
+        raise FieldError(
+            f"the path ends at cell {tuple(cells[-1].tolist())}, not at home "
+            f"{tuple(cells[0].tolist())}: on a map with no-fly zones the return to launch would "
+            "fly straight home across them; end the path at home (`aoisearch plan` appends the "
+            "shortest flyable path home)"
+        )
 
 
 def _json_number(value: float) -> float | None:
@@ -199,6 +292,8 @@ def qgc_plan(plan: FlightPlan) -> dict[str, Any]:
         polygons.append(
             {"inclusion": True, "polygon": [[a, b] for a, b in plan.fence], "version": 1}
         )
+    for polygon in plan.exclusions:
+        polygons.append({"inclusion": False, "polygon": [[a, b] for a, b in polygon], "version": 1})
     return {
         "fileType": "Plan",
         "version": 1,

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from aoisearch.errors import FieldError
 from aoisearch.field.live import PolicyLike, resolve_policy
 from aoisearch.sim import World, WorldConfig
 from aoisearch.sim.world import MapLike
@@ -64,3 +66,41 @@ def simulate_mission(
         imaged_area=float(world.imaged_area[0]),
         steps=int(world.steps[0]),
     )
+
+
+def path_home(
+    maps: Sequence[MapLike],
+    cell: ArrayLike,
+    home: ArrayLike,
+    config: WorldConfig | None = None,
+    *,
+    map_index: int = 0,
+) -> IntArray:
+    """(K+1, 2) the shortest flyable path from ``cell`` to ``home`` (both included), as the world
+    flies it (:meth:`~aoisearch.sim.World.step_towards`: around no-fly zones, the rows-first
+    staircase on open maps).
+
+    Raises:
+        FieldError: there is no flyable path from ``cell`` to ``home``.
+    """
+    config = config if config is not None else WorldConfig()
+    here = np.asarray(cell, dtype=np.int64).reshape(1, 2)
+    goal = np.asarray(home, dtype=np.int64).reshape(1, 2)
+    height, width = np.asarray(maps[map_index].truth).shape
+    limit = height * width  # a shortest path visits each cell at most once
+    world_config = dataclasses.replace(config, budget_steps=limit, record_history=False)
+    world = World(list(maps), 1, world_config)
+    with warnings.catch_warnings():  # a start cut off from the AoI: the mission warned already
+        warnings.simplefilter("ignore", UserWarning)
+        world.reset([0], [map_index], starts=here)
+    path = [world.pos[0].copy()]
+    while np.any(world.pos[0] != goal[0]):
+        actions = world.step_towards(goal)
+        if world.unreachable[0] or world.done[0]:
+            raise FieldError(
+                f"no flyable path from cell {tuple(here[0].tolist())} home to "
+                f"{tuple(goal[0].tolist())}: no-fly zones cut them apart"
+            )
+        world.step(actions)
+        path.append(world.pos[0].copy())
+    return np.array(path, dtype=np.int64)
