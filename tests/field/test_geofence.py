@@ -234,3 +234,42 @@ def test_a_plan_that_would_cross_a_zone_is_refused() -> None:
     with pytest.raises(FieldError, match="leaves"):
         check_path_clear([(0, 0), (-1, 0), (0, 0)], nofly)
     plan_from_path([(3, 3), (3, 4)], GEO, 10.0)  # no zones: RTL flies straight home, as before
+
+
+def _plan(tmp_path: Path, aoi_map: AoiMap, *extra: str):
+    save_map(tmp_path / "bad.npz", aoi_map)
+    return runner.invoke(
+        app,
+        ["plan", "--maps", str(tmp_path / "bad.npz"), "--method", "greedy", "--origin",
+         "18.54,-72.34", "--cell-m", "2", "--steps", "40", "--out", str(tmp_path / "bad.plan"),
+         *extra],
+    )  # fmt: skip
+
+
+def test_plan_and_fly_refuse_or_warn_about_bad_maps(tmp_path: Path, geo) -> None:
+    from aoisearch.errors import ConfigError, MapFormatError
+    from aoisearch.field import LiveMission
+
+    zoned = _zoned_map()
+    result = _plan(tmp_path, zoned, "--start", "7,5")  # the start in a zone
+    assert isinstance(result.exception, ConfigError), result.output
+    assert "outside no-fly zones" in str(result.exception) and "[[7, 5]]" in str(result.exception)
+    assert not (tmp_path / "bad.plan").exists()
+
+    truth = np.ones((30, 30), dtype=np.float32)
+    everything = AoiMap(truth, truth.copy(), {"name": "all"}, nofly=~np.zeros((30, 30), bool))
+    result = _plan(tmp_path, everything)
+    assert isinstance(result.exception, MapFormatError), result.output
+    assert "no flyable cell" in str(result.exception)
+    with pytest.raises(MapFormatError, match="no flyable cell"):
+        LiveMission((30, 30), geo, "lawnmower", nofly=everything.nofly)
+
+    # zones that cut the start off from most of the AoI: planned, with a warning that says so
+    walled = np.zeros((30, 30), dtype=bool)
+    walled[:, 10:12] = True
+    cut_off = AoiMap(zoned.truth, zoned.detector, {"name": "walled"}, nofly=walled)
+    result = _plan(tmp_path, cut_off, "--start", "3,3")
+    assert result.exit_code == 0, result.output
+    assert "warning: map 0: from the start (3, 3) a drone can image only" in result.output
+    doc = json.loads((tmp_path / "bad.plan").read_text())
+    assert doc["mission"]["items"][-1]["command"] == 20

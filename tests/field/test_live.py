@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from aoisearch.errors import ConfigError, FieldError
+from aoisearch.errors import ConfigError, FieldError, MapFormatError
 from aoisearch.field import CameraDetector, GeoReference, ImageryScene, LiveMission
 from aoisearch.policies import make_policy
 from aoisearch.sim import World, WorldConfig
@@ -79,3 +81,68 @@ def test_configuration_is_checked(synthetic_scene: ImageryScene, geo) -> None:
         LiveMission((20, 24), geo, "oracle")
     with pytest.raises(ConfigError, match="unknown method"):
         LiveMission((20, 24), geo, "no_such_policy")
+
+
+def _zoned_scene(scene: ImageryScene) -> tuple[ImageryScene, np.ndarray]:
+    nofly = np.zeros(scene.shape, dtype=bool)
+    nofly[2:12, 8:11] = True  # a wall from near the top, right of the start
+    nofly[13:17, 14:20] = True
+    return scene, nofly
+
+
+@pytest.mark.parametrize("method", ["lawnmower", "greedy"])
+def test_live_mission_flies_round_the_fields_zones_as_the_simulator(
+    synthetic_scene, geo, method
+) -> None:
+    scene, nofly = _zoned_scene(synthetic_scene)
+    config = WorldConfig(budget_steps=120)
+    start = (3, 4)
+    zoned_map = dataclasses.replace(scene.aoi_map(), nofly=nofly)
+    world = World([zoned_map], 1, config)
+    policy = make_policy(method)
+    world.reset([0], starts=[start])
+    policy.reset(world)
+    path = [tuple(world.pos[0])]
+    while not world.done[0]:
+        world.step(policy.act(world))
+        path.append(tuple(world.pos[0]))
+    live = LiveMission(scene.shape, geo, method, config, detector=scene.detector, nofly=nofly)
+    waypoint = live.start(*geo.centre_latlon(*start), scene.frame_at(*start))
+    while waypoint is not None:
+        waypoint = live.update(*waypoint, scene.frame_at(*geo.cell_of(*waypoint)))
+    np.testing.assert_array_equal(live.path, path)
+    assert not nofly[live.path[:, 0], live.path[:, 1]].any()
+    assert live.path[:, 1].max() > 10  # it got past the wall
+
+
+class _IntoTheZone:
+    """A policy that always takes one action (here: towards a zone)."""
+
+    def __init__(self, action: int) -> None:
+        self.action = action
+
+    def reset(self, world: World) -> None:
+        pass
+
+    def act(self, world: World) -> np.ndarray:
+        return np.array([self.action])
+
+
+def test_zone_targets_and_starts_are_refused_naming_the_zone(synthetic_scene, geo) -> None:
+    from aoisearch.sim.constants import ACTION_DELTAS
+
+    scene, nofly = _zoned_scene(synthetic_scene)
+    right = int(np.flatnonzero((ACTION_DELTAS == (0, 1)).all(axis=1))[0])
+    live = LiveMission(scene.shape, geo, _IntoTheZone(right), nofly=nofly)
+    with pytest.raises(FieldError, match=r"cell \(5, 9\) in no-fly zone 1 of 2 \(rows 2..11"):
+        live.start(*geo.centre_latlon(5, 9), scene.frame_at(5, 9))
+    with pytest.raises(FieldError, match=r"refusing the waypoint at cell \(14, 15\).*zone 2 of 2"):
+        live.check_target((14, 15))
+    assert live.check_target((5, 6)) == (5, 6)
+    # a policy pushing into the wall: the move is a hover, the waypoint never inside the zone
+    waypoint = live.start(*geo.centre_latlon(5, 6), scene.frame_at(5, 6))
+    assert live.target_cell == (5, 7)
+    waypoint = live.update(*waypoint, scene.frame_at(5, 7))
+    assert live.target_cell == (5, 7) and waypoint == geo.centre_latlon(5, 7)
+    with pytest.raises(MapFormatError, match="shape"):
+        LiveMission((20, 24), geo, "lawnmower", nofly=np.zeros((20, 23), dtype=bool))

@@ -90,3 +90,34 @@ def test_show_draws_the_zones(tmp_path: Path) -> None:
     plain = render_map(_map(), tmp_path / "plain.png").read_bytes()
     zoned = render_map(_map(nofly), tmp_path / "zoned.png").read_bytes()
     assert plain != zoned
+
+
+def test_geojson_zones_covering_the_map_or_outside_it_are_refused(tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from aoisearch.cli import app
+
+    base = AoiMap(
+        np.zeros((10, 10), np.float32),
+        np.zeros((10, 10), np.float32),
+        {"name": "w", "window": {"lon": 10.0, "lat": 0.0, "km": 2.0}},
+    )
+    everything = _square_geojson(tmp_path / "all.geojson", 9.98, -0.02, 0.04)
+    with pytest.raises(MapFormatError, match=r"cover 100.0 % of the map"):
+        import_nofly_geojson(base, everything)
+    half = _square_geojson(tmp_path / "half.geojson", 9.98, -0.02, 0.02)  # partly outside
+    zoned = import_nofly_geojson(base, half)
+    assert zoned.nofly is not None and 0.2 < zoned.nofly.mean() < 0.5  # clipped to the map
+    # the command line says which polygon lies outside, and writes nothing
+    source = tmp_path / "aoi.geojson"
+    _square_geojson(source, 10.0, 0.0, 0.001)
+    far = _square_geojson(tmp_path / "far.geojson", 30.0, 5.0, 0.01)
+    out = tmp_path / "m.npz"
+    result = CliRunner().invoke(
+        app,
+        ["scenario", "import", str(source), "--out", str(out), "--grid", "10x10", "--window",
+         "10,0,2", "--nofly", str(far)],
+    )  # fmt: skip
+    assert isinstance(result.exception, ImportFailedError), result.output
+    assert "polygon 0" in str(result.exception) and "outside the map" in str(result.exception)
+    assert not out.exists()

@@ -7,6 +7,7 @@ them as ``error: ...`` and exits with status 2.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
@@ -218,7 +219,11 @@ def plan(
     geo = _placement(aoi_map, origin, cell_size, heading)
     config = _world_config(steps, camera_half_size)
     start_cell = None if start is None else parse_pair(start, "--start", int)
-    mission = simulate_mission([aoi_map], method, config, seed=seed, start=start_cell)
+    with warnings.catch_warnings(record=True) as caught:  # e.g. zones cut the start off the AoI
+        warnings.simplefilter("always", UserWarning)
+        mission = simulate_mission([aoi_map], method, config, seed=seed, start=start_cell)
+    for warning_message in caught:
+        typer.echo(f"warning: {warning_message.message}", err=True)
     moved = np.flatnonzero(np.any(mission.path[1:] != mission.path[:-1], axis=1))
     flown_steps = int(moved[-1]) + 1 if moved.size else 0  # then it hovers for good
     side_m = config.footprint_side * geo.cell_m
@@ -298,7 +303,9 @@ def fly(
     ] = None,
     maps: Annotated[
         Path | None,
-        typer.Option("--maps", help="A map file (.npz) of the field: its size and place."),
+        typer.Option(
+            "--maps", help="A map file (.npz) of the field: its size, place and no-fly zones."
+        ),
     ] = None,
     grid: Annotated[
         str | None, typer.Option("--grid", help="ROWSxCOLS of the field [or from --scene].")
@@ -341,7 +348,8 @@ def fly(
     else:
         shape = field_map.shape if field_map is not None else parse_grid(grid)  # type: ignore[arg-type]
         frames = _opencv_camera(camera)
-    mission = LiveMission(shape, geo, method, config)
+    nofly = None if field_map is None else field_map.nofly
+    mission = LiveMission(shape, geo, method, config, nofly=nofly)
     cfg = FlyConfig(altitude_m=altitude, heartbeat_timeout_s=heartbeat_timeout)
     report = fly_vehicle(connect, mission, frames, cfg)
     typer.echo(f"{report.outcome}: {len(report.path)} cells flown, {len(report.waypoints)} targets")

@@ -13,7 +13,12 @@ Protocol, one step per waypoint:
    there; returns the next waypoint, or ``None`` when the budget is spent (return to launch).
 
 A waypoint is the (lat, lon) of the centre of the cell the policy's action leads to (the same cell
-again for a hover or a move blocked at the map's edge).
+again for a hover or a move blocked at the map's edge or by a no-fly zone).
+
+No-fly zones: give the field's ``nofly`` layer (``aoisearch fly --maps`` passes the map's) and the
+world flies around them exactly as in the simulator. A start over a zone, a reported position in
+one, or a waypoint that would lie in one is refused with a :class:`~aoisearch.errors.FieldError`
+naming the cell and the zone (:func:`aoisearch.field.geofence.describe_zone`).
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from aoisearch.field.geo import Placement
 from aoisearch.scenario.types import AoiMap
 from aoisearch.sim import World, WorldConfig
 from aoisearch.sim.constants import ACTION_DELTAS, NUM_ACTIONS
-from aoisearch.types import FloatArray, IntArray
+from aoisearch.types import BoolArray, FloatArray, IntArray
 
 
 class PolicyLike(Protocol):
@@ -68,6 +73,7 @@ class LiveMission:
         detector: the camera detector; default the blue-tarp rule with the config's footprint.
         seed: the mission's seed (the start cell comes from the drone, not from the seed).
         policy_options: keyword options for ``make_policy`` when ``policy`` is a name.
+        nofly: (H, W) bool no-fly cells of the field (None: none).
 
     Raises:
         ConfigError: the detector's footprint differs from the config's 2s+1, or the policy
@@ -84,6 +90,7 @@ class LiveMission:
         detector: CameraDetector | None = None,
         seed: int = 0,
         policy_options: dict[str, Any] | None = None,
+        nofly: BoolArray | None = None,
     ) -> None:
         self.config = config if config is not None else WorldConfig()
         side = self.config.footprint_side
@@ -102,7 +109,9 @@ class LiveMission:
             )
         self.seed = int(seed)
         blank = np.zeros(tuple(shape), dtype=np.float32)
-        self.world = World([AoiMap(truth=blank, detector=blank.copy())], 1, self.config)
+        self.nofly = None if nofly is None else np.asarray(nofly)
+        field_map = AoiMap(truth=blank, detector=blank.copy(), nofly=self.nofly)
+        self.world = World([field_map], 1, self.config)
         self._pending: tuple[int, tuple[int, int]] | None = None
         self._path: list[tuple[int, int]] = []
 
@@ -191,15 +200,49 @@ class LiveMission:
             FieldError: the cell is outside that area.
         """
         r, c = int(cell[0]), int(cell[1])
+        zone = self._zone_of((r, c))
+        if zone is not None:
+            raise FieldError(
+                f"the drone is over cell ({r}, {c}) in {zone}; fly it out of the zone (a geofence "
+                "with the zones as exclusion polygons: `aoisearch plan` writes one)"
+            )
         if not self.world.is_flyable(np.array([[r, c]]), [0])[0]:
             r0, r1, c0, c1 = self.world.allowed_box
             raise FieldError(
                 f"the drone is over cell ({r}, {c}), where it may not fly: outside the area where "
                 f"its footprint stays on the {self.world.height} x {self.world.width} map (rows "
-                f"{r0}..{r1}, cols {c0}..{c1}) or in a no-fly zone; fly it over the field, or "
-                "check the origin, cell size and heading"
+                f"{r0}..{r1}, cols {c0}..{c1}); fly it over the field, or check the origin, cell "
+                "size and heading"
             )
         return r, c
+
+    def check_target(self, cell: tuple[int, int]) -> tuple[int, int]:
+        """The cell as ints, if a waypoint may be sent there.
+
+        Raises:
+            FieldError: the cell lies in a no-fly zone (the message names the zone) or where the
+                drone may not fly.
+        """
+        r, c = int(cell[0]), int(cell[1])
+        zone = self._zone_of((r, c))
+        if zone is not None or not self.world.is_flyable(np.array([[r, c]]), [0])[0]:
+            where = zone if zone is not None else "a cell where the drone may not fly"
+            raise FieldError(
+                f"refusing the waypoint at cell ({r}, {c}), from cell {self.cell}: it lies in "
+                f"{where}; no target inside a no-fly zone is ever sent"
+            )
+        return r, c
+
+    def _zone_of(self, cell: tuple[int, int]) -> str | None:
+        if self.nofly is None:
+            return None
+        r, c = cell
+        height, width = self.nofly.shape
+        if not (0 <= r < height and 0 <= c < width and self.nofly[r, c]):
+            return None
+        from aoisearch.field.geofence import describe_zone
+
+        return describe_zone(self.nofly, cell)
 
     # ------------------------------------------------------------------ internals
     def _write(self, cell: tuple[int, int], values: ArrayLike) -> None:
@@ -224,8 +267,9 @@ class LiveMission:
         action = int(np.asarray(self.policy.act(self.world)).reshape(-1)[0])
         if not 0 <= action < NUM_ACTIONS:
             raise FieldError(f"the policy returned action {action}; expected 0..{NUM_ACTIONS - 1}")
-        self._pending = (action, self._destination(action))
-        return self.geo.centre_latlon(*self._pending[1])
+        target = self.check_target(self._destination(action))
+        self._pending = (action, target)
+        return self.geo.centre_latlon(*target)
 
     def _destination(self, action: int) -> tuple[int, int]:
         # The world's move rule (its action mask): a move onto a cell that is not flyable is a

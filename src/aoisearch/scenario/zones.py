@@ -96,6 +96,7 @@ def import_nofly_geojson(aoi_map: AoiMap, path: str | Path) -> AoiMap:
     Raises:
         ImportFailedError: the map has no window, the file holds no polygon, or a polygon lies
             wholly outside the map (the message names it).
+        MapFormatError: the zones leave less than 5 % of the map flyable.
     """
     from aoisearch.scenario import geo  # the geo extra, only for this import
 
@@ -131,7 +132,10 @@ def import_nofly_geojson(aoi_map: AoiMap, path: str | Path) -> AoiMap:
         local, (-half, -half, half, half), (rows * supersample, cols * supersample)
     )
     nofly = np.asarray(fine.reshape(rows, supersample, cols, supersample).any(axis=(1, 3)))
-    return with_zones(aoi_map, nofly, f"geojson:{Path(path).name}")
+    zoned = with_zones(aoi_map, nofly, f"geojson:{Path(path).name}")
+    assert zoned.nofly is not None
+    check_flyable_share(zoned.nofly)
+    return zoned
 
 
 def check_flyable_share(nofly: BoolArray, minimum: float = 0.05) -> None:
