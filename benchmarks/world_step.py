@@ -15,6 +15,7 @@ import argparse
 import os
 import platform
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +76,13 @@ def main() -> None:
     zoned.step(actions[0])
     zoned.observe()
     zones_rate = _rate(zoned, actions, True, args.seconds)
+    # the same B = 1024 run with observations and return-to-home on (sim/battery.py): the rule
+    # is checked before every step (it fires only near the end of a budget, not in these passes)
+    homing = World(maps, 1024, replace(config, return_home=True, reserve_steps=100))
+    homing.reset(np.arange(1024))
+    homing.step(actions[0])
+    homing.observe()
+    homing_rate = _rate(homing, actions, True, args.seconds)
     # 1,024 drones as 256 missions x 4 drones sharing each mission's map (sim/fleet.py)
     fleet = FleetWorld(maps, 256, config, drones=4)
     fleet.reset(np.arange(256))
@@ -94,6 +102,7 @@ def main() -> None:
     }
     record["nofly_1024_observations"] = zones_rate
     record["fleet_256x4_observations"] = fleet_rate
+    record["return_home_1024_observations"] = homing_rate
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
     print(
@@ -101,6 +110,7 @@ def main() -> None:
         f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
     )
     print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} env-steps/s")
+    print(f"B=1024 with observations, return-to-home on: {int(homing_rate)} env-steps/s")
     print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
 
 

@@ -93,6 +93,26 @@ def test_mission_returns_add_up_to_the_coverage() -> None:
     assert total == pytest.approx(info["aoi_coverage"] - start)
 
 
+def test_mission_ends_on_landing_with_return_home() -> None:
+    world = WorldConfig(budget_steps=400, return_home=True, reserve_steps=6)
+    env = MissionEnv(MissionEnvConfig(world=world), maps=blob_maps(1))
+    env.reset(seed=4)
+    check_env(env, skip_render_check=True)
+    env.reset(seed=4)
+    rng = np.random.default_rng(4)
+    terminated, steps = False, 0
+    while not terminated:
+        obs, _, terminated, truncated, info = env.step(int(rng.integers(0, 5)))
+        steps += 1
+        assert not truncated
+    w, task = env.task.world, env.task
+    assert w.landed[0] and np.array_equal(w.pos[0], w.home[0])
+    assert steps == info["step"] < 400 and w.remaining[0] >= 6
+    again = np.zeros_like(task.view)  # the global view followed the moves the world flew
+    kernels.full_view(np.array([0]), 10, w.seen, w.visits, w.known, task.inv_cells, again)
+    np.testing.assert_allclose(obs["global"], again[0], atol=1e-5)
+
+
 def test_navigation_warm_up_starts_from_a_partly_explored_map() -> None:
     start = StartConfig(warmup_max_steps=200)
     cfg = NavigateEnvConfig(world=WorldConfig(budget_steps=1000), start=start)

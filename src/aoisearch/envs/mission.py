@@ -79,13 +79,16 @@ class MissionTask:
     def step(
         self, actions: np.ndarray, hold: IntArray
     ) -> tuple[Float64Array, BoolArray, BoolArray]:
-        """Step; the episode terminates when the budget is spent (it is in the observation)."""
+        """Step; the episode terminates when the budget is spent (it is in the observation), or
+        when the drone lands home (``WorldConfig.return_home``)."""
         w = self.world
         s = w.config.camera_half_size
         pos_before = w.pos.copy()
         moves = np.asarray(actions)
         if moves.shape == (w.num_missions,) and moves.dtype.kind in "iuf":  # world.step validates
-            kernels.snapshot_edges(s, pos_before, moves.astype(np.int64), w.seen, self._edges)
+            # the move the world will fly (return-to-home may override the agent's)
+            flown = w.resolve_actions(moves) if w.config.return_home else moves.astype(np.int64)
+            kernels.snapshot_edges(s, pos_before, flown, w.seen, self._edges)
         info = step_world(w, actions, hold)
         kernels.update_view(
             s, self.config.global_block, pos_before, w.pos, info.active, info.prev_visits,
@@ -140,7 +143,8 @@ _DOC = """
 
     Termination:
         terminated when the budget is spent (the remaining budget is observed, so this is part
-        of the task, not a time limit); never truncated.
+        of the task, not a time limit), or with ``WorldConfig.return_home`` when the world has
+        flown the drone home and it landed (:mod:`aoisearch.sim.battery`); never truncated.
 
     Info:
         aoi_coverage, flown_coverage, imaged_area (float64), step (int64).
