@@ -46,7 +46,7 @@ def test_fused_equals_torch_over_a_sequence(case: str) -> None:
         idx = np.sort(rng.choice(batch, 6, replace=False))
         starts = rng.random(6) < 0.3 if step else np.ones(6, bool)
         before = h.copy()
-        logits = actor(state, ego, idx, starts, (h, c))
+        logits = actor(state[idx], ego[idx], idx, starts, (h, c))
         with torch.inference_mode():
             lanes = torch.from_numpy(idx)
             out = model(
@@ -92,7 +92,7 @@ class TorchActor:
         h, c = hidden
         with torch.inference_mode():
             out = self.model(
-                torch.from_numpy(state[idx])[:, None], torch.from_numpy(ego[idx])[:, None],
+                torch.from_numpy(state)[:, None], torch.from_numpy(ego)[:, None],
                 (torch.from_numpy(h[idx])[None], torch.from_numpy(c[idx])[None]),
                 torch.from_numpy(starts)[:, None],
             )  # fmt: skip

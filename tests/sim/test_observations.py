@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
+from aoisearch.envs.config import AblationConfig
+from aoisearch.envs.observations import observe_fresh
+from aoisearch.errors import ConfigError
 from aoisearch.sim import Action, EgoMode, SelectorConfig, World, WorldConfig
 from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE, UNSEEN_VALUE
 from aoisearch.testing import grid_map, random_map
@@ -130,3 +137,63 @@ def test_imaged_and_remaining_measures_turn_away_from_exhausted_regions() -> Non
     )
     assert a[0, 0] == pytest.approx(1.0) and b[0, 0] == pytest.approx(0.0)
     assert b[0, 8] == pytest.approx(30 / 90 * 0.9)
+
+
+@dataclass(frozen=True)
+class _Zoned:
+    truth: np.ndarray
+    detector: np.ndarray
+    nofly: np.ndarray
+
+
+def _mixed_world(batch: int, seed: int) -> World:
+    """Missions over an open map and a map with random no-fly cells, flown a few random steps."""
+    rng = np.random.default_rng(seed)
+    base = random_map(34, 30, seed)
+    nofly = rng.random((34, 30)) < 0.15
+    nofly[17, 15] = False
+    maps = [random_map(34, 30, seed + 1), _Zoned(base.truth, base.detector, nofly)]
+    world = World(maps, batch, WorldConfig(budget_steps=40))
+    world.reset(np.arange(batch) + seed)
+    world.set_targets(rng.integers(0, 9, batch), rng.integers(0, 3, batch))
+    for _ in range(int(rng.integers(0, 25))):
+        world.step(rng.integers(0, 5, batch))
+    return world
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    batch=st.integers(1, 9),
+    seed=st.integers(0, 1000),
+    picks=st.lists(st.integers(0, 8), max_size=12),
+)
+def test_observing_listed_missions_gives_their_rows_of_the_full_observation(
+    batch: int, seed: int, picks: list[int]
+) -> None:
+    world = _mixed_world(batch, seed)
+    idx = np.array([p % batch for p in picks], dtype=np.int64)  # any order, repeats allowed
+    full = world.observe()
+    full_state, full_ego = full.state.copy(), full.ego.copy()
+    rows = world.observe(missions=idx)
+    np.testing.assert_array_equal(rows.state, full_state[idx])
+    np.testing.assert_array_equal(rows.ego, full_ego[idx])
+    np.testing.assert_array_equal(world.action_mask(missions=idx), world.action_mask()[idx])
+    np.testing.assert_array_equal(
+        world.action_mask(zoned_only=True, missions=idx), world.action_mask(zoned_only=True)[idx]
+    )
+    ablations = [{}, {"no_visits": True}, {"binary_visits": True}, {"no_ego_map": True}]
+    for ablation in map(lambda kw: AblationConfig(**kw), ablations):
+        for navigate in (False, True):
+            kw = {"with_offset": navigate, "show_target": navigate}
+            all_state, all_ego = observe_fresh(world, ablation, **kw)
+            state, ego = observe_fresh(world, ablation, missions=idx, **kw)
+            np.testing.assert_array_equal(state, all_state[idx])
+            np.testing.assert_array_equal(ego, all_ego[idx])
+
+
+def test_observe_refuses_bad_rows() -> None:
+    world = _mixed_world(3, 0)
+    with pytest.raises(ConfigError, match="mission indices"):
+        world.observe(missions=[0, 3])
+    with pytest.raises(ConfigError, match="one row per observed mission"):
+        world.observe(out=world.observe(), missions=[0])

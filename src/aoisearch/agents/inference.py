@@ -33,7 +33,8 @@ _UNSEEN = np.float32(UNSEEN_VALUE)
 def gather_inputs(
     state, ego, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c
 ):  # pragma: no cover - jitted
-    """Copy the missions ``idx`` into the network's input buffers (n rows each).
+    """Copy the observations of the missions ``idx`` (row r of ``state``/``ego`` is mission
+    ``idx[r]``) and their recurrent state into the network's input buffers (n rows each).
 
     The state is scaled by ``scale``; m_t is re-centred on its drone mark when ``center`` (cells
     shifted in from beyond the window read UNSEEN_VALUE, as networks.center_on_drone); the
@@ -44,20 +45,25 @@ def gather_inputs(
     for r in range(idx.shape[0]):
         b = idx[r]
         for k in range(state.shape[1]):
-            out_state[r, k] = state[b, k] * scale[k]
+            out_state[r, k] = state[r, k] * scale[k]
         d_row, d_col = 0, 0
-        if center:
-            found = False
+        if center:  # the first drone mark in row-major order
             for i in range(side):
-                for j in range(side):
-                    if not found and ego[b, i, j] == _DRONE:
-                        d_row, d_col, found = i - half, j - half, True
+                marks = 0
+                for j in range(side):  # a count, not a search: it vectorises
+                    marks += ego[r, i, j] == _DRONE
+                if marks:
+                    for j in range(side):
+                        if ego[r, i, j] == _DRONE:
+                            d_row, d_col = i - half, j - half
+                            break
+                    break
         for i in range(side):
             ii = i + d_row
             for j in range(side):
                 jj = j + d_col
                 inside = 0 <= ii < side and 0 <= jj < side
-                out_ego[r, i * side + j] = ego[b, ii, jj] if inside else _UNSEEN
+                out_ego[r, i * side + j] = ego[r, ii, jj] if inside else _UNSEEN
         for k in range(h.shape[1]):
             out_h[r, k] = 0.0 if starts[r] else h[b, k]
             out_c[r, k] = 0.0 if starts[r] else c[b, k]
@@ -92,6 +98,10 @@ class FusedActor:
         self.scale = _np(trunk.state_scale)
         self.state_layers = [_weights(lin) for lin in _linears(trunk.state_stream)]
         self.map_layers = [_weights(lin) for lin in _linears(trunk.map_stream)]
+        self.widths = {
+            **{f"state{i}": w.shape[1] for i, (w, _) in enumerate(self.state_layers)},
+            **{f"ego{i}": w.shape[1] for i, (w, _) in enumerate(self.map_layers)},
+        }  # the outputs of the streams' layers
         self.lstm: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
         self.fc: tuple[Tensor, Tensor] | None = None
         if trunk.lstm is not None:
@@ -104,6 +114,7 @@ class FusedActor:
             assert trunk.fc is not None
             (self.fc,) = [_weights(lin) for lin in _linears(trunk.fc)]
         self.head = _weights(head)
+        self.hidden_width = self.head[0].shape[0]
         self._capacity = 0
 
     def initial_state(self, num_missions: int) -> tuple[FloatArray, FloatArray]:
@@ -116,12 +127,13 @@ class FusedActor:
         H = self.hidden_size
         widths = {
             "state": self.state_size, "ego": self.map_size, "h": H, "c": H,
-            "features": self.feature_size, "gates": 4 * H, "hidden": self.head[0].shape[1],
-            "logits": self.num_actions,
+            "features": self.feature_size, "gates": 4 * H, "hidden": self.hidden_width,
+            "logits": self.num_actions, **self.widths,
         }  # fmt: skip
         self._np = {k: np.zeros((rows, w), np.float32) for k, w in widths.items()}
         self._t = {k: torch.from_numpy(v) for k, v in self._np.items()}
         self._capacity = rows
+        self._views: dict[int, dict[str, Tensor]] = {}  # row count -> the buffers' first rows
 
     def __call__(
         self,
@@ -134,9 +146,9 @@ class FusedActor:
         """(n, num_actions) logits of the missions ``idx``; ``hidden`` advances in place.
 
         Args:
-            state: (B, state_size) float32 states of the whole batch.
-            ego: (B, E, E) float32 egocentric maps of the whole batch.
-            idx: (n,) int64 missions to run.
+            state: (n, state_size) float32 states of the missions ``idx``, one row each.
+            ego: (n, E, E) float32 egocentric maps of the missions ``idx``.
+            idx: (n,) int64 missions to run (rows of ``hidden``).
             starts: (n,) bool, True where a mission starts a new leg.
             hidden: (h, c) of the whole batch, each (B, hidden_size) float32; advanced in place.
 
@@ -144,17 +156,25 @@ class FusedActor:
             A view into a buffer that the next call overwrites.
         """
         n = len(idx)
+        if state.shape[0] != n or ego.shape[0] != n:
+            raise ValueError(
+                f"FusedActor needs one state and ego row per mission of idx ({n}); got "
+                f"{state.shape[0]} and {ego.shape[0]}"
+            )
         if n > self._capacity:
-            self._allocate(max(n, state.shape[0]))
-        a, t = self._np, {k: v[:n] for k, v in self._t.items()}
+            self._allocate(max(n, hidden[0].shape[0]))
+        t = self._views.get(n)
+        if t is None:  # at most one set per row count (views: no memory of their own)
+            t = self._views[n] = {k: v[:n] for k, v in self._t.items()}
+        a = self._np
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         h, c = hidden
         gather_inputs(
             state, ego, idx, np.ascontiguousarray(starts, dtype=np.bool_), h, c, self.scale,
             self.center, a["state"], a["ego"], a["h"], a["c"],
         )  # fmt: skip
-        s = _stream(t["state"], self.state_layers)
-        e = _stream(t["ego"], self.map_layers)
+        s = _stream(t, "state", self.state_layers)
+        e = _stream(t, "ego", self.map_layers)
         torch.cat([s, e], dim=1, out=t["features"])
         if self.lstm is not None:
             w_ih, w_hh, b_ih, b_hh = self.lstm
@@ -170,20 +190,23 @@ class FusedActor:
             c[idx] = a["c"][:n]
         else:
             assert self.fc is not None
-            torch.addmm(self.fc[1], t["features"], self.fc[0].t(), out=t["hidden"]).relu_()
+            torch.addmm(self.fc[1], t["features"], self.fc[0], out=t["hidden"]).relu_()
         w, b = self.head
-        torch.addmm(b, t["hidden"], w.t(), out=t["logits"])
+        torch.addmm(b, t["hidden"], w, out=t["logits"])
         return a["logits"][:n]
 
 
-def _stream(x: Tensor, layers: list[tuple[Tensor, Tensor]]) -> Tensor:
-    for w, b in layers:
-        x = torch.addmm(b, x, w.t()).relu_()
+def _stream(t: dict[str, Tensor], name: str, layers: list[tuple[Tensor, Tensor]]) -> Tensor:
+    """Linear + ReLU layers from buffer ``name`` into the buffers ``name0``, ``name1``, ..."""
+    x = t[name]
+    for i, (w, b) in enumerate(layers):
+        x = torch.addmm(b, x, w, out=t[f"{name}{i}"]).relu_()
     return x
 
 
 def _weights(linear: nn.Linear) -> tuple[Tensor, Tensor]:
-    return linear.weight.detach(), linear.bias.detach()
+    """(W^T, b) of a linear layer: x @ W^T + b is one addmm."""
+    return linear.weight.detach().t(), linear.bias.detach()
 
 
 def _np(tensor: object) -> np.ndarray:

@@ -100,10 +100,14 @@ def block_inverse_cells(height: int, width: int, block: int) -> np.ndarray:
 
 @nb.njit(cache=True, nogil=True)
 def unmark_target(
-    ego_half, mark_drone, pos, ego_center, local_target, known, ego
+    missions, ego_half, mark_drone, pos, ego_center, local_target, known, ego
 ):  # pragma: no cover - jitted
-    """Replace the T_L mark in m_t by the allocentric value under it (tasks without a target)."""
-    for b in range(pos.shape[0]):
+    """Replace the T_L mark in m_t by the allocentric value under it (tasks without a target).
+
+    Row i of ``ego`` is mission ``missions[i]``.
+    """
+    for row in range(missions.shape[0]):
+        b = missions[row]
         tr = local_target[b, 0]
         tc = local_target[b, 1]
         if mark_drone and tr == pos[b, 0] and tc == pos[b, 1]:
@@ -111,4 +115,4 @@ def unmark_target(
         i = tr - ego_center[b, 0] + ego_half
         j = tc - ego_center[b, 1] + ego_half
         if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
-            ego[b, i, j] = known[b, tr, tc]
+            ego[row, i, j] = known[b, tr, tc]

@@ -21,7 +21,7 @@ from aoisearch.envs.kernels import unmark_target
 from aoisearch.sim import World
 from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE
 from aoisearch.sim.world import Observation
-from aoisearch.types import FloatArray
+from aoisearch.types import FloatArray, IntArray
 
 
 def state_space(world: World, with_offset: bool) -> spaces.Box:
@@ -43,9 +43,16 @@ def ego_space(world: World) -> spaces.Box:
 
 
 def observe_fresh(
-    world: World, ablation: AblationConfig, *, with_offset: bool, show_target: bool
+    world: World,
+    ablation: AblationConfig,
+    *,
+    with_offset: bool,
+    show_target: bool,
+    missions: IntArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """(state, ego) of every mission in new arrays (the world writes into them: no copy).
+    """(state, ego) of every mission (or of ``missions``, one row each) in new arrays.
+
+    The world writes into the new arrays: no copy.
 
     Args:
         world: the batched world.
@@ -54,13 +61,21 @@ def observe_fresh(
             1 (what a binary world gives), so a binary-V policy can fly in the common world.
         with_offset: keep the offset to T_L at the end of the state.
         show_target: keep the T_L mark in m_t (else the map's value under it is restored).
+        missions: (n,) indices of the missions to observe (row i is mission ``missions[i]``);
+            default all, in order.
     """
-    B, c = world.num_missions, world.config
-    out = Observation(
-        state=np.empty((B, c.state_size), dtype=np.float32),
-        ego=np.empty((B, c.ego_side, c.ego_side), dtype=np.float32),
+    c = world.config
+    idx = (
+        np.arange(world.num_missions, dtype=np.int64)
+        if missions is None
+        else np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
     )
-    world.observe(out=out)
+    n = idx.size
+    out = Observation(
+        state=np.empty((n, c.state_size), dtype=np.float32),
+        ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
+    )
+    world.observe(out=out, missions=idx)
     state, ego = out.state, out.ego
     layout = c.state_layout(with_offset=with_offset)
     if not with_offset:
@@ -74,7 +89,7 @@ def observe_fresh(
         ego[...] = 0.0
     elif not show_target:
         unmark_target(
-            c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
+            idx, c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
             world.known, ego,
         )  # fmt: skip
     return state, ego

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numba as nb
 import numpy as np
 import torch
 
@@ -188,11 +189,13 @@ class LearnedSubPolicy:
         if idx.size == 0:
             return actions
         navigate = self.task == "navigate"
-        state, ego = observe_fresh(world, self.ablation, with_offset=navigate, show_target=navigate)
+        state, ego = observe_fresh(
+            world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
+        )
         new = leg_starts(world, idx, self._legs)
         logits = self.actor(state, ego, idx, new, (self._h, self._c))
         # never a move into a no-fly zone (maps without zones: every action, as trained)
-        logits = np.where(world.action_mask(zoned_only=True)[idx], logits, -np.inf)
+        logits = np.where(world.action_mask(zoned_only=True, missions=idx), logits, -np.inf)
         actions[idx] = logits.argmax(-1) if self.greedy else self._sample(logits, world, idx)
         remember_legs(world, idx, self._legs)
         return actions
@@ -200,13 +203,62 @@ class LearnedSubPolicy:
     @staticmethod
     def _sample(logits: FloatArray, world: World, idx: IntArray) -> IntArray:
         """Inverse-CDF draws from per-mission streams (seed, step): batch-independent."""
-        z = logits.astype(np.float64)
-        probs = np.exp(z - z.max(axis=-1, keepdims=True))
-        probs /= probs.sum(axis=-1, keepdims=True)
-        cdf = np.cumsum(probs, axis=-1)
         ints = mission_random_ints(world.seeds[idx], world.steps[idx], _SAMPLE_STREAM, _RESOLUTION)
-        u = (ints.astype(np.float64) + 0.5) / _RESOLUTION * cdf[:, -1]
-        return np.minimum((u[:, None] > cdf).sum(-1), probs.shape[1] - 1).astype(np.int64)
+        return sample_logits(logits, ints, _RESOLUTION)
+
+
+def sample_logits(logits: FloatArray, ints: IntArray, resolution: int) -> IntArray:
+    """(n,) actions drawn from softmax(logits) (n, K) by inverse CDF at u = (ints + 0.5) / res.
+
+    The softmax and its running sum are taken in float64, summing in index order (what
+    :func:`sample_logits_numpy` computes with NumPy, bit for bit: a test holds them equal).
+    """
+    z = np.empty(logits.shape, dtype=np.float64)
+    _shifted(logits, z)
+    np.exp(z, out=z)  # NumPy's exp, as the reference
+    out = np.empty(logits.shape[0], dtype=np.int64)
+    _inverse_cdf(z, ints, float(resolution), out)
+    return out
+
+
+def sample_logits_numpy(logits: FloatArray, ints: IntArray, resolution: int) -> IntArray:
+    """The plain NumPy form of :func:`sample_logits` (the reference it is tested against)."""
+    z = logits.astype(np.float64)
+    probs = np.exp(z - z.max(axis=-1, keepdims=True))
+    probs /= probs.sum(axis=-1, keepdims=True)
+    cdf = np.cumsum(probs, axis=-1)
+    u = (ints.astype(np.float64) + 0.5) / resolution * cdf[:, -1]
+    return np.minimum((u[:, None] > cdf).sum(-1), probs.shape[1] - 1).astype(np.int64)
+
+
+@nb.njit(cache=True, nogil=True)
+def _shifted(logits, out):  # pragma: no cover - jitted
+    """out = logits - their row maximum, in float64."""
+    for r in range(logits.shape[0]):
+        top = np.float64(logits[r, 0])
+        for k in range(1, logits.shape[1]):
+            top = max(top, np.float64(logits[r, k]))
+        for k in range(logits.shape[1]):
+            out[r, k] = np.float64(logits[r, k]) - top
+
+
+@nb.njit(cache=True, nogil=True)
+def _inverse_cdf(weights, ints, resolution, out):  # pragma: no cover - jitted
+    """out[r]: the first k whose running share of ``weights[r]`` reaches u_r (overwrites them)."""
+    K = weights.shape[1]
+    for r in range(weights.shape[0]):
+        total = weights[r, 0]
+        for k in range(1, K):
+            total += weights[r, k]
+        running = 0.0
+        for k in range(K):
+            running += weights[r, k] / total
+            weights[r, k] = running
+        u = (ints[r] + 0.5) / resolution * weights[r, K - 1]
+        below = 0
+        for k in range(K):
+            below += u > weights[r, k]
+        out[r] = min(below, K - 1)
 
 
 def _load_default(task: str, path: str | Path | None, **kwargs: Any) -> LearnedSubPolicy:

@@ -175,6 +175,7 @@ class World:
             in_target_region=np.zeros(B, dtype=np.bool_),
             done=self.done,
         )
+        self._all = np.arange(B, dtype=np.int64)  # (B,) every mission (observe's default)
         E = self.config.ego_side
         self._obs = Observation(
             state=np.zeros((B, self.config.state_size), dtype=np.float32),
@@ -227,17 +228,26 @@ class World:
             return np.arange(self.num_missions, dtype=np.int64)
         return np.asarray(missions, dtype=np.int64).reshape(-1)
 
-    def action_mask(self, *, zoned_only: bool = False) -> BoolArray:
+    def action_mask(
+        self, *, zoned_only: bool = False, missions: ArrayLike | None = None
+    ) -> BoolArray:
         """(B, 5) the actions that move each drone onto a flyable cell; hover is always allowed.
 
         Args:
             zoned_only: allow every action on maps without no-fly zones (a move off the edge is
                 a hover there, as ever), so policies trained before zones act as trained.
+            missions: (K,) the missions to mask (row k is mission ``missions[k]``); default all.
         """
-        mask = flight.action_mask(self.flyable, self.map_index, self.pos)
+        idx = None if missions is None else self._missions(missions)
+        maps = self.map_index if idx is None else self.map_index[idx]
+        pos = self.pos if idx is None else self.pos[idx]
         if zoned_only:
-            mask[~self.zoned[self.map_index]] = True
-        return mask
+            zoned = self.zoned[maps]
+            mask = np.ones((maps.size, NUM_ACTIONS), dtype=np.bool_)
+            if zoned.any():
+                mask[zoned] = flight.action_mask(self.flyable, maps[zoned], pos[zoned])
+            return mask
+        return flight.action_mask(self.flyable, maps, pos)
 
     def is_flyable(self, cells: ArrayLike, missions: ArrayLike | None = None) -> BoolArray:
         """(K, ...) whether cells (K, ..., 2) are flyable on the maps of the listed missions."""
@@ -440,36 +450,59 @@ class World:
         return o
 
     # ------------------------------------------------------------------ observations
-    def observe(self, out: Observation | None = None) -> Observation:
-        """Fill and return both sub-policies' observations for every mission (BRIEF §2-§3).
+    def observe(
+        self, out: Observation | None = None, missions: ArrayLike | None = None
+    ) -> Observation:
+        """Fill and return both sub-policies' observations (BRIEF §2-§3).
 
         Args:
             out: arrays to fill instead of the world's own buffers (shapes and dtypes of
-                :class:`Observation`), e.g. fresh arrays an environment hands out without a copy.
+                :class:`Observation`, one row per observed mission), e.g. fresh arrays an
+                environment hands out without a copy.
+            missions: indices of the missions to observe, row i of the result being mission
+                ``missions[i]``; default all. Without ``out``, all missions fill the world's own
+                buffers, a list of missions new arrays.
+                A controller whose sub-policies act on a few missions each observes only those.
         """
         c = self.config
-        if out is None:
+        if missions is None:
+            idx = self._all
+        else:
+            idx = np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
+            if idx.size and (idx.min() < 0 or idx.max() >= self.num_missions):
+                raise ConfigError(
+                    f"mission indices must lie in [0, {self.num_missions}); got {idx}"
+                )
+        n = idx.size
+        if out is None and missions is None:
             o = self._obs
+        elif out is None:
+            E = c.ego_side
+            o = Observation(
+                state=np.empty((n, c.state_size), dtype=np.float32),
+                ego=np.empty((n, E, E), dtype=np.float32),
+            )
         elif (
-            out.state.shape != self._obs.state.shape
-            or out.ego.shape != self._obs.ego.shape
+            out.state.shape != (n, c.state_size)
+            or out.ego.shape != (n, c.ego_side, c.ego_side)
             or out.state.dtype != np.float32
             or out.ego.dtype != np.float32
             or not (out.state.flags.c_contiguous and out.ego.flags.c_contiguous)
         ):
             raise ConfigError(
                 f"observe(out=...) needs C-contiguous float32 arrays of shapes "
-                f"{self._obs.state.shape} and {self._obs.ego.shape}; got {out.state.shape} "
-                f"{out.state.dtype} and {out.ego.shape} {out.ego.dtype}"
+                f"{(n, c.state_size)} and {(n, c.ego_side, c.ego_side)} (one row per observed "
+                f"mission); got {out.state.shape} {out.state.dtype} and {out.ego.shape} "
+                f"{out.ego.dtype}"
             )
         else:
             o = out
         self._run(
             kernels.observe_kernel,
-            self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+            idx, self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
             c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
-            self.local_target, o.state, o.ego,
+            self.local_target, o.state, o.ego, work=n,
         )  # fmt: skip
         return o
 
