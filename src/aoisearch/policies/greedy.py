@@ -6,8 +6,10 @@ uninformed prior: the mean detector value seen so far, or :attr:`GreedyConfig.pr
 small bonus per unimaged cell; it is divided by the travel + 1 (the shortest flyable path:
 Manhattan on maps without no-fly zones). The best view is chosen
 over all candidates at once; the view values are cached and updated from summed-area tables only
-where the drone images (:mod:`aoisearch.policies.greedy_kernels`), so a plan is one scan. The drone
-flies there, and plans again on arrival or every :attr:`GreedyConfig.replan_every` steps.
+where the drone images (:mod:`aoisearch.policies.greedy_kernels`), with the largest value terms of
+every 16 x 16 block of views, so a plan searches only the blocks whose bound can beat the best
+view found (the same view as a full scan: a test compares them). The drone flies there, and plans
+again on arrival or every :attr:`GreedyConfig.replan_every` steps.
 
 It reads ``world.seen``, ``world.known`` and ``world.pos`` only.
 """
@@ -73,43 +75,70 @@ class GreedyPolicy:
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
         self.terms = np.zeros((B, 3, H, W), dtype=np.float64)  # (B, 3, H, W) A, C, U per view
+        k = greedy_kernels.BLOCK
+        blocks = (B, 3, -(-H // k), -(-W // k))
+        self.maxima = np.zeros(blocks, dtype=np.float64)  # (B, 3, nbr, nbc) per block of views
+        self._row_sums = np.zeros((B, H), dtype=np.float64)  # (B, H) imaged detector sum per row
+        self._row_counts = np.zeros((B, H), dtype=np.int64)  # (B, H) imaged cells per row
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
         self._steps = world.steps.copy()  # (B,) world step at the last update
         self._imaged = world.imaged_count.copy()  # (B,) imaged cells at the last update
+        self._seeds = world.seeds.copy()  # (B,) mission seeds at the last update
         all_missions = np.arange(B)
-        self._update(world, all_missions, np.zeros((B, 2), np.int64), np.full((B, 2), max(H, W)))
+        everywhere = np.full((B, 2), max(H, W))
+        self._update(world, all_missions, 0 * everywhere, everywhere, everywhere * [0, 1])
         self._plan(world, all_missions)
 
-    def _update(self, world: World, missions: IntArray, lo: IntArray, hi: IntArray) -> None:
+    def _update(
+        self, world: World, missions: IntArray, lo: IntArray, hi: IntArray, rows: IntArray
+    ) -> None:
+        """Recompute the view terms in the windows [lo, hi] of views of the listed missions, and
+        the imaged cells' sums of the map rows ``rows[k, 0]..rows[k, 1]`` (the rows imaged)."""
         c = self.config
         greedy_kernels.update_terms(
             missions, lo, hi, world.seen, world.known, world.config.camera_half_size,
             np.array(world.allowed_box, dtype=np.int64), c.smoothing_radius, c.prior_count,
             self.terms,
         )  # fmt: skip
+        greedy_kernels.block_maxima(
+            missions, lo, hi, self.terms, world.flyable, world.map_index, greedy_kernels.BLOCK,
+            self.maxima,
+        )  # fmt: skip
+        if c.prior is None:
+            greedy_kernels.row_sums(
+                missions, rows[:, 0], rows[:, 1], world.seen, world.known, self._row_sums,
+                self._row_counts,
+            )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
         """Bring the view values up to date with what the drones imaged since the last call."""
-        changed = world.imaged_count != self._imaged
+        # a mission restarted since (World.reset of some missions) is recomputed in full, even
+        # when its new start happens to image as many cells as it had imaged
+        restarted = (world.steps < self._steps) | (world.seeds != self._seeds)
+        changed = (world.imaged_count != self._imaged) | restarted
         if changed.any():
-            once = changed & (world.steps == self._steps + 1)
+            once = changed & ~restarted & (world.steps == self._steps + 1)
             # one step images only the current footprint: views within 2s + radius change
             reach = 2 * world.config.camera_half_size + self.config.smoothing_radius
             lo = np.where(once[:, None], world.pos - reach, 0)
             hi = np.where(once[:, None], world.pos + reach, max(world.height, world.width))
+            s = world.config.camera_half_size  # and only the footprint's rows were imaged
+            rows = np.where(once[:, None], world.pos[:, :1] + [-s, s], [0, world.height])
             idx = np.flatnonzero(changed)
-            self._update(world, idx, lo[idx], hi[idx])
+            self._update(world, idx, lo[idx], hi[idx], rows[idx])
         self._steps[:] = world.steps
         self._imaged[:] = world.imaged_count
+        self._seeds[:] = world.seeds
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
-            greedy_kernels.seen_means(missions, world.seen, world.known, self._prior)
+            greedy_kernels.means_of_rows(missions, self._row_sums, self._row_counts, self._prior)
         slot, fields = world.travel_fields(missions)
-        greedy_kernels.plan_views(
+        greedy_kernels.plan_views_bounded(
             missions, world.pos, self.terms, self._prior, c.unseen_bonus, world.flyable,
-            world.map_index, slot, fields, self.targets, self.gains,
+            world.map_index, slot, fields, self.maxima, greedy_kernels.BLOCK, self.targets,
+            self.gains,
         )  # fmt: skip
         self.since_plan[missions] = 0
 

@@ -176,3 +176,202 @@ def seen_means(missions, seen, known, out):  # pragma: no cover - jitted
                     total += known[b, r, c]
                     count += 1
         out[b] = total / count if count > 0 else 0.0
+
+
+BLOCK = 16
+"""Side of the blocks of views whose largest A, C and U bound a plan's search."""
+
+
+@nb.njit(cache=True, nogil=True)
+def block_maxima(
+    missions, lo, hi, terms, flyable, map_index, block, out
+):  # pragma: no cover - jitted
+    """Recompute the largest A, C, U over the flyable views of every block the windows touch.
+
+    Args:
+        missions, lo, hi: the missions and the view windows of :func:`update_terms`.
+        terms: (B, 3, H, W) A, C, U per view centre.
+        flyable: (M, H, W) the world's flyable cells; map_index: (B,) map of each mission.
+        block: block side in views.
+        out: (B, 3, ceil(H / block), ceil(W / block)) written for the touched blocks.
+    """
+    height = terms.shape[2]
+    width = terms.shape[3]
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        m = map_index[b]
+        br0, br1 = max(lo[i, 0], 0) // block, min(hi[i, 0], height - 1) // block
+        bc0, bc1 = max(lo[i, 1], 0) // block, min(hi[i, 1], width - 1) // block
+        for br in range(br0, br1 + 1):
+            for bc in range(bc0, bc1 + 1):
+                best_a = 0.0
+                best_c = 0.0
+                best_u = 0.0
+                for r in range(br * block, min((br + 1) * block, height)):
+                    for c in range(bc * block, min((bc + 1) * block, width)):
+                        if flyable[m, r, c] and terms[b, 2, r, c] != 0.0:
+                            best_a = max(best_a, terms[b, 0, r, c])
+                            best_c = max(best_c, terms[b, 1, r, c])
+                            best_u = max(best_u, terms[b, 2, r, c])
+                out[b, 0, br, bc] = best_a
+                out[b, 1, br, bc] = best_c
+                out[b, 2, br, bc] = best_u
+
+
+@nb.njit(cache=True, nogil=True)
+def _search_block(
+    b, i, m, k, nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields, best
+):  # pragma: no cover - jitted
+    """Scan block k's views as :func:`plan_views` does; ``best`` = (score, gain, index, r, c)."""
+    height = terms.shape[2]
+    width = terms.shape[3]
+    score_best, gain_best, at_best, r_best, c_best = best
+    br = k // nbc
+    bc = k % nbc
+    for r in range(br * block, min((br + 1) * block, height)):
+        for c in range(bc * block, min((bc + 1) * block, width)):
+            if not flyable[m, r, c] or terms[b, 2, r, c] == 0.0:
+                continue
+            travel = travel_at(fields, slot[i], pr, pc, r, c)
+            if travel == UNREACHABLE:
+                continue
+            gain = terms[b, 0, r, c] + p * terms[b, 1, r, c] + bonus * terms[b, 2, r, c]
+            score = gain / (travel + 1.0)
+            at = r * width + c
+            if gain > 1e-12 and (
+                score > score_best or (score == score_best and at_best >= 0 and at < at_best)
+            ):
+                score_best, gain_best, at_best, r_best, c_best = score, gain, at, r, c
+    return score_best, gain_best, at_best, r_best, c_best
+
+
+@nb.njit(cache=True, nogil=True)
+def plan_views_bounded(
+    missions,
+    pos,
+    terms,
+    prior,
+    bonus,
+    flyable,
+    map_index,
+    slot,
+    fields,
+    maxima,
+    block,
+    targets,
+    gains,
+):  # pragma: no cover - jitted
+    """What :func:`plan_views` chooses, searching only the blocks that could hold the best view.
+
+    A block's views gain at most ``max A + prior * max C + bonus * max U`` (every term is
+    non-negative, and rounding is monotone, so the bound holds in floating point too) and lie at
+    least the Manhattan distance to the block away (a flyable path is never shorter). The block of
+    the largest bound is searched first, then the others whose bound reaches the best score so
+    far, in decreasing order of bound; ties go to the first view in row-major order, as in the
+    full scan. A plan costs one pass over the blocks plus the blocks searched, not the map.
+
+    Args:
+        missions ... fields: as :func:`plan_views`.
+        maxima: (B, 3, nbr, nbc) the blocks' largest A, C, U (:func:`block_maxima`).
+        block: block side in views.
+        targets, gains: written for the listed missions.
+    """
+    height = terms.shape[2]
+    width = terms.shape[3]
+    nbr = maxima.shape[2]
+    nbc = maxima.shape[3]
+    bounds = np.empty(nbr * nbc)
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        m = map_index[b]
+        pr = pos[b, 0]
+        pc = pos[b, 1]
+        p = prior[b]
+        top_k = -1
+        top = 0.0
+        for br in range(nbr):
+            r0 = br * block
+            r1 = min(r0 + block, height) - 1
+            dr = r0 - pr if pr < r0 else (pr - r1 if pr > r1 else 0)
+            for bc in range(nbc):
+                k = br * nbc + bc
+                if maxima[b, 2, br, bc] == 0.0:
+                    bounds[k] = 0.0  # no view with anything new
+                    continue
+                c0 = bc * block
+                c1 = min(c0 + block, width) - 1
+                dc = c0 - pc if pc < c0 else (pc - c1 if pc > c1 else 0)
+                gain = maxima[b, 0, br, bc] + p * maxima[b, 1, br, bc]
+                gain = gain + bonus * maxima[b, 2, br, bc]
+                bounds[k] = gain / (dr + dc + 1.0)
+                if bounds[k] > top:
+                    top = bounds[k]
+                    top_k = k
+        best = (0.0, 0.0, -1, pr, pc)
+        if top_k >= 0:
+            best = _search_block(
+                b, i, m, top_k, nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields, best
+            )
+            candidates = np.flatnonzero((bounds >= best[0]) & (bounds > 0.0))
+            order = candidates[np.argsort(-bounds[candidates])]
+            for q in range(order.shape[0]):
+                k = order[q]
+                if bounds[k] < best[0]:
+                    break
+                if k != top_k:
+                    best = _search_block(
+                        b,
+                        i,
+                        m,
+                        k,
+                        nbc,
+                        block,
+                        pr,
+                        pc,
+                        p,
+                        bonus,
+                        terms,
+                        flyable,
+                        slot,
+                        fields,
+                        best,
+                    )
+        targets[b, 0] = best[3]
+        targets[b, 1] = best[4]
+        gains[b] = best[1]
+
+
+@nb.njit(cache=True, nogil=True)
+def row_sums(missions, lo, hi, seen, known, sums, counts):  # pragma: no cover - jitted
+    """Recompute the detector sum and the count of the imaged cells of rows lo..hi (inclusive,
+    clipped) of each listed mission: ``sums``, ``counts`` (B, H)."""
+    height = seen.shape[1]
+    width = seen.shape[2]
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        for r in range(max(lo[i], 0), min(hi[i], height - 1) + 1):
+            total = 0.0
+            count = 0
+            for c in range(width):
+                if seen[b, r, c]:
+                    total += known[b, r, c]
+                    count += 1
+            sums[b, r] = total
+            counts[b, r] = count
+
+
+@nb.njit(cache=True, nogil=True)
+def means_of_rows(missions, sums, counts, out):  # pragma: no cover - jitted
+    """out[b]: the mean detector value over the imaged cells, from :func:`row_sums` (0 if none).
+
+    The same mean as :func:`seen_means` up to rounding (the sum is taken row by row), read in
+    O(H) instead of O(H W).
+    """
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        total = 0.0
+        count = 0
+        for r in range(sums.shape[1]):
+            total += sums[b, r]
+            count += counts[b, r]
+        out[b] = total / count if count > 0 else 0.0
