@@ -13,7 +13,7 @@ from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import random_map, replace_truth
-from aoisearch.training.belief_train import BeliefTrainConfig, auroc, train_belief
+from aoisearch.training.belief_train import BeliefTrainConfig, auroc, mining_split, train_belief
 
 
 def _world(maps) -> World:
@@ -63,11 +63,21 @@ def test_auroc_matches_the_pair_count() -> None:
 def test_training_maps_are_never_the_test_maps() -> None:
     with pytest.raises(ConfigError, match="mining windows are test maps"):
         BeliefTrainConfig(presets=("paper", "mining"))
+    with pytest.raises(ConfigError, match="mining_windows"):
+        BeliefTrainConfig(mining_windows=16)  # the last 5 training windows validate
+    from aoisearch.scenario import load_maps
+
+    train, val = mining_split("train"), mining_split("val")
+    assert len(train) == 15 and len(val) == 5 and len(mining_split("train", 4)) == 4
+    names = {m.meta["name"] for m in train} | {m.meta["name"] for m in val}
+    assert len(names) == 20 and all(n.startswith("mining_train_") for n in names)
+    for test in load_maps("mining") + load_maps("mining-dense"):
+        assert all(not np.array_equal(test.truth, m.truth) for m in train + val)
 
 
 TINY = BeliefTrainConfig(
     presets=("clean",), maps_per_preset=1, val_maps_per_preset=1, methods=("lawnmower",),
-    snapshots=3, max_steps=60, epochs=3, batch_size=2,
+    snapshots=3, max_steps=60, epochs=3, batch_size=2, mining_windows=1,
     network=BeliefNetConfig(pool=6, widths=(4, 4)),
 )  # fmt: skip
 

@@ -9,6 +9,7 @@ from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.scenario import load_maps
 from aoisearch.scenario.mining import (
     NUM_WINDOWS,
+    TRAIN_ROUNDS,
     WINDOW_KM,
     build_mining_preset,
     load_mining_maps,
@@ -19,11 +20,12 @@ pyproj = pytest.importorskip("pyproj")
 pytest.importorskip("rasterio")
 
 
-@pytest.mark.parametrize("selection", ["stratified", "dense"])
+@pytest.mark.parametrize("selection", ["stratified", "dense", "train"])
 def test_cache_equals_a_rebuild(selection: str) -> None:
     cached = load_mining_maps(selection=selection)
     rebuilt = build_mining_preset(write=False, selection=selection)
-    assert len(cached) == len(rebuilt) == NUM_WINDOWS
+    count = NUM_WINDOWS * (TRAIN_ROUNDS if selection == "train" else 1)
+    assert len(cached) == len(rebuilt) == count
     for old, new in zip(cached, rebuilt, strict=True):
         assert np.array_equal(old.truth, new.truth)
         assert old.meta == new.meta
@@ -61,6 +63,28 @@ def test_windows_are_in_range_ordered_and_disjoint(preset: str, low: float, high
             assert outlines[i].intersection(outlines[j]).area == 0.0
 
 
+def _outline(m) -> object:
+    w = m.meta["window"]
+    back = pyproj.Transformer.from_crs(m.meta["projection"], "EPSG:4326", always_xy=True)
+    h = 500.0 * w["km"]
+    xs, ys = back.transform([-h, h, h, -h], [-h, -h, h, h])
+    return shapely.Polygon(zip(xs, ys, strict=True))
+
+
+def test_training_windows_avoid_every_test_window() -> None:
+    """The belief's training windows overlap neither test set, nor each other, and each round
+    takes one window per stratum of 3-30 %."""
+    train = load_mining_maps(selection="train")
+    tests = load_mining_maps() + load_mining_maps(selection="dense")
+    outlines = [_outline(m) for m in train]
+    for i, a in enumerate(outlines):
+        assert all(a.intersection(_outline(t)).area == 0.0 for t in tests)
+        assert all(a.intersection(b).area == 0.0 for b in outlines[i + 1 :])
+    covered = np.array([float(m.truth.mean()) for m in train]).reshape(TRAIN_ROUNDS, NUM_WINDOWS)
+    strata = np.digitize(covered, np.geomspace(0.03, 0.30, NUM_WINDOWS + 1))
+    assert (strata == np.arange(NUM_WINDOWS, 0, -1)).all()
+
+
 def test_mining_count_and_bad_cache(tmp_path) -> None:
     assert len(load_maps("mining", count=2)) == 2
     with pytest.raises(ConfigError, match="has 5 maps; asked for 6"):
@@ -68,5 +92,5 @@ def test_mining_count_and_bad_cache(tmp_path) -> None:
     assert len(load_maps("mining-dense", count=1)) == 1
     with pytest.raises(MapFormatError, match=r"missing or corrupt.*build_mining_preset"):
         load_mining_maps(tmp_path / "none.npz")
-    with pytest.raises(ConfigError, match="selection must be one of stratified, dense"):
+    with pytest.raises(ConfigError, match="selection must be one of stratified, dense, train"):
         load_mining_maps(selection="sparse")

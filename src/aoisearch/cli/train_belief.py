@@ -15,6 +15,12 @@ def belief(
     maps_per_preset: Annotated[
         int, typer.Option("--maps-per-preset", help="Training maps of every generator preset.")
     ] = 6,
+    mining_windows: Annotated[
+        int,
+        typer.Option(
+            "--mining-windows", help="Real mining training windows (never a test window; 0-15)."
+        ),
+    ] = 15,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,
@@ -31,7 +37,8 @@ def belief(
         bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
     ] = True,
 ) -> None:
-    """Train the belief U-Net of `viewplan` on generated training maps of every preset.
+    """Train the belief U-Net of `viewplan` on generated maps of every preset and real mining
+    training windows (none of the `mining` test windows).
 
     Flies truth-blind methods over the maps, photographs the missions at random budgets and fits
     P(AoI) of the unimaged cells to the ground truth. Writes OUT/belief.safetensors and
@@ -41,7 +48,8 @@ def belief(
     from aoisearch.training.belief_train import BeliefTrainConfig, train_belief
 
     config = BeliefTrainConfig(
-        epochs=epochs, maps_per_preset=maps_per_preset, snapshots=snapshots,
+        epochs=epochs, maps_per_preset=maps_per_preset, mining_windows=mining_windows,
+        snapshots=snapshots,
         max_steps=max_steps, seed=seed, threads=threads,
     )  # fmt: skip
     record = train_belief(config, out, resume=resume, overwrite=overwrite, progress=progress)

@@ -19,11 +19,15 @@ with five non-overlapping 8 × 8 km windows of Earth Genome's 2024 Amazon Mining
      geometric centre (about 3.8, 6, 9.5, 15 and 24 %; ties by position);
    - ``mining-dense`` (selection ``"dense"``, the first round's preset): the five densest
      windows (45–64 % AoI cells), where every method's job is full coverage;
+   - training windows (selection ``"train"``, no preset: the belief of ``viewplan`` is trained
+     and validated on them, :mod:`aoisearch.training.belief_train`): after the windows of both
+     test sets above are taken, ``TRAIN_ROUNDS`` more rounds over the same strata, so they
+     overlap no test window (20 windows, four per stratum);
 
 4. rasterise each chosen window with :func:`aoisearch.scenario.geo.import_geojson` (180 × 180).
 
-The results are cached in ``data/mining_windows.npz`` (stratified) and
-``data/mining_dense_windows.npz`` so that loading needs neither rasterio nor the search;
+The results are cached in ``data/mining_windows.npz`` (stratified),
+``data/mining_dense_windows.npz`` and ``data/mining_train_windows.npz`` so that loading needs neither rasterio nor the search;
 :func:`build_mining_preset` rebuilds them (a test checks each cache equals a rebuild).
 """
 
@@ -42,9 +46,15 @@ from aoisearch.scenario.types import AoiMap
 
 MINING_GEOJSON = "madre_de_dios_2024.geojson"
 MINING_CACHE = "mining_windows.npz"
-SELECTIONS: dict[str, str] = {"stratified": MINING_CACHE, "dense": "mining_dense_windows.npz"}
+SELECTIONS: dict[str, str] = {
+    "stratified": MINING_CACHE,
+    "dense": "mining_dense_windows.npz",
+    "train": "mining_train_windows.npz",
+}
 """Window selection -> its cache file in ``data/``."""
 NUM_WINDOWS = 5
+TRAIN_ROUNDS = 4
+"""Training windows: up to this many per stratum (``selection="train"``)."""
 STRATA_RANGE = (0.03, 0.30)
 """Mined fractions (of the coarse search raster) the stratified windows are spread over."""
 WINDOW_KM = 8.0
@@ -80,11 +90,13 @@ def _stratum_order(fractions: np.ndarray) -> list[np.ndarray]:
 def find_mining_windows(
     geojson: str | Path | None = None, *, selection: str = "stratified"
 ) -> list[dict[str, float]]:
-    """The centres of ``NUM_WINDOWS`` non-overlapping windows, densest first.
+    """The centres of ``NUM_WINDOWS`` non-overlapping windows (densest first; "train": round by
+    round over the strata).
 
     Args:
         geojson: the polygons (default: the packaged file).
-        selection: ``"stratified"`` (across STRATA_RANGE) or ``"dense"`` (the densest windows).
+        selection: ``"stratified"`` (across STRATA_RANGE), ``"dense"`` (the densest windows) or
+            ``"train"`` (further stratified windows away from those of both).
 
     Returns:
         One dict per window: ``lon``, ``lat`` (centre, degrees) and ``search_fraction`` (the mined
@@ -135,22 +147,44 @@ def find_mining_windows(
             for c in chosen
         )
 
-    if selection == "dense":
+    def pick_dense() -> list[int]:
         order = np.lexsort((np.arange(sums.size), -sums))  # densest first, ties by position
+        picks = []
         for index in order:
             if free(int(index)):
                 chosen.append(int(index))
-                if len(chosen) == NUM_WINDOWS:
+                picks.append(int(index))
+                if len(picks) == NUM_WINDOWS:
                     break
-    else:
-        for order in _stratum_order(sums / window_px**2):
-            pick = next((int(i) for i in order if free(int(i))), None)
-            if pick is None:
-                raise MapFormatError("a mining stratum has no free window; widen STRATA_RANGE")
-            chosen.append(pick)
+        return picks
+
+    def pick_strata(rounds: int, strict: bool) -> list[int]:
+        picks = []
+        orders = _stratum_order(sums / window_px**2)
+        for _ in range(rounds):
+            for order in orders:
+                pick = next((int(i) for i in order if free(int(i))), None)
+                if pick is None:
+                    if strict:
+                        raise MapFormatError(
+                            "a mining stratum has no free window; widen STRATA_RANGE"
+                        )
+                    continue
+                chosen.append(pick)
+                picks.append(pick)
+        return picks
+
+    if selection == "dense":
+        picked = pick_dense()
+    elif selection == "stratified":
+        picked = pick_strata(1, strict=True)
+    else:  # training windows: away from both test sets' windows
+        pick_strata(1, strict=True)
+        pick_dense()
+        picked = pick_strata(TRAIN_ROUNDS, strict=False)
     to_lonlat = pyproj.Transformer.from_crs(SEARCH_CRS, "EPSG:4326", always_xy=True)
     windows = []
-    for index in chosen:
+    for index in picked:
         lon, lat = to_lonlat.transform(centre_x[index], centre_y[index])
         windows.append(
             {
@@ -175,16 +209,17 @@ def build_mining_preset(
         write: write the cache (``out``, default ``data/`` + ``SELECTIONS[selection]``).
         geojson: the polygons (default: the packaged file).
         out: where to write the cache.
-        selection: ``"stratified"`` (the ``mining`` preset) or ``"dense"`` (``mining-dense``).
+        selection: ``"stratified"`` (the ``mining`` preset), ``"dense"`` (``mining-dense``) or
+            ``"train"`` (the belief's training windows).
 
     Returns:
-        The ``NUM_WINDOWS`` maps, densest first.
+        The maps in the order of :func:`find_mining_windows`.
     """
     from aoisearch.scenario.geo import import_geojson
 
     _check_selection(selection)
     source = Path(geojson) if geojson is not None else data_path(MINING_GEOJSON)
-    prefix = "mining" if selection == "stratified" else "mining_dense"
+    prefix = {"stratified": "mining", "dense": "mining_dense", "train": "mining_train"}[selection]
     maps = []
     for rank, window in enumerate(find_mining_windows(source, selection=selection), start=1):
         aoi_map = import_geojson(
@@ -217,11 +252,12 @@ def build_mining_preset(
 def load_mining_maps(
     path: str | Path | None = None, *, selection: str = "stratified"
 ) -> list[AoiMap]:
-    """The cached mining maps (densest first); ``detector == truth``.
+    """The cached mining maps (densest first; "train": by rounds); ``detector == truth``.
 
     Args:
         path: a cache file (default: the packaged cache of ``selection``).
-        selection: ``"stratified"`` (the ``mining`` preset) or ``"dense"`` (``mining-dense``).
+        selection: ``"stratified"`` (the ``mining`` preset), ``"dense"`` (``mining-dense``) or
+            ``"train"`` (the belief's training windows).
 
     Raises:
         MapFormatError: the cache is missing or corrupt (rebuild it with ``build_mining_preset()``).

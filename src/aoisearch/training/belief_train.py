@@ -2,11 +2,14 @@
 
 Splits (never the test maps of the reports):
 
-- training maps: ``maps_per_preset`` maps of every generator preset from ``train_map_seed``;
-- validation maps: ``val_maps_per_preset`` maps of every preset from ``val_map_seed`` (the epoch
-  count and the planner's options were chosen on these);
-- test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows — the real
-  mining windows are never trained on.
+- training maps: ``maps_per_preset`` maps of every generator preset from ``train_map_seed``, and
+  the first ``mining_windows`` real training windows (:func:`mining_split`: the mining windows
+  of ``selection="train"``, which overlap no test window);
+- validation maps: ``val_maps_per_preset`` maps of every preset from ``val_map_seed`` and the
+  last round of training windows (``MINING_VAL_WINDOWS``, one per stratum): the epoch count and
+  the planner's options were chosen on these;
+- test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows — the test
+  windows (and the ``mining-dense`` ones) are never trained or validated on.
 
 The data are states of missions flown by truth-blind methods
 (:mod:`aoisearch.training.belief_data`); the loss is the binary cross-entropy of the cell logits
@@ -54,6 +57,8 @@ from aoisearch.training.belief_data import QUANT, BeliefSamples, collect
 from aoisearch.training.logger import RunLogger
 
 GENERATOR_PRESETS = ("paper", "uniform", "clustered", "sparse", "clean")
+MINING_VAL_WINDOWS = 5
+"""The last this many real training windows (one per stratum) are the mining validation maps."""
 NEAR_CELLS = 15
 """Evaluation: unimaged cells within this many cells (3 footprints) of the imaged area."""
 
@@ -72,6 +77,10 @@ class BeliefTrainConfig:
     """Base seed of the training maps (the test maps are seed 0)."""
     val_map_seed: int = 2000
     """Base seed of the validation maps."""
+    mining_windows: int = 15
+    """Real mining training windows (of the ``selection="train"`` windows; 0: none)."""
+    mining_seeds: int = 1
+    """Missions per mining window and method."""
     methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
     """Truth-blind methods whose missions give the states."""
     num_seeds: int = 1
@@ -108,6 +117,8 @@ class BeliefTrainConfig:
         check_int(owner, "maps_per_preset", self.maps_per_preset, 1)
         check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
         check_int(owner, "num_seeds", self.num_seeds, 1)
+        check_int(owner, "mining_windows", self.mining_windows, 0, _num_train_windows())
+        check_int(owner, "mining_seeds", self.mining_seeds, 1)
         check_int(owner, "snapshots", self.snapshots, 1)
         check_int(owner, "min_step", self.min_step, 1)
         check_int(owner, "max_steps", self.max_steps, self.min_step + 1)
@@ -120,8 +131,25 @@ class BeliefTrainConfig:
             object.__setattr__(self, "network", BeliefNetConfig(**self.network))
 
 
+def _num_train_windows() -> int:
+    from aoisearch.scenario.mining import NUM_WINDOWS, TRAIN_ROUNDS
+
+    return NUM_WINDOWS * TRAIN_ROUNDS - MINING_VAL_WINDOWS
+
+
+def mining_split(split: str, count: int | None = None) -> list[Any]:
+    """The real mining windows of a split: the first ``count`` training windows ("train") or
+    the last ``MINING_VAL_WINDOWS`` ("val"); never a test window."""
+    from aoisearch.scenario.mining import load_mining_maps
+
+    windows = load_mining_maps(selection="train")
+    if split == "train":
+        return windows[: len(windows) - MINING_VAL_WINDOWS][:count]
+    return windows[len(windows) - MINING_VAL_WINDOWS :]
+
+
 def split_maps(config: BeliefTrainConfig, split: str) -> list[Any]:
-    """The training or validation maps of every preset."""
+    """The generated training or validation maps of every preset."""
     from aoisearch.scenario import load_maps
 
     count = config.maps_per_preset if split == "train" else config.val_maps_per_preset
@@ -132,11 +160,22 @@ def split_maps(config: BeliefTrainConfig, split: str) -> list[Any]:
 def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
     """Fly the methods over the split's maps and photograph the missions."""
     seed = config.seed * 2 + (0 if split == "train" else 1)
-    return collect(
-        split_maps(config, split), config.methods, num_seeds=config.num_seeds,
-        snapshots=config.snapshots, max_steps=config.max_steps, min_step=config.min_step,
-        seed=seed,
-    )  # fmt: skip
+    parts = [
+        collect(
+            split_maps(config, split), config.methods, num_seeds=config.num_seeds,
+            snapshots=config.snapshots, max_steps=config.max_steps, min_step=config.min_step,
+            seed=seed,
+        )
+    ]  # fmt: skip
+    if config.mining_windows:
+        parts.append(
+            collect(
+                mining_split(split, config.mining_windows), config.methods,
+                num_seeds=config.mining_seeds, snapshots=config.snapshots,
+                max_steps=config.max_steps, min_step=config.min_step, seed=seed + 7919,
+            )
+        )  # fmt: skip
+    return BeliefSamples.concat(parts)
 
 
 def _load_samples(path: Path) -> BeliefSamples:
