@@ -20,7 +20,7 @@ def belief(
         typer.Option(
             "--mining-windows", help="Real mining training windows (never a test window; 0-15)."
         ),
-    ] = 15,
+    ] = 0,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,
@@ -37,8 +37,8 @@ def belief(
         bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
     ] = True,
 ) -> None:
-    """Train the belief U-Net of `viewplan` on generated maps of every preset and real mining
-    training windows (none of the `mining` test windows).
+    """Train the belief U-Net of `viewplan` on generated maps of every preset (and, with
+    --mining-windows, real mining training windows: none of the `mining` test windows).
 
     Flies truth-blind methods over the maps, photographs the missions at random budgets and fits
     P(AoI) of the unimaged cells to the ground truth. Writes OUT/belief.safetensors and

@@ -77,8 +77,10 @@ class BeliefTrainConfig:
     """Base seed of the training maps (the test maps are seed 0)."""
     val_map_seed: int = 2000
     """Base seed of the validation maps."""
-    mining_windows: int = 15
-    """Real mining training windows (of the ``selection="train"`` windows; 0: none)."""
+    mining_windows: int = 0
+    """Real mining training windows (of the ``selection="train"`` windows; 0: none). 15 was
+    tried: better on the mining validation states, worse on the generated ones and worse for the
+    planner on the validation missions of both families, so the shipped run has 0."""
     mining_seeds: int = 1
     """Missions per mining window and method."""
     methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
