@@ -3,7 +3,7 @@
 Each command takes a preset (``fast``, the default, or ``paper``; or ``--config FILE``), the maps,
 the number of environment steps, a seed and an output folder; ``--resume`` continues a killed run
 from its last checkpoint (same final weights as an uninterrupted run). More commands (``mission``,
-``curiosity``, ``belief``) are added to this app below.
+``curiosity``, ``belief``, ``viewpolicy``) are added to this app below.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from aoisearch.cli.train_belief import belief as belief_command
+from aoisearch.cli.train_viewpolicy import viewpolicy as viewpolicy_command
 
 if TYPE_CHECKING:
     from aoisearch.training.driver import Trainer
@@ -314,3 +315,4 @@ def mission(
 
 
 app.command("belief")(belief_command)
+app.command("viewpolicy")(viewpolicy_command)

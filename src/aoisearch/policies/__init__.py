@@ -33,6 +33,7 @@ BUILTIN_POLICIES: dict[str, str] = {
     "oracle": "aoisearch.policies.oracle:make_oracle",
     "viewplan": "aoisearch.policies.viewplan:make_viewplan",
     "viewplan-local": "aoisearch.policies.viewplan:make_viewplan_local",
+    "viewpolicy": "aoisearch.policies.viewpolicy:make_viewpolicy",
     "frontier-nearest": "aoisearch.policies.frontier:make_frontier_nearest",
     "curiosity": "aoisearch.policies.curiosity:make_curiosity",
     "rde": "aoisearch.policies.rde:make_rde",

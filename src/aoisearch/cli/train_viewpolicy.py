@@ -1,0 +1,61 @@
+"""``aoisearch train viewpolicy``: the viewpoint scorer of the ``viewpolicy`` method."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def viewpolicy(
+    out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
+    iterations: Annotated[
+        int, typer.Option("--iterations", help="DAgger iterations (the first flies the planner).")
+    ] = 5,
+    rl_iterations: Annotated[
+        int, typer.Option("--rl-iterations", help="REINFORCE iterations after DAgger.")
+    ] = 0,
+    maps_per_preset: Annotated[
+        int, typer.Option("--maps-per-preset", help="Training maps of every generator preset.")
+    ] = 4,
+    budgets: Annotated[
+        str, typer.Option("--budgets", help="Rollout budgets, one per iteration in turn.")
+    ] = "2000,6000",
+    belief: Annotated[
+        str, typer.Option("--belief", help="Belief of the rollouts: 'cnn' (shipped) or 'local'.")
+    ] = "cnn",
+    seed: Annotated[int, typer.Option("--seed", help="Seed of init, missions, batches.")] = 0,
+    threads: Annotated[int, typer.Option("--threads", help="Torch CPU threads.")] = 1,
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue from the newest checkpoint in OUT.")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Delete a run in OUT and start afresh.")
+    ] = False,
+    progress: Annotated[
+        bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
+    ] = True,
+) -> None:
+    """Train the viewpoint scorer of `viewpolicy` on generated training maps of every preset.
+
+    DAgger: the first iteration flies the view planner, later ones the learner; a teacher that
+    sees the truth (training only) labels every decision, and the scorer is refit on all of them.
+    Writes OUT/viewpolicy.safetensors and OUT/viewpolicy.json (copy both to weights/ to ship
+    them), the checkpoints OUT/checkpoints/, OUT/scalars.csv and TensorBoard logs in OUT/tb.
+    """
+    from aoisearch.errors import ConfigError
+    from aoisearch.experiments.budgets import parse_budgets
+    from aoisearch.training.viewpolicy_train import ViewPolicyTrainConfig, train_viewpolicy
+
+    try:
+        rollout_budgets = parse_budgets(budgets)
+    except ConfigError as exc:  # the same rule as `evaluate --steps`, named for this option
+        raise ConfigError(f"--budgets: {exc}".replace("--steps ", "")) from exc
+    config = ViewPolicyTrainConfig(
+        iterations=iterations, rl_iterations=rl_iterations, maps_per_preset=maps_per_preset,
+        budgets=rollout_budgets, belief=belief, seed=seed, threads=threads,
+    )  # fmt: skip
+    record = train_viewpolicy(config, out, resume=resume, overwrite=overwrite, progress=progress)
+    typer.echo(json.dumps({"out": str(out), **{k: record[k] for k in ("iteration", "last")}}))

@@ -1,0 +1,71 @@
+"""Training the viewpoint scorer: the teacher's labels, returns, resume after a kill."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from aoisearch.errors import ConfigError
+from aoisearch.policies.viewpolicy import load_scorer
+from aoisearch.training.viewpolicy_train import (
+    ViewPolicyTrainConfig,
+    returns,
+    soft_labels,
+    train_viewpolicy,
+)
+
+TINY = ViewPolicyTrainConfig(
+    presets=("paper",), maps_per_preset=1, budgets=(120, 80), belief="local", iterations=2,
+    rl_iterations=1, epochs=1, batch_size=32,
+)  # fmt: skip
+
+
+def test_soft_labels_prefer_the_teachers_best_and_ignore_unused_slots() -> None:
+    worth = np.array([[1.0, 2.0, 0.5, 9.0]])
+    valid = np.array([[True, True, True, False]])
+    p = soft_labels(worth, valid, 0.25)
+    assert p[0, 3] == 0.0 and np.isclose(p.sum(), 1.0)
+    assert np.argmax(p) == 1 and np.isclose(p[0, 1] / p[0, 0], 2.0**4)
+
+
+def test_returns_sum_each_missions_discounted_gains() -> None:
+    data = {
+        "mission": np.array([0, 1, 0, 0]),
+        "step": np.array([0, 0, 10, 30]),
+        "mass": np.array([0.0, 0.0, 0.2, 0.5]),
+    }
+    final = np.array([0.6, 0.4])
+    out = returns(data, final, gamma=0.5, time_cost=0.001, budget=40)
+    r3 = 0.6 - 0.5 - 0.001 * 10
+    r2 = 0.5 - 0.2 - 0.001 * 20 + 0.5**20 * r3
+    r0 = 0.2 - 0.001 * 10 + 0.5**10 * r2
+    np.testing.assert_allclose(out, [r0, 0.4 - 0.001 * 40, r2, r3])
+
+
+@pytest.mark.slow
+def test_resume_after_a_kill_gives_the_same_weights(tmp_path) -> None:
+    whole = train_viewpolicy(TINY, tmp_path / "whole", progress=False)
+    train_viewpolicy(TINY, tmp_path / "cut", progress=False, stop_after_iterations=1)  # killed
+    with pytest.raises(ConfigError, match="already holds a training run"):
+        train_viewpolicy(TINY, tmp_path / "cut", progress=False)
+    with pytest.raises(ConfigError, match="other settings"):
+        train_viewpolicy(replace(TINY, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
+    resumed = train_viewpolicy(TINY, tmp_path / "cut", progress=False, resume=True)
+    assert whole["iteration"] == resumed["iteration"] == 3
+    a, doc = load_scorer(tmp_path / "whole" / "viewpolicy")
+    b, _ = load_scorer(tmp_path / "cut" / "viewpolicy")
+    for k, v in a.items():
+        assert np.array_equal(v, b[k]), k
+    assert doc["iteration"] == 3 and doc["candidates"]["num_score"] == 12
+    csv = (tmp_path / "cut" / "scalars.csv").read_text()
+    assert csv == (tmp_path / "whole" / "scalars.csv").read_text()
+    assert "rollout/aoi" in csv and "train/agree_after" in csv
+
+
+def test_mining_windows_are_refused_as_training_maps() -> None:
+    with pytest.raises(ConfigError, match="mining windows are test maps"):
+        ViewPolicyTrainConfig(presets=("mining",))
+    with pytest.raises(ConfigError, match="budgets"):
+        ViewPolicyTrainConfig(budgets=())

@@ -1,0 +1,218 @@
+"""The policy over viewpoints: truth-blind, world rules, candidates = a NumPy/BFS reference."""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from aoisearch.errors import CheckpointError, ConfigError
+from aoisearch.policies import make_policy, viewpolicy_kernels
+from aoisearch.policies.viewplan import ViewPlanConfig
+from aoisearch.policies.viewpolicy import (
+    NUM_FEATURES,
+    ScorerConfig,
+    ViewPolicy,
+    ViewPolicyConfig,
+    load_scorer,
+    scores,
+)
+from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.paths import UNREACHABLE
+from aoisearch.testing import check_policy, random_map
+
+
+def _params(seed: int = 0, hidden: int = 8) -> dict[str, np.ndarray]:
+    import torch
+
+    from aoisearch.agents.viewpolicy import ViewScorer
+
+    torch.manual_seed(seed)
+    net = ViewScorer(ScorerConfig(hidden=hidden))
+    with torch.no_grad():
+        net.w3.normal_()  # a scorer that disagrees with the planner often
+    return {k: v.detach().numpy().copy() for k, v in net.state_dict().items()}
+
+
+def _maps(n: int = 2, size: int = 40) -> list:
+    return [random_map(size, size, seed=i) for i in range(n)]
+
+
+@pytest.mark.parametrize("which", ["random", "shipped"])
+def test_viewpolicy_obeys_the_world_and_never_reads_the_truth(which) -> None:
+    if which == "shipped":
+        policy = make_policy("viewpolicy", belief_every=11)
+    else:
+        config = ViewPolicyConfig(plan=ViewPlanConfig(belief="local"), num_score=5, num_far=3)
+        policy = ViewPolicy(config, params=_params())
+    check = check_policy(policy, _maps(), num_missions=4, steps=200, max_stall_steps=60)
+    assert check.steps == 200 and (check.imaged_area > 0.3).all()
+
+
+def _bfs(allowed: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    dist = np.full(allowed.shape, UNREACHABLE, dtype=np.int64)
+    dist[start] = 0
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            nr, nc = r + dr, c + dc
+            inside = 0 <= nr < allowed.shape[0] and 0 <= nc < allowed.shape[1]
+            if inside and allowed[nr, nc] and dist[nr, nc] == UNREACHABLE:
+                dist[nr, nc] = dist[r, c] + 1
+                queue.append((nr, nc))
+    return dist
+
+
+def _reference(belief, seen, allowed, pos, remaining, s, bonus, e, e_far, num_score, num_far):
+    """Brute force: every view's worth with BFS travel, the tiles' best views, greedy picks."""
+    H, W = seen.shape
+    side = 2 * s + 1
+    dist = _bfs(allowed, pos)
+    n_t = ((H + side - 1) // side, (W + side - 1) // side)
+    tiles = {g: {} for g in (0, 1)}
+    for r, c in zip(*np.nonzero(allowed), strict=True):
+        fp = (slice(r - s, r + s + 1), slice(c - s, c + s + 1))
+        new = (~seen[fp]).sum()
+        gain = ((belief[fp] + bonus) * ~seen[fp]).sum()
+        d = dist[r, c]
+        if new == 0 or gain <= 1e-12 or d == UNREACHABLE or d > remaining:
+            continue
+        for g, ex in ((0, e), (1, e_far)):
+            v = gain / (d + 1.0) ** ex
+            t = (r // side, c // side)
+            if v > tiles[g].get(t, (0.0,))[0]:
+                tiles[g][t] = (v, r, c)
+    picks, kinds = [], []
+    suppressed = np.zeros(n_t, bool)
+    for g, num in ((0, num_score), (1, num_far)):
+        for _ in range(num):
+            free = [(v, t) for t, (v, _, _) in tiles[g].items() if not suppressed[t]]
+            if not free:
+                break
+            best = max(v for v, _ in free)
+            t = min(t for v, t in free if v == best)  # the kernel's first in tile order
+            picks.append(tiles[g][t][1:])
+            kinds.append(g)
+            suppressed[max(t[0] - 1, 0) : t[0] + 2, max(t[1] - 1, 0) : t[1] + 2] = True
+    return picks, kinds, dist
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_candidates_equal_a_brute_force_reference_with_bfs_travel(seed) -> None:
+    """The kernel's candidates are the NumPy reference's (BFS travel around a no-fly wall, or
+    Manhattan without zones), and the first is the view planner's own best view."""
+    rng = np.random.default_rng(seed)
+    H, W, s = 27, 31, 2
+    belief = (rng.random((H, W)).astype(np.float32) ** 3).round(3)
+    seen = rng.random((H, W)) < 0.5
+    pos = (int(rng.integers(s, H - s)), int(rng.integers(s, W - s)))
+    remaining = int(rng.integers(5, 60))
+    e, e_far, bonus = float(rng.choice([1.0, 1.5])), 0.5, 1e-3
+    for zones in (False, True):
+        allowed = np.zeros((H, W), bool)
+        allowed[s : H - s, s : W - s] = True
+        if zones:
+            wall = int(rng.integers(s + 2, W - s - 2))
+            allowed[s : H - s - 3, wall] = False
+            allowed[pos] = True
+        picks, kinds, dist = _reference(
+            belief, seen, allowed, pos, remaining, s, bonus, e, e_far, 5, 3
+        )
+        flyable = allowed[None].copy()
+        fields = dist[None].astype(np.int32) if zones else np.zeros((0, H, W), np.int32)
+        slot = np.array([0 if zones else -1])
+        C = 8
+        cand = np.zeros((1, C, 2), np.int64)
+        kind = np.zeros((1, C), np.int64)
+        count = np.zeros(1, np.int64)
+        viewpolicy_kernels.candidate_views(
+            np.array([0]), np.array([pos]), belief[None], seen[None], np.array([remaining]), s,
+            bonus, e, e_far, flyable, np.array([0]), slot, fields, 5, 3, cand, kind, count,
+        )  # fmt: skip
+        assert count[0] == len(picks)
+        assert [tuple(x) for x in cand[0, : count[0]]] == [tuple(map(int, p)) for p in picks]
+        assert list(kind[0, : count[0]]) == kinds and (kind[0, count[0] :] == -1).all()
+
+
+def test_window_stats_equal_numpy_slices() -> None:
+    rng = np.random.default_rng(3)
+    B, H, W, C = 2, 20, 24, 4
+    value = rng.random((3, H, W)).astype(np.float32)
+    seen = rng.random((B, H, W)) < 0.4
+    known = rng.random((B, H, W)).astype(np.float32) * seen
+    cand = rng.integers(0, 20, size=(B, C, 2))
+    count = np.array([C, 2])
+    index = np.array([2, 0])
+    out = np.zeros((B, C, 4))
+    viewpolicy_kernels.window_stats(
+        np.arange(B), cand, count, value, index, seen, known, 3, 0.1, out
+    )
+    for b in range(B):
+        for k in range(C):
+            if k >= count[b]:
+                assert (out[b, k] == 0).all()
+                continue
+            r, c = cand[b, k]
+            win = (slice(max(r - 3, 0), r + 4), slice(max(c - 3, 0), c + 4))
+            un = ~seen[b][win]
+            expect = [
+                ((value[index[b]][win] + 0.1) * un).sum(), un.sum(),
+                (known[b][win] * ~un).sum(), (~un).sum(),
+            ]  # fmt: skip
+            np.testing.assert_allclose(out[b, k], expect, rtol=1e-5)
+
+
+def test_numpy_scores_equal_the_torch_scorer() -> None:
+    import torch
+
+    from aoisearch.agents.viewpolicy import ViewScorer
+
+    torch.manual_seed(1)
+    net = ViewScorer(ScorerConfig(hidden=6))
+    x = torch.randn(5, 7, NUM_FEATURES)
+    valid = torch.rand(5, 7) < 0.7
+    valid[:, 0] = True
+    with torch.no_grad():
+        net.w3.normal_()
+        expect = net(x, valid).numpy()
+    params = {k: v.detach().numpy() for k, v in net.state_dict().items()}
+    got = scores(params, x.numpy(), valid.numpy())
+    assert np.array_equal(np.isinf(got), ~valid.numpy())
+    np.testing.assert_allclose(got[valid.numpy()], expect[valid.numpy()], rtol=1e-5, atol=1e-5)
+
+
+def test_an_untrained_scorer_flies_the_planners_choice() -> None:
+    """With the scorer's MLP at zero, the policy chooses candidate 0: the planner's best view."""
+    params = _params()
+    params["w3"][:] = 0.0
+    world = World(_maps(), 3, WorldConfig(budget_steps=120))
+    world.reset(np.arange(3))
+    picked = []
+
+    def recorder(world, cand, score):
+        picked.append(np.argmax(score, axis=1))
+        return None
+
+    config = ViewPolicyConfig(plan=ViewPlanConfig(belief="local"))
+    policy = ViewPolicy(config, params=params, recorder=recorder)
+    policy.reset(world)
+    while not world.done.all():
+        world.step(policy.act(world))
+    assert len(picked) > 10 and all((p == 0).all() for p in picked)
+
+
+def test_bad_options_and_weights_are_refused(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="num_score"):
+        make_policy("viewpolicy", num_score=0)
+    with pytest.raises(ConfigError, match="travel_exponentt"):
+        make_policy("viewpolicy", travel_exponentt=1.0)
+    with pytest.raises(CheckpointError, match="cannot load the viewpoint scorer"):
+        load_scorer(tmp_path / "missing")
+    (tmp_path / "x.json").write_text('{"format": "other"}')
+    from safetensors.numpy import save_file
+
+    save_file({"w1": np.zeros(1, np.float32)}, str(tmp_path / "x.safetensors"))
+    with pytest.raises(CheckpointError, match="not a viewpoint scorer"):
+        load_scorer(tmp_path / "x")
