@@ -22,6 +22,7 @@ shipped ``weights/viewpolicy.*`` and reads ``world.seen``, ``world.known``, ``wo
 from __future__ import annotations
 
 import json
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -261,7 +262,16 @@ class ViewPolicy(ViewPlanPolicy):
         self.vconfig = config if config is not None else ViewPolicyConfig()
         super().__init__(self.vconfig.plan, model)
         self.name = "viewpolicy" if self.vconfig.plan.belief == "cnn" else "viewpolicy-local"
-        self.params = params if params is not None else load_scorer(self.vconfig.weights)[0]
+        if params is None:
+            params, doc = load_scorer(self.vconfig.weights)
+            trained = scorer_record(ScorerConfig(), self.vconfig)["candidates"]
+            if doc.get("candidates") != trained:
+                warnings.warn(
+                    f"the viewpoint scorer was trained on candidates {doc.get('candidates')}, "
+                    f"this policy makes {trained}: its scores may not mean what they did",
+                    stacklevel=2,
+                )
+        self.params = params
         self.recorder = recorder
 
     def _plan(self, world: World, missions: IntArray) -> None:

@@ -26,7 +26,8 @@ labelled by the teacher, to the data set, and the scorer is refit on all of it.
 
 Reinforcement (optional, ``rl_iterations``): the learner samples its choices from the softmax
 of its scores; the return of a decision is the true AoI coverage gained until the end of the
-mission minus ``time_cost`` per step, discounted by ``gamma`` per step; the gradient is
+mission minus ``time_cost`` per step, discounted by ``gamma`` per step (the learner draws from
+the softmax of its scores at ``rl_temperature``); the gradient is
 REINFORCE with the batch's mean return as baseline, plus the imitation loss on the data set
 (weight ``rl_imitation``) so the scorer stays near the teacher.
 
@@ -114,6 +115,8 @@ class ViewPolicyTrainConfig:
     """Of the teacher's soft choice: softmax(log worth / temperature)."""
     time_cost: float = 0.0
     """RL: coverage charged per step of a decision's return."""
+    rl_temperature: float = 0.3
+    """RL: the learner samples from softmax(scores / rl_temperature)."""
     gamma: float = 0.999
     """RL: discount per step."""
     rl_imitation: float = 0.5
@@ -152,6 +155,7 @@ class ViewPolicyTrainConfig:
         check_range(owner, "lr", self.lr, 0.0, 1.0, low_open=True)
         check_range(owner, "temperature", self.temperature, 0.0, 100.0, low_open=True)
         check_range(owner, "time_cost", self.time_cost, 0.0, 1.0)
+        check_range(owner, "rl_temperature", self.rl_temperature, 0.0, 100.0, low_open=True)
         check_range(owner, "gamma", self.gamma, 0.0, 1.0)
         check_range(owner, "rl_imitation", self.rl_imitation, 0.0, 100.0)
         check_int(owner, "seed", self.seed, 0)
@@ -226,8 +230,11 @@ class _Recorder:
         })  # fmt: skip
         return choice
 
-    def _sample(self, cand: Candidates, z: np.ndarray) -> np.ndarray:
-        p = np.where(cand.valid, np.exp(z - np.max(z, axis=1, keepdims=True)), 0.0)
+    def _sample(self, cand: Candidates, score: np.ndarray) -> np.ndarray:
+        z = np.where(cand.valid, score / self.config.rl_temperature, -np.inf)
+        top = np.max(z, axis=1, keepdims=True)
+        top = np.where(np.isfinite(top), top, 0.0)  # a mission with no candidate hovers
+        p = np.where(cand.valid, np.exp(z - top), 0.0)
         p /= np.maximum(p.sum(axis=1, keepdims=True), 1e-30)
         u = self.rng.random((len(p), 1))
         return np.minimum((np.cumsum(p, axis=1) < u).sum(axis=1), cand.valid.sum(1) - 1).clip(0)
@@ -464,7 +471,7 @@ def _fit(
     order = rng.permutation(len(ret))
     for lo in range(0, len(ret), config.batch_size):
         idx = order[lo : lo + config.batch_size]
-        logp = F.log_softmax(net(x[idx], valid[idx]), dim=1)
+        logp = F.log_softmax(net(x[idx], valid[idx]) / config.rl_temperature, dim=1)
         pg = -(adv[idx] * logp.gather(1, act[idx, None])[:, 0]).mean()
         imit = supervised(net, d, rng.integers(0, n, size=len(idx))) if n else 0.0
         loss = pg + config.rl_imitation * imit
