@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aoisearch.errors import CheckpointError, ConfigError
-from aoisearch.policies import make_policy, viewpolicy_kernels
+from aoisearch.policies import make_policy, viewplan_kernels, viewpolicy_kernels
 from aoisearch.policies.viewplan import ViewPlanConfig
 from aoisearch.policies.viewpolicy import (
     NUM_FEATURES,
@@ -127,9 +127,14 @@ def test_candidates_equal_a_brute_force_reference_with_bfs_travel(seed) -> None:
         cand = np.zeros((1, C, 2), np.int64)
         kind = np.zeros((1, C), np.int64)
         count = np.zeros(1, np.int64)
+        values, row_max = np.zeros((1, H, W)), np.zeros((1, H))
+        viewplan_kernels.view_values(
+            np.array([0]), belief[None], seen[None], s, bonus, flyable, np.array([0]), values,
+            row_max,
+        )  # fmt: skip
         viewpolicy_kernels.candidate_views(
-            np.array([0]), np.array([pos]), belief[None], seen[None], np.array([remaining]), s,
-            bonus, e, e_far, flyable, np.array([0]), slot, fields, 5, 3, cand, kind, count,
+            np.array([0]), np.array([pos]), values, row_max, np.array([remaining]), s, e, e_far,
+            np.array([0]), slot, fields, 5, 3, cand, kind, count,
         )  # fmt: skip
         assert count[0] == len(picks)
         assert [tuple(x) for x in cand[0, : count[0]]] == [tuple(map(int, p)) for p in picks]

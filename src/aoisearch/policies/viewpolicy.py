@@ -118,8 +118,8 @@ Recorder = Callable[[World, Candidates, np.ndarray], IntArray | None]
 
 
 def candidate_features(
-    world: World, missions: IntArray, belief: np.ndarray, previous: IntArray,
-    config: ViewPolicyConfig,
+    world: World, missions: IntArray, belief: np.ndarray, values: np.ndarray,
+    row_max: np.ndarray, previous: IntArray, config: ViewPolicyConfig,
 ) -> Candidates:  # fmt: skip
     """The candidate views of the listed missions and their truth-blind features.
 
@@ -127,6 +127,8 @@ def candidate_features(
         world: the world (``seen``, ``known``, ``pos``, ``steps``, the flyable cells and paths).
         missions: (K,) the deciding missions.
         belief: (B, H, W) the planner's belief.
+        values, row_max: (B, H, W) every view's worth G and (B, H) each row's largest, as the
+            planner keeps them (:func:`~aoisearch.policies.viewplan_kernels.view_values`).
         previous: (B, 2) each mission's previous target view.
         config: the candidate counts and windows.
     """
@@ -142,9 +144,9 @@ def candidate_features(
     kind = np.full((B, C), -1, dtype=np.int64)
     count = np.zeros(B, dtype=np.int64)
     viewpolicy_kernels.candidate_views(
-        missions, world.pos, belief, world.seen, remaining, s, plan.unseen_bonus,
-        plan.travel_exponent, config.far_exponent, world.flyable, world.map_index, slot, fields,
-        config.num_score, config.num_far, cells, kind, count,
+        missions, world.pos, values, row_max, remaining, s, plan.travel_exponent,
+        config.far_exponent, world.map_index, slot, fields, config.num_score, config.num_far,
+        cells, kind, count,
     )  # fmt: skip
     own = np.arange(B)
     foot = np.zeros((B, C, 4))
@@ -275,7 +277,9 @@ class ViewPolicy(ViewPlanPolicy):
         self.recorder = recorder
 
     def _plan(self, world: World, missions: IntArray) -> None:
-        cand = candidate_features(world, missions, self.belief, self.previous, self.vconfig)
+        cand = candidate_features(
+            world, missions, self.belief, self.values, self.row_max, self.previous, self.vconfig
+        )
         score = scores(self.params, cand.features, cand.valid)
         choice = np.argmax(score, axis=1)
         if self.recorder is not None:

@@ -1,8 +1,8 @@
 """Compiled kernels of the policy over viewpoints: the candidate views and their window sums.
 
-A view x (an allowed drone cell) is worth what the view planner gives it
-(:mod:`aoisearch.policies.viewplan_kernels`): the belief mass of the unimaged cells of its
-footprint plus a bonus per unimaged cell, G(x), divided by (d(x) + 1) ** e with d(x) the
+A view x (an allowed drone cell) is worth what the view planner gives it and keeps up to date
+(:func:`aoisearch.policies.viewplan_kernels.view_values`): the belief mass of the unimaged cells
+of its footprint plus a bonus per unimaged cell, G(x), divided by (d(x) + 1) ** e with d(x) the
 shortest flyable path from the drone (:func:`aoisearch.sim.paths.travel_at`); views that hold no
 unimaged cell, or that the drone cannot reach within the remaining budget, are no candidates.
 
@@ -58,22 +58,21 @@ def _pick(tile_value, suppressed, tile_r, tile_c, cand, kind, b, k, label):  # p
 
 @nb.njit(cache=True, nogil=True)
 def candidate_views(
-    missions, pos, belief, seen, remaining, s, bonus, travel_exponent, far_exponent, flyable,
-    map_index, slot, fields, num_score, num_gain, cand, kind, count,
+    missions, pos, values, row_max, remaining, s, travel_exponent, far_exponent, map_index, slot,
+    fields, num_score, num_gain, cand, kind, count,
 ):  # pragma: no cover - jitted  # fmt: skip
     """The candidate views of each listed mission.
 
     Args:
         missions: (K,) missions to plan.
         pos: (B, 2) drone cells.
-        belief: (B, H, W) float32 expected AoI value of every cell (only unimaged cells count).
-        seen: (B, H, W) imaged cells.
+        values: (B, H, W) every view's G(x), 0 where no view or nothing unimaged (the view
+            planner's :func:`~aoisearch.policies.viewplan_kernels.view_values`).
+        row_max: (B, H) the largest G of each row (rows at 0 are skipped).
         remaining: (B,) steps left in each mission's budget.
-        s: camera half size.
-        bonus: value added per unimaged cell.
+        s: camera half size (tiles are 2 s + 1 cells on a side).
         travel_exponent: e of the planner's worth G / (d + 1) ** e.
         far_exponent: e_far of the second group of candidates.
-        flyable: (M, H, W) the world's flyable cells (the views).
         map_index: (B,) map of each mission.
         slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
         num_score, num_gain: candidates of each group.
@@ -81,13 +80,11 @@ def candidate_views(
         kind: (B, num_score + num_gain) written: 0 planner's worth, 1 far group, -1 unused.
         count: (B,) written: the number of candidates (0: nothing left to image in reach).
     """
-    height = seen.shape[1]
-    width = seen.shape[2]
+    height = values.shape[1]
+    width = values.shape[2]
     side = 2 * s + 1
     n_tr = (height + side - 1) // side
     n_tc = (width + side - 1) // side
-    g_tab = np.zeros((height + 1, width + 1), dtype=np.float64)
-    n_tab = np.zeros((height + 1, width + 1), dtype=np.float64)
     score_v = np.zeros((n_tr, n_tc), dtype=np.float64)
     far_v = np.zeros((n_tr, n_tc), dtype=np.float64)
     score_r = np.zeros((n_tr, n_tc), dtype=np.int64)
@@ -97,16 +94,6 @@ def candidate_views(
     suppressed = np.zeros((n_tr, n_tc), dtype=np.bool_)
     for i in range(missions.shape[0]):
         b = missions[i]
-        m = map_index[b]
-        for r in range(height):
-            acc_g = 0.0
-            acc_n = 0.0
-            for c in range(width):
-                if not seen[b, r, c]:
-                    acc_g += belief[b, r, c] + bonus
-                    acc_n += 1.0
-                g_tab[r + 1, c + 1] = g_tab[r, c + 1] + acc_g
-                n_tab[r + 1, c + 1] = n_tab[r, c + 1] + acc_n
         score_v[:] = 0.0
         far_v[:] = 0.0
         suppressed[:] = False
@@ -114,16 +101,12 @@ def candidate_views(
         pc = pos[b, 1]
         budget = remaining[b]
         for r in range(height):
+            if row_max[b, r] <= 1e-12 or abs(r - pr) > budget:
+                continue
             for c in range(width):
-                if not flyable[m, r, c]:
-                    continue  # flyable cells keep their footprint on the map
-                r0, r1, c0, c1 = r - s, r + s + 1, c - s, c + s + 1
-                new = n_tab[r1, c1] - n_tab[r0, c1] - n_tab[r1, c0] + n_tab[r0, c0]
-                if new < 0.5:
-                    continue
-                gain = g_tab[r1, c1] - g_tab[r0, c1] - g_tab[r1, c0] + g_tab[r0, c0]
+                gain = values[b, r, c]
                 if gain <= 1e-12:
-                    continue
+                    continue  # not a view, or nothing unimaged in its footprint
                 d = travel_at(fields, slot[i], pr, pc, r, c)
                 if d == UNREACHABLE or d > budget:
                     continue
