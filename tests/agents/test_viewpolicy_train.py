@@ -69,3 +69,22 @@ def test_mining_windows_are_refused_as_training_maps() -> None:
         ViewPolicyTrainConfig(presets=("mining",))
     with pytest.raises(ConfigError, match="budgets"):
         ViewPolicyTrainConfig(budgets=())
+
+
+@pytest.mark.slow
+def test_cli_trains_and_refuses_bad_budgets(tmp_path) -> None:
+    from typer.testing import CliRunner
+
+    from aoisearch.cli import app
+
+    runner = CliRunner()
+    out = tmp_path / "run"
+    args = ["train", "viewpolicy", "--out", str(out), "--iterations", "1", "--maps-per-preset",
+            "1", "--budgets", "60", "--belief", "local", "--no-progress"]  # fmt: skip
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert (out / "viewpolicy.safetensors").is_file() and (out / "scalars.csv").is_file()
+    params, doc = load_scorer(out / "viewpolicy")
+    assert doc["iteration"] == 1 and set(params) >= {"w1", "skip"}
+    bad = runner.invoke(app, [*args[:2], "--out", str(tmp_path / "b"), "--budgets", "60,x"])
+    assert bad.exit_code != 0 and "--budgets" in str(bad.exception or bad.output)

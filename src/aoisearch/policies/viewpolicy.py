@@ -286,7 +286,7 @@ class ViewPolicy(ViewPlanPolicy):
             override = self.recorder(world, cand, score)
             choice = choice if override is None else override
         rows = np.arange(len(missions))
-        has: np.ndarray = cand.valid.any(axis=1)
+        has = np.asarray(cand.valid.any(axis=1), dtype=bool)
         picked = cand.cells[rows, choice]
         gain = cand.features[rows, choice, 1] * world.config.footprint_side**2
         self.targets[missions] = np.where(has[:, None], picked, world.pos[missions])
