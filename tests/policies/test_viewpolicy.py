@@ -26,7 +26,7 @@ from aoisearch.testing import check_policy, random_map
 def _params(seed: int = 0, hidden: int = 8) -> dict[str, np.ndarray]:
     import torch
 
-    from aoisearch.agents.viewpolicy import ViewScorer
+    from aoisearch.training.viewpolicy_net import ViewScorer
 
     torch.manual_seed(seed)
     net = ViewScorer(ScorerConfig(hidden=hidden))
@@ -172,7 +172,7 @@ def test_window_stats_equal_numpy_slices() -> None:
 def test_numpy_scores_equal_the_torch_scorer() -> None:
     import torch
 
-    from aoisearch.agents.viewpolicy import ViewScorer
+    from aoisearch.training.viewpolicy_net import ViewScorer
 
     torch.manual_seed(1)
     net = ViewScorer(ScorerConfig(hidden=6))

@@ -52,7 +52,7 @@ WORTH_SCALE = 4.0
 """Feature 0 is log(worth / best worth) / WORTH_SCALE: a skip weight of WORTH_SCALE gives back
 the planner's log worth (the critic's score, :mod:`aoisearch.training.viewpolicy_train`)."""
 PARAMS = ("w1", "b1", "w2", "b2", "w3", "b3", "skip")
-"""The scorer's tensors (:func:`scores`; the torch twin in :mod:`aoisearch.agents.viewpolicy`)."""
+"""The scorer's tensors (:func:`scores`; torch twin: :mod:`aoisearch.training.viewpolicy_net`)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -59,7 +59,6 @@ from aoisearch.agents.checkpoint import (
     prepare_run,
     save_resumable,
 )
-from aoisearch.agents.viewpolicy import ViewScorer, save_scorer
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.policies import viewpolicy_kernels
@@ -76,6 +75,7 @@ from aoisearch.scenario.io import atomic_savez
 from aoisearch.sim import World, WorldConfig
 from aoisearch.training.belief_train import GENERATOR_PRESETS
 from aoisearch.training.logger import RunLogger
+from aoisearch.training.viewpolicy_net import ViewScorer, save_scorer
 
 TASK = "viewpolicy"
 OBJECTIVES = ("critic", "imitate")
