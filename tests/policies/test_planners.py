@@ -59,8 +59,9 @@ def test_greedy_cached_view_values_equal_a_full_numpy_recompute(
     targets, gains = np.zeros((1, 2), np.int64), np.zeros(1)
     slot, fields = world.travel_fields([0])
     greedy_kernels.plan_views(
-        np.array([0]), world.pos, policy.terms, np.array([prior]), bonus, world.flyable,
-        world.map_index, slot, fields, targets, gains,
+        np.array([0]), np.array([0]), world.pos, policy.terms, np.array([prior]), bonus,
+        world.flyable, world.map_index, slot, fields, np.zeros((1, 0, 4), np.int64), 0, targets,
+        gains,
     )  # fmt: skip
     scores = view_scores(values, tuple(world.pos[0]), s, world.flyable[0])
     if scores.max() <= 0:

@@ -17,6 +17,10 @@ and a last one at the allowed area's last row so that the bottom rows are imaged
 last pass the whole map has been imaged (for the lawnmower) and the drone hovers: nothing is
 left to gain.
 
+With K drones per mission (:mod:`aoisearch.sim.fleet`) the passes are split into K strips of
+consecutive passes, one per drone, each flown the same way (the lawnmower from the strip corner
+nearest its drone).
+
 Steps for the lawnmower to image a whole H x W map, from a start at Manhattan distance D to the
 corner: ``D + P (W - 2s - 1) + (H - 2s - 1)`` with ``P = 1 + ceil((H - 2s - 1) / d)`` passes
 (6,475 + D for the paper's 180 x 180 maps).
@@ -32,6 +36,7 @@ import numpy as np
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import drones_of
 from aoisearch.sim import World
 from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.types import IntArray
@@ -94,9 +99,12 @@ class BoustrophedonPolicy:
         r0, r1, c0, c1 = world.allowed_box
         self.rows = pass_rows(r0, r1, spacing)
         B = world.num_missions
+        self.strips = self._strips(world)  # (B,) pass rows each drone flies
+        first = np.array([rows[0] for rows in self.strips], dtype=np.int64)
+        last = np.array([rows[-1] for rows in self.strips], dtype=np.int64)
         r, c = world.pos[:, 0], world.pos[:, 1]
         # ties go to the top (left) corner, hence the strict comparisons
-        self.flip_rows = (r1 - r) < (r - r0) if self.nearest_corner else np.zeros(B, np.bool_)
+        self.flip_rows = (last - r) < (r - first) if self.nearest_corner else np.zeros(B, np.bool_)
         self.flip_cols = (c1 - c) < (c - c0) if self.nearest_corner else np.zeros(B, np.bool_)
         plans = [self._waypoints(world, b) for b in range(B)]
         longest = max(len(p) for p in plans)
@@ -106,6 +114,30 @@ class BoustrophedonPolicy:
             self.waypoints[b, : len(points)] = points
         self.index = np.zeros(B, dtype=np.int64)  # (B,) next waypoint
 
+    def _strips(self, world: World) -> list[IntArray]:
+        """The pass rows of each drone row: all of them with one drone per mission.
+
+        The K drones of a fleet's mission (:mod:`aoisearch.sim.fleet`) split the passes into K
+        strips of consecutive passes (sizes differ by at most one); the drones, ordered by row,
+        take them from the top down (the order-keeping match minimises the total row distance).
+        """
+        K = drones_of(world)
+        if K == 1:
+            return [self.rows] * world.num_missions
+        if self.rows.size < K:
+            raise ConfigError(
+                f"{self.name}: {K} drones cannot split {self.rows.size} passes into strips; "
+                f"fly at most {self.rows.size} drones per mission on these maps"
+            )
+        chunks = np.array_split(self.rows, K)
+        strips: list[IntArray] = [self.rows] * world.num_missions
+        for mission in range(world.num_missions // K):
+            rows = np.arange(mission * K, (mission + 1) * K)
+            order = rows[np.lexsort((world.pos[rows, 1], world.pos[rows, 0]))]
+            for row, chunk in zip(order, chunks, strict=True):
+                strips[row] = chunk
+        return strips
+
     def _waypoints(self, world: World, b: int) -> np.ndarray:
         """The start corner, then both ends of every flyable run of every pass, in flying order.
 
@@ -114,8 +146,9 @@ class BoustrophedonPolicy:
         splits a pass into runs; the world's shortest paths carry the drone round it. Waypoints
         it cannot reach from its start (cut off by zones) are left out.
         """
-        r0, r1, c0, c1 = world.allowed_box
-        rows = r0 + r1 - self.rows if self.flip_rows[b] else self.rows  # mirrored passes
+        _, _, c0, c1 = world.allowed_box
+        strip = self.strips[b]
+        rows = strip[0] + strip[-1] - strip if self.flip_rows[b] else strip  # mirrored passes
         forward = not self.flip_cols[b]
         points = [(rows[0], c1 if self.flip_cols[b] else c0)]
         flyable = world.flyable[world.map_index[b]]

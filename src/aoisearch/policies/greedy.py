@@ -21,6 +21,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import greedy_kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
@@ -69,48 +70,64 @@ class GreedyPolicy:
     def reset(self, world: World) -> None:
         """Compute every mission's view values and plan the first views."""
         B, H, W = world.num_missions, world.height, world.width
-        self.targets = world.pos.copy()  # (B, 2) chosen view of each mission
+        K = drones_of(world)
+        # the view values are the mission's: one slot per mission, shared by its K drones
+        self._lead = np.arange(0, B, K)  # (S,) first drone row of each slot
+        self._slot = np.arange(B) // K  # (B,) slot of each drone row
+        S = self._lead.size
+        self.targets = world.pos.copy()  # (B, 2) chosen view of each drone
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
-        self.terms = np.zeros((B, 3, H, W), dtype=np.float64)  # (B, 3, H, W) A, C, U per view
+        self.terms = np.zeros((S, 3, H, W), dtype=np.float64)  # (S, 3, H, W) A, C, U per view
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
         self._steps = world.steps.copy()  # (B,) world step at the last update
-        self._imaged = world.imaged_count.copy()  # (B,) imaged cells at the last update
-        all_missions = np.arange(B)
-        self._update(world, all_missions, np.zeros((B, 2), np.int64), np.full((B, 2), max(H, W)))
-        self._plan(world, all_missions)
+        self._imaged = world.imaged_count[self._lead].copy()  # (S,) imaged cells then
+        everywhere = np.zeros((S, 2), np.int64), np.full((S, 2), max(H, W))
+        self._update(world, self._lead, *everywhere)
+        self._plan(world, np.arange(B))
 
-    def _update(self, world: World, missions: IntArray, lo: IntArray, hi: IntArray) -> None:
+    def _update(self, world: World, rows: IntArray, lo: IntArray, hi: IntArray) -> None:
         c = self.config
         greedy_kernels.update_terms(
-            missions, lo, hi, world.seen, world.known, world.config.camera_half_size,
-            np.array(world.allowed_box, dtype=np.int64), c.smoothing_radius, c.prior_count,
-            self.terms,
+            rows, self._slot[rows], lo, hi, world.seen, world.known,
+            world.config.camera_half_size, np.array(world.allowed_box, dtype=np.int64),
+            c.smoothing_radius, c.prior_count, self.terms,
         )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
         """Bring the view values up to date with what the drones imaged since the last call."""
-        changed = world.imaged_count != self._imaged
+        changed = world.imaged_count[self._lead] != self._imaged
         if changed.any():
-            once = changed & (world.steps == self._steps + 1)
-            # one step images only the current footprint: views within 2s + radius change
+            S, K = self._lead.size, drones_of(world)
+            once = changed & np.all((world.steps == self._steps + 1).reshape(S, K), axis=1)
+            # one step images only the current footprints: views within 2s + radius change
             reach = 2 * world.config.camera_half_size + self.config.smoothing_radius
-            lo = np.where(once[:, None], world.pos - reach, 0)
-            hi = np.where(once[:, None], world.pos + reach, max(world.height, world.width))
-            idx = np.flatnonzero(changed)
-            self._update(world, idx, lo[idx], hi[idx])
+            pos = world.pos.reshape(S, K, 2)
+            near = np.flatnonzero(once)
+            far = np.flatnonzero(changed & ~once)
+            rows = np.concatenate([np.repeat(self._lead[near], K), self._lead[far]])
+            lo = np.concatenate([(pos[near] - reach).reshape(-1, 2), np.zeros((far.size, 2))])
+            hi = np.concatenate(
+                [
+                    (pos[near] + reach).reshape(-1, 2),
+                    np.full((far.size, 2), max(world.height, world.width)),
+                ]
+            )
+            self._update(world, rows, lo.astype(np.int64), hi.astype(np.int64))
         self._steps[:] = world.steps
-        self._imaged[:] = world.imaged_count
+        self._imaged[:] = world.imaged_count[self._lead]
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
             greedy_kernels.seen_means(missions, world.seen, world.known, self._prior)
-        slot, fields = world.travel_fields(missions)
-        greedy_kernels.plan_views(
-            missions, world.pos, self.terms, self._prior, c.unseen_bonus, world.flyable,
-            world.map_index, slot, fields, self.targets, self.gains,
-        )  # fmt: skip
+        for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
+            slot, fields = world.travel_fields(group)
+            greedy_kernels.plan_views(
+                group, self._slot[group], world.pos, self.terms, self._prior, c.unseen_bonus,
+                world.flyable, world.map_index, slot, fields, claims_of(world, group, self.targets),
+                claim_reach(world), self.targets, self.gains,
+            )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from aoisearch.policies.claims import is_claimed, nearer_to_another
 from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
@@ -45,12 +46,13 @@ def _box(table, r0, r1, c0, c1):  # pragma: no cover - jitted
 
 @nb.njit(cache=True, nogil=True)
 def update_terms(
-    missions, lo, hi, seen, known, s, box, radius, prior_count, terms
+    missions, slots, lo, hi, seen, known, s, box, radius, prior_count, terms
 ):  # pragma: no cover - jitted
     """Recompute A, C, U of the views centred in rows lo..hi, cols lo..hi (inclusive, clipped).
 
     Args:
-        missions: (K,) missions to update.
+        missions: (K,) missions to update (the rows of ``seen`` and ``known`` to read).
+        slots: (K,) the rows of ``terms`` they write (a fleet's drones share their mission's).
         lo: (K, 2) first view row and column of each window.
         hi: (K, 2) last view row and column of each window.
         seen: (B, H, W) imaged cells.
@@ -60,12 +62,13 @@ def update_terms(
             (:attr:`aoisearch.sim.World.allowed_box`).
         radius: neighbourhood half side of the estimate.
         prior_count: c, the weight of the prior in cells.
-        terms: (B, 3, H, W) A, C, U per view centre; written in the windows.
+        terms: (slots, 3, H, W) A, C, U per view centre; written in the windows.
     """
     height = seen.shape[1]
     width = seen.shape[2]
     for i in range(missions.shape[0]):
         b = missions[i]
+        slot_b = slots[i]
         vr0, vr1 = max(lo[i, 0], box[0]), min(hi[i, 0], box[1])
         vc0, vc1 = max(lo[i, 1], box[2]), min(hi[i, 1], box[3])
         if vr0 > vr1 or vc0 > vc1:
@@ -103,15 +106,16 @@ def update_terms(
         for r in range(vr0, vr1 + 1):
             for c in range(vc0, vc1 + 1):
                 r_lo, c_lo = r - s - ur0, c - s - uc0
-                terms[b, 0, r, c] = _box(a_tab, r_lo, r_lo + side, c_lo, c_lo + side)
-                terms[b, 1, r, c] = _box(c_tab, r_lo, r_lo + side, c_lo, c_lo + side)
-                terms[b, 2, r, c] = _box(u_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 0, r, c] = _box(a_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 1, r, c] = _box(c_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 2, r, c] = _box(u_tab, r_lo, r_lo + side, c_lo, c_lo + side)
 
 
 @nb.njit(cache=True, nogil=True)
 def plan_views(
-    missions, pos, terms, prior, bonus, flyable, map_index, slot, fields, targets, gains
-):  # pragma: no cover - jitted
+    missions, slots, pos, terms, prior, bonus, flyable, map_index, slot, fields, claims, reach,
+    targets, gains,
+):  # pragma: no cover - jitted  # fmt: skip
     """The flyable view maximising G(x) / (travel + 1) for each listed mission.
 
     Travel is the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`: the Manhattan
@@ -120,13 +124,19 @@ def plan_views(
 
     Args:
         missions: (K,) missions to plan.
+        slots: (K,) the rows of ``terms`` they read (:func:`update_terms`).
         pos: (B, 2) drone cells.
-        terms: (B, 3, H, W) A, C, U per view centre (:func:`update_terms`).
+        terms: (slots, 3, H, W) A, C, U per view centre (:func:`update_terms`).
         prior: (B,) the uninformed prior of each mission.
         bonus: value added per unimaged cell.
         flyable: (M, H, W) the world's flyable cells.
         map_index: (B,) map of each mission.
         slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
+        claims: (K, C, 4) the views other drones of each listed drone's mission fly to (views
+            within ``reach`` of one are skipped) and their cells (views nearer to another drone
+            are taken only when none is nearer to this one): :mod:`aoisearch.policies.claims`;
+            C = 0 without a fleet.
+        reach: Chebyshev distance of a skipped view to a claim.
         targets: (B, 2) written for the listed missions.
         gains: (B,) written: the chosen view's value G.
     """
@@ -134,6 +144,7 @@ def plan_views(
     width = terms.shape[3]
     for i in range(missions.shape[0]):
         b = missions[i]
+        q = slots[i]
         m = map_index[b]
         pr = pos[b, 0]
         pc = pos[b, 1]
@@ -142,20 +153,37 @@ def plan_views(
         best_gain = 0.0
         br = pr
         bc = pc
+        fleet = claims.shape[1] > 0
+        other = 0.0  # a fleet drone's best view outside its share (taken if the share is empty)
+        other_gain = 0.0
+        orr = pr
+        oc = pc
         for r in range(height):
             for c in range(width):
-                if not flyable[m, r, c] or terms[b, 2, r, c] == 0.0:
+                if not flyable[m, r, c] or terms[q, 2, r, c] == 0.0:
                     continue  # not a view, or nothing new in its footprint
+                if fleet and is_claimed(claims, i, r, c, reach):
+                    continue  # another drone of the mission flies there
                 travel = travel_at(fields, slot[i], pr, pc, r, c)
                 if travel == UNREACHABLE:
                     continue
-                gain = terms[b, 0, r, c] + p * terms[b, 1, r, c] + bonus * terms[b, 2, r, c]
+                gain = terms[q, 0, r, c] + p * terms[q, 1, r, c] + bonus * terms[q, 2, r, c]
                 score = gain / (travel + 1.0)
-                if score > best and gain > 1e-12:
+                if fleet and nearer_to_another(claims, i, r, c, pr, pc):
+                    if score > other and gain > 1e-12:
+                        other = score
+                        other_gain = gain
+                        orr = r
+                        oc = c
+                elif score > best and gain > 1e-12:
                     best = score
                     best_gain = gain
                     br = r
                     bc = c
+        if best_gain == 0.0:
+            best_gain = other_gain
+            br = orr
+            bc = oc
         targets[b, 0] = br
         targets[b, 1] = bc
         gains[b] = best_gain
