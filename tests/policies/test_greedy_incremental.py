@@ -70,8 +70,8 @@ def test_bounded_plans_and_running_sums_equal_full_recomputes(
     np.testing.assert_allclose(policy.terms, fresh.terms, rtol=1e-9, atol=1e-12)
     maxima = np.zeros_like(policy.maxima)  # the block maxima of the cached terms, from scratch
     greedy_kernels.block_maxima(
-        np.arange(B), 0 * everywhere, everywhere, policy.terms, world.flyable, world.map_index,
-        greedy_kernels.BLOCK, maxima,
+        np.arange(B), np.arange(B), 0 * everywhere, everywhere, policy.terms, world.flyable,
+        world.map_index, greedy_kernels.BLOCK, maxima,
     )  # fmt: skip
     np.testing.assert_array_equal(policy.maxima, maxima)
     np.testing.assert_array_equal(policy._row_sums, fresh._row_sums)
@@ -80,7 +80,8 @@ def test_bounded_plans_and_running_sums_equal_full_recomputes(
     greedy_kernels.seen_means(np.arange(B), world.seen, world.known, means)
     if prior is None:
         rows = np.zeros(B)
-        greedy_kernels.means_of_rows(np.arange(B), policy._row_sums, policy._row_counts, rows)
+        missions = np.arange(B)
+        greedy_kernels.means_of_rows(missions, missions, policy._row_sums, policy._row_counts, rows)
         np.testing.assert_allclose(rows, means, rtol=1e-12, atol=0)
     # the bounded search chooses the full scan's view, for any prior, from any drone position
     missions = np.arange(B)
@@ -88,9 +89,10 @@ def test_bounded_plans_and_running_sums_equal_full_recomputes(
     for p in (means, np.full(B, 0.0), np.full(B, 0.9)):
         full_t, full_g = np.zeros((B, 2), np.int64), np.zeros(B)
         bound_t, bound_g = np.zeros((B, 2), np.int64), np.zeros(B)
-        args = (missions, world.pos, policy.terms, p, 1e-3, world.flyable, world.map_index,
-                slot, fields)  # fmt: skip
-        greedy_kernels.plan_views(*args, full_t, full_g)
+        args = (missions, missions, world.pos, policy.terms, p, 1e-3, world.flyable,
+                world.map_index, slot, fields)  # fmt: skip
+        no_claims = np.zeros((B, 0, 4), np.int64)  # one drone per mission
+        greedy_kernels.plan_views(*args, no_claims, 0, full_t, full_g)
         greedy_kernels.plan_views_bounded(
             *args, policy.maxima, greedy_kernels.BLOCK, bound_t, bound_g
         )
@@ -113,16 +115,18 @@ def test_bounded_plan_breaks_ties_like_the_full_scan() -> None:
     maxima = np.zeros_like(policy.maxima)
     everywhere = np.full((B, 2), 40)
     greedy_kernels.block_maxima(
-        np.arange(B), 0 * everywhere, everywhere, terms, world.flyable, world.map_index,
-        greedy_kernels.BLOCK, maxima,
+        np.arange(B), np.arange(B), 0 * everywhere, everywhere, terms, world.flyable,
+        world.map_index, greedy_kernels.BLOCK, maxima,
     )  # fmt: skip
     slot, fields = world.travel_fields(np.arange(B))
     out = []
     for plan in (greedy_kernels.plan_views, greedy_kernels.plan_views_bounded):
         targets, gains = np.zeros((B, 2), np.int64), np.zeros(B)
-        extra = () if plan is greedy_kernels.plan_views else (maxima, greedy_kernels.BLOCK)
-        plan(np.arange(B), world.pos, terms, np.zeros(B), 1e-3, world.flyable, world.map_index,
-             slot, fields, *extra, targets, gains)  # fmt: skip
+        full = plan is greedy_kernels.plan_views
+        extra = (np.zeros((B, 0, 4), np.int64), 0) if full else (maxima, greedy_kernels.BLOCK)
+        missions = np.arange(B)
+        plan(missions, missions, world.pos, terms, np.zeros(B), 1e-3, world.flyable,
+             world.map_index, slot, fields, *extra, targets, gains)  # fmt: skip
         out.append(targets)
     np.testing.assert_array_equal(out[0], out[1])
     np.testing.assert_array_equal(out[0], [[12, 17], [1, 6]])  # the first of the ties

@@ -8,8 +8,9 @@ Manhattan on maps without no-fly zones). The best view is chosen
 over all candidates at once; the view values are cached and updated from summed-area tables only
 where the drone images (:mod:`aoisearch.policies.greedy_kernels`), with the largest value terms of
 every 16 x 16 block of views, so a plan searches only the blocks whose bound can beat the best
-view found (the same view as a full scan: a test compares them). The drone flies there, and plans
-again on arrival or every :attr:`GreedyConfig.replan_every` steps.
+view found (the same view as a full scan: a test compares them; a fleet's drones, which skip each
+other's claims, still scan in full). The drone flies there, and plans again on arrival or every
+:attr:`GreedyConfig.replan_every` steps.
 
 It reads ``world.seen``, ``world.known`` and ``world.pos`` only.
 """
@@ -23,6 +24,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import greedy_kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
@@ -71,75 +73,106 @@ class GreedyPolicy:
     def reset(self, world: World) -> None:
         """Compute every mission's view values and plan the first views."""
         B, H, W = world.num_missions, world.height, world.width
-        self.targets = world.pos.copy()  # (B, 2) chosen view of each mission
+        K = drones_of(world)
+        # the view values are the mission's: one slot per mission, shared by its K drones
+        self._lead = np.arange(0, B, K)  # (S,) first drone row of each slot
+        self._slot = np.arange(B) // K  # (B,) slot of each drone row
+        S = self._lead.size
+        self.targets = world.pos.copy()  # (B, 2) chosen view of each drone
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
-        self.terms = np.zeros((B, 3, H, W), dtype=np.float64)  # (B, 3, H, W) A, C, U per view
+        self.terms = np.zeros((S, 3, H, W), dtype=np.float64)  # (S, 3, H, W) A, C, U per view
         k = greedy_kernels.BLOCK
-        blocks = (B, 3, -(-H // k), -(-W // k))
-        self.maxima = np.zeros(blocks, dtype=np.float64)  # (B, 3, nbr, nbc) per block of views
-        self._row_sums = np.zeros((B, H), dtype=np.float64)  # (B, H) imaged detector sum per row
-        self._row_counts = np.zeros((B, H), dtype=np.int64)  # (B, H) imaged cells per row
+        blocks = (S, 3, -(-H // k), -(-W // k))
+        self.maxima = np.zeros(blocks, dtype=np.float64)  # (S, 3, nbr, nbc) per block of views
+        self._row_sums = np.zeros((S, H), dtype=np.float64)  # (S, H) imaged detector sum per row
+        self._row_counts = np.zeros((S, H), dtype=np.int64)  # (S, H) imaged cells per row
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
         self._steps = world.steps.copy()  # (B,) world step at the last update
-        self._imaged = world.imaged_count.copy()  # (B,) imaged cells at the last update
         self._seeds = world.seeds.copy()  # (B,) mission seeds at the last update
-        all_missions = np.arange(B)
-        everywhere = np.full((B, 2), max(H, W))
-        self._update(world, all_missions, 0 * everywhere, everywhere, everywhere * [0, 1])
-        self._plan(world, all_missions)
+        self._imaged = world.imaged_count[self._lead].copy()  # (S,) imaged cells then
+        everywhere = np.full((S, 2), max(H, W))
+        self._update(world, self._lead, 0 * everywhere, everywhere, everywhere * [0, 1])
+        self._plan(world, np.arange(B))
 
     def _update(
-        self, world: World, missions: IntArray, lo: IntArray, hi: IntArray, rows: IntArray
+        self, world: World, rows: IntArray, lo: IntArray, hi: IntArray, lines: IntArray
     ) -> None:
-        """Recompute the view terms in the windows [lo, hi] of views of the listed missions, and
-        the imaged cells' sums of the map rows ``rows[k, 0]..rows[k, 1]`` (the rows imaged)."""
+        """Recompute the view terms in the windows [lo, hi] of views of the listed drone rows,
+        and the imaged cells' sums of the map rows ``lines[k, 0]..lines[k, 1]`` (those imaged)."""
         c = self.config
+        slots = self._slot[rows]
         greedy_kernels.update_terms(
-            missions, lo, hi, world.seen, world.known, world.config.camera_half_size,
-            np.array(world.allowed_box, dtype=np.int64), c.smoothing_radius, c.prior_count,
-            self.terms,
+            rows, slots, lo, hi, world.seen, world.known,
+            world.config.camera_half_size, np.array(world.allowed_box, dtype=np.int64),
+            c.smoothing_radius, c.prior_count, self.terms,
         )  # fmt: skip
         greedy_kernels.block_maxima(
-            missions, lo, hi, self.terms, world.flyable, world.map_index, greedy_kernels.BLOCK,
-            self.maxima,
+            rows, slots, lo, hi, self.terms, world.flyable, world.map_index,
+            greedy_kernels.BLOCK, self.maxima,
         )  # fmt: skip
         if c.prior is None:
             greedy_kernels.row_sums(
-                missions, rows[:, 0], rows[:, 1], world.seen, world.known, self._row_sums,
+                rows, slots, lines[:, 0], lines[:, 1], world.seen, world.known, self._row_sums,
                 self._row_counts,
             )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
         """Bring the view values up to date with what the drones imaged since the last call."""
+        S, K = self._lead.size, drones_of(world)
         # a mission restarted since (World.reset of some missions) is recomputed in full, even
         # when its new start happens to image as many cells as it had imaged
         restarted = (world.steps < self._steps) | (world.seeds != self._seeds)
-        changed = (world.imaged_count != self._imaged) | restarted
+        restarted = np.any(restarted.reshape(S, K), axis=1)
+        changed = (world.imaged_count[self._lead] != self._imaged) | restarted
         if changed.any():
-            once = changed & ~restarted & (world.steps == self._steps + 1)
-            # one step images only the current footprint: views within 2s + radius change
+            stepped = np.all((world.steps == self._steps + 1).reshape(S, K), axis=1)
+            once = changed & ~restarted & stepped
+            # one step images only the current footprints: views within 2s + radius change
             reach = 2 * world.config.camera_half_size + self.config.smoothing_radius
-            lo = np.where(once[:, None], world.pos - reach, 0)
-            hi = np.where(once[:, None], world.pos + reach, max(world.height, world.width))
-            s = world.config.camera_half_size  # and only the footprint's rows were imaged
-            rows = np.where(once[:, None], world.pos[:, :1] + [-s, s], [0, world.height])
-            idx = np.flatnonzero(changed)
-            self._update(world, idx, lo[idx], hi[idx], rows[idx])
+            pos = world.pos.reshape(S, K, 2)
+            near = np.flatnonzero(once)
+            far = np.flatnonzero(changed & ~once)
+            rows = np.concatenate([np.repeat(self._lead[near], K), self._lead[far]])
+            lo = np.concatenate([(pos[near] - reach).reshape(-1, 2), np.zeros((far.size, 2))])
+            hi = np.concatenate(
+                [
+                    (pos[near] + reach).reshape(-1, 2),
+                    np.full((far.size, 2), max(world.height, world.width)),
+                ]
+            )
+            s = world.config.camera_half_size  # only the footprints' map rows were imaged
+            footprint_rows = pos[near, :, 0].reshape(-1, 1) + np.array([-s, s])
+            lines = np.concatenate([footprint_rows, np.tile([0, world.height], (far.size, 1))])
+            self._update(
+                world, rows, lo.astype(np.int64), hi.astype(np.int64), lines.astype(np.int64)
+            )
         self._steps[:] = world.steps
-        self._imaged[:] = world.imaged_count
         self._seeds[:] = world.seeds
+        self._imaged[:] = world.imaged_count[self._lead]
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
-            greedy_kernels.means_of_rows(missions, self._row_sums, self._row_counts, self._prior)
-        slot, fields = world.travel_fields(missions)
-        greedy_kernels.plan_views_bounded(
-            missions, world.pos, self.terms, self._prior, c.unseen_bonus, world.flyable,
-            world.map_index, slot, fields, self.maxima, greedy_kernels.BLOCK, self.targets,
-            self.gains,
-        )  # fmt: skip
+            slots = self._slot[missions]
+            greedy_kernels.means_of_rows(
+                missions, slots, self._row_sums, self._row_counts, self._prior
+            )
+        for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
+            slot, fields = world.travel_fields(group)
+            claims = claims_of(world, group, self.targets)
+            if claims.shape[1] == 0:  # one drone per mission: the bounded search
+                greedy_kernels.plan_views_bounded(
+                    group, self._slot[group], world.pos, self.terms, self._prior,
+                    c.unseen_bonus, world.flyable, world.map_index, slot, fields, self.maxima,
+                    greedy_kernels.BLOCK, self.targets, self.gains,
+                )  # fmt: skip
+                continue
+            greedy_kernels.plan_views(
+                group, self._slot[group], world.pos, self.terms, self._prior, c.unseen_bonus,
+                world.flyable, world.map_index, slot, fields, claims, claim_reach(world),
+                self.targets, self.gains,
+            )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:

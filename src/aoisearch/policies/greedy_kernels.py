@@ -21,6 +21,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from aoisearch.policies.claims import is_claimed, nearer_to_another
 from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
@@ -45,12 +46,13 @@ def _box(table, r0, r1, c0, c1):  # pragma: no cover - jitted
 
 @nb.njit(cache=True, nogil=True)
 def update_terms(
-    missions, lo, hi, seen, known, s, box, radius, prior_count, terms
+    missions, slots, lo, hi, seen, known, s, box, radius, prior_count, terms
 ):  # pragma: no cover - jitted
     """Recompute A, C, U of the views centred in rows lo..hi, cols lo..hi (inclusive, clipped).
 
     Args:
-        missions: (K,) missions to update.
+        missions: (K,) missions to update (the rows of ``seen`` and ``known`` to read).
+        slots: (K,) the rows of ``terms`` they write (a fleet's drones share their mission's).
         lo: (K, 2) first view row and column of each window.
         hi: (K, 2) last view row and column of each window.
         seen: (B, H, W) imaged cells.
@@ -60,12 +62,13 @@ def update_terms(
             (:attr:`aoisearch.sim.World.allowed_box`).
         radius: neighbourhood half side of the estimate.
         prior_count: c, the weight of the prior in cells.
-        terms: (B, 3, H, W) A, C, U per view centre; written in the windows.
+        terms: (slots, 3, H, W) A, C, U per view centre; written in the windows.
     """
     height = seen.shape[1]
     width = seen.shape[2]
     for i in range(missions.shape[0]):
         b = missions[i]
+        slot_b = slots[i]
         vr0, vr1 = max(lo[i, 0], box[0]), min(hi[i, 0], box[1])
         vc0, vc1 = max(lo[i, 1], box[2]), min(hi[i, 1], box[3])
         if vr0 > vr1 or vc0 > vc1:
@@ -103,15 +106,16 @@ def update_terms(
         for r in range(vr0, vr1 + 1):
             for c in range(vc0, vc1 + 1):
                 r_lo, c_lo = r - s - ur0, c - s - uc0
-                terms[b, 0, r, c] = _box(a_tab, r_lo, r_lo + side, c_lo, c_lo + side)
-                terms[b, 1, r, c] = _box(c_tab, r_lo, r_lo + side, c_lo, c_lo + side)
-                terms[b, 2, r, c] = _box(u_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 0, r, c] = _box(a_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 1, r, c] = _box(c_tab, r_lo, r_lo + side, c_lo, c_lo + side)
+                terms[slot_b, 2, r, c] = _box(u_tab, r_lo, r_lo + side, c_lo, c_lo + side)
 
 
 @nb.njit(cache=True, nogil=True)
 def plan_views(
-    missions, pos, terms, prior, bonus, flyable, map_index, slot, fields, targets, gains
-):  # pragma: no cover - jitted
+    missions, slots, pos, terms, prior, bonus, flyable, map_index, slot, fields, claims, reach,
+    targets, gains,
+):  # pragma: no cover - jitted  # fmt: skip
     """The flyable view maximising G(x) / (travel + 1) for each listed mission.
 
     Travel is the shortest flyable path (:func:`aoisearch.sim.paths.travel_at`: the Manhattan
@@ -120,13 +124,19 @@ def plan_views(
 
     Args:
         missions: (K,) missions to plan.
+        slots: (K,) the rows of ``terms`` they read (:func:`update_terms`).
         pos: (B, 2) drone cells.
-        terms: (B, 3, H, W) A, C, U per view centre (:func:`update_terms`).
+        terms: (slots, 3, H, W) A, C, U per view centre (:func:`update_terms`).
         prior: (B,) the uninformed prior of each mission.
         bonus: value added per unimaged cell.
         flyable: (M, H, W) the world's flyable cells.
         map_index: (B,) map of each mission.
         slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
+        claims: (K, C, 4) the views other drones of each listed drone's mission fly to (views
+            within ``reach`` of one are skipped) and their cells (views nearer to another drone
+            are taken only when none is nearer to this one): :mod:`aoisearch.policies.claims`;
+            C = 0 without a fleet.
+        reach: Chebyshev distance of a skipped view to a claim.
         targets: (B, 2) written for the listed missions.
         gains: (B,) written: the chosen view's value G.
     """
@@ -134,6 +144,7 @@ def plan_views(
     width = terms.shape[3]
     for i in range(missions.shape[0]):
         b = missions[i]
+        q = slots[i]
         m = map_index[b]
         pr = pos[b, 0]
         pc = pos[b, 1]
@@ -142,20 +153,37 @@ def plan_views(
         best_gain = 0.0
         br = pr
         bc = pc
+        fleet = claims.shape[1] > 0
+        other = 0.0  # a fleet drone's best view outside its share (taken if the share is empty)
+        other_gain = 0.0
+        orr = pr
+        oc = pc
         for r in range(height):
             for c in range(width):
-                if not flyable[m, r, c] or terms[b, 2, r, c] == 0.0:
+                if not flyable[m, r, c] or terms[q, 2, r, c] == 0.0:
                     continue  # not a view, or nothing new in its footprint
+                if fleet and is_claimed(claims, i, r, c, reach):
+                    continue  # another drone of the mission flies there
                 travel = travel_at(fields, slot[i], pr, pc, r, c)
                 if travel == UNREACHABLE:
                     continue
-                gain = terms[b, 0, r, c] + p * terms[b, 1, r, c] + bonus * terms[b, 2, r, c]
+                gain = terms[q, 0, r, c] + p * terms[q, 1, r, c] + bonus * terms[q, 2, r, c]
                 score = gain / (travel + 1.0)
-                if score > best and gain > 1e-12:
+                if fleet and nearer_to_another(claims, i, r, c, pr, pc):
+                    if score > other and gain > 1e-12:
+                        other = score
+                        other_gain = gain
+                        orr = r
+                        oc = c
+                elif score > best and gain > 1e-12:
                     best = score
                     best_gain = gain
                     br = r
                     bc = c
+        if best_gain == 0.0:
+            best_gain = other_gain
+            br = orr
+            bc = oc
         targets[b, 0] = br
         targets[b, 1] = bc
         gains[b] = best_gain
@@ -184,22 +212,23 @@ BLOCK = 16
 
 @nb.njit(cache=True, nogil=True)
 def block_maxima(
-    missions, lo, hi, terms, flyable, map_index, block, out
+    missions, slots, lo, hi, terms, flyable, map_index, block, out
 ):  # pragma: no cover - jitted
     """Recompute the largest A, C, U over the flyable views of every block the windows touch.
 
     Args:
-        missions, lo, hi: the missions and the view windows of :func:`update_terms`.
-        terms: (B, 3, H, W) A, C, U per view centre.
+        missions, slots, lo, hi: the missions, their rows of ``terms`` and the view windows of
+            :func:`update_terms`.
+        terms: (slots, 3, H, W) A, C, U per view centre.
         flyable: (M, H, W) the world's flyable cells; map_index: (B,) map of each mission.
         block: block side in views.
-        out: (B, 3, ceil(H / block), ceil(W / block)) written for the touched blocks.
+        out: (slots, 3, ceil(H / block), ceil(W / block)) written for the touched blocks.
     """
     height = terms.shape[2]
     width = terms.shape[3]
     for i in range(missions.shape[0]):
-        b = missions[i]
-        m = map_index[b]
+        b = slots[i]
+        m = map_index[missions[i]]
         br0, br1 = max(lo[i, 0], 0) // block, min(hi[i, 0], height - 1) // block
         bc0, bc1 = max(lo[i, 1], 0) // block, min(hi[i, 1], width - 1) // block
         for br in range(br0, br1 + 1):
@@ -220,7 +249,7 @@ def block_maxima(
 
 @nb.njit(cache=True, nogil=True)
 def _search_block(
-    b, i, m, k, nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields, best
+    q, i, m, k, nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields, best
 ):  # pragma: no cover - jitted
     """Scan block k's views as :func:`plan_views` does; ``best`` = (score, gain, index, r, c)."""
     height = terms.shape[2]
@@ -230,12 +259,12 @@ def _search_block(
     bc = k % nbc
     for r in range(br * block, min((br + 1) * block, height)):
         for c in range(bc * block, min((bc + 1) * block, width)):
-            if not flyable[m, r, c] or terms[b, 2, r, c] == 0.0:
+            if not flyable[m, r, c] or terms[q, 2, r, c] == 0.0:
                 continue
             travel = travel_at(fields, slot[i], pr, pc, r, c)
             if travel == UNREACHABLE:
                 continue
-            gain = terms[b, 0, r, c] + p * terms[b, 1, r, c] + bonus * terms[b, 2, r, c]
+            gain = terms[q, 0, r, c] + p * terms[q, 1, r, c] + bonus * terms[q, 2, r, c]
             score = gain / (travel + 1.0)
             at = r * width + c
             if gain > 1e-12 and (
@@ -247,21 +276,11 @@ def _search_block(
 
 @nb.njit(cache=True, nogil=True)
 def plan_views_bounded(
-    missions,
-    pos,
-    terms,
-    prior,
-    bonus,
-    flyable,
-    map_index,
-    slot,
-    fields,
-    maxima,
-    block,
-    targets,
-    gains,
-):  # pragma: no cover - jitted
-    """What :func:`plan_views` chooses, searching only the blocks that could hold the best view.
+    missions, slots, pos, terms, prior, bonus, flyable, map_index, slot, fields, maxima, block,
+    targets, gains,
+):  # pragma: no cover - jitted  # fmt: skip
+    """What :func:`plan_views` chooses without claims (one drone per mission), searching only the
+    blocks that could hold the best view.
 
     A block's views gain at most ``max A + prior * max C + bonus * max U`` (every term is
     non-negative, and rounding is monotone, so the bound holds in floating point too) and lie at
@@ -271,8 +290,8 @@ def plan_views_bounded(
     full scan. A plan costs one pass over the blocks plus the blocks searched, not the map.
 
     Args:
-        missions ... fields: as :func:`plan_views`.
-        maxima: (B, 3, nbr, nbc) the blocks' largest A, C, U (:func:`block_maxima`).
+        missions ... fields: as :func:`plan_views` (without the claims).
+        maxima: (slots, 3, nbr, nbc) the blocks' largest A, C, U (:func:`block_maxima`).
         block: block side in views.
         targets, gains: written for the listed missions.
     """
@@ -283,6 +302,7 @@ def plan_views_bounded(
     bounds = np.empty(nbr * nbc)
     for i in range(missions.shape[0]):
         b = missions[i]
+        q = slots[i]
         m = map_index[b]
         pr = pos[b, 0]
         pc = pos[b, 1]
@@ -295,60 +315,44 @@ def plan_views_bounded(
             dr = r0 - pr if pr < r0 else (pr - r1 if pr > r1 else 0)
             for bc in range(nbc):
                 k = br * nbc + bc
-                if maxima[b, 2, br, bc] == 0.0:
+                if maxima[q, 2, br, bc] == 0.0:
                     bounds[k] = 0.0  # no view with anything new
                     continue
                 c0 = bc * block
                 c1 = min(c0 + block, width) - 1
                 dc = c0 - pc if pc < c0 else (pc - c1 if pc > c1 else 0)
-                gain = maxima[b, 0, br, bc] + p * maxima[b, 1, br, bc]
-                gain = gain + bonus * maxima[b, 2, br, bc]
+                gain = maxima[q, 0, br, bc] + p * maxima[q, 1, br, bc]
+                gain = gain + bonus * maxima[q, 2, br, bc]
                 bounds[k] = gain / (dr + dc + 1.0)
                 if bounds[k] > top:
                     top = bounds[k]
                     top_k = k
         best = (0.0, 0.0, -1, pr, pc)
         if top_k >= 0:
-            best = _search_block(
-                b, i, m, top_k, nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields, best
-            )
+            args = (nbc, block, pr, pc, p, bonus, terms, flyable, slot, fields)
+            best = _search_block(q, i, m, top_k, *args, best)
             candidates = np.flatnonzero((bounds >= best[0]) & (bounds > 0.0))
             order = candidates[np.argsort(-bounds[candidates])]
-            for q in range(order.shape[0]):
-                k = order[q]
+            for j in range(order.shape[0]):
+                k = order[j]
                 if bounds[k] < best[0]:
                     break
                 if k != top_k:
-                    best = _search_block(
-                        b,
-                        i,
-                        m,
-                        k,
-                        nbc,
-                        block,
-                        pr,
-                        pc,
-                        p,
-                        bonus,
-                        terms,
-                        flyable,
-                        slot,
-                        fields,
-                        best,
-                    )
+                    best = _search_block(q, i, m, k, *args, best)
         targets[b, 0] = best[3]
         targets[b, 1] = best[4]
         gains[b] = best[1]
 
 
 @nb.njit(cache=True, nogil=True)
-def row_sums(missions, lo, hi, seen, known, sums, counts):  # pragma: no cover - jitted
+def row_sums(missions, slots, lo, hi, seen, known, sums, counts):  # pragma: no cover - jitted
     """Recompute the detector sum and the count of the imaged cells of rows lo..hi (inclusive,
-    clipped) of each listed mission: ``sums``, ``counts`` (B, H)."""
+    clipped) of each listed mission into its slot's row of ``sums``, ``counts`` (slots, H)."""
     height = seen.shape[1]
     width = seen.shape[2]
     for i in range(missions.shape[0]):
         b = missions[i]
+        q = slots[i]
         for r in range(max(lo[i], 0), min(hi[i], height - 1) + 1):
             total = 0.0
             count = 0
@@ -356,12 +360,12 @@ def row_sums(missions, lo, hi, seen, known, sums, counts):  # pragma: no cover -
                 if seen[b, r, c]:
                     total += known[b, r, c]
                     count += 1
-            sums[b, r] = total
-            counts[b, r] = count
+            sums[q, r] = total
+            counts[q, r] = count
 
 
 @nb.njit(cache=True, nogil=True)
-def means_of_rows(missions, sums, counts, out):  # pragma: no cover - jitted
+def means_of_rows(missions, slots, sums, counts, out):  # pragma: no cover - jitted
     """out[b]: the mean detector value over the imaged cells, from :func:`row_sums` (0 if none).
 
     The same mean as :func:`seen_means` up to rounding (the sum is taken row by row), read in
@@ -369,9 +373,10 @@ def means_of_rows(missions, sums, counts, out):  # pragma: no cover - jitted
     """
     for i in range(missions.shape[0]):
         b = missions[i]
+        q = slots[i]
         total = 0.0
         count = 0
         for r in range(sums.shape[1]):
-            total += sums[b, r]
-            count += counts[b, r]
+            total += sums[q, r]
+            count += counts[q, r]
         out[b] = total / count if count > 0 else 0.0
