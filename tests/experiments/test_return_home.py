@@ -127,6 +127,21 @@ def test_cli_return_home(tmp_path, monkeypatch, capsys) -> None:
     assert "landed 2, failed 0" in stdout
 
 
+def test_the_budget_tables_count_the_landings(tmp_path, monkeypatch, capsys) -> None:
+    folder = tmp_path / "maps"
+    save_map(folder / "m.npz", _maps()[0])
+    out = tmp_path / "run"
+    code, stdout, _ = _cli(
+        monkeypatch, capsys, "evaluate", "--maps", str(folder), "--methods", "greedy",
+        "--seeds", "2", "--steps", "150,90", "--out", str(out), "--workers", "1", "--no-report",
+        "--return-home", "--reserve", "3",
+    )  # fmt: skip
+    assert code == 0, stdout
+    text = (out / "budgets.md").read_text()
+    assert text.count("(return to home: AoI at landing)") == 2
+    assert text.count("| 2 | 0 |") == 2  # landed 2, failed 0 at each budget
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

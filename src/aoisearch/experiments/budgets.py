@@ -44,20 +44,24 @@ def _cell(entry: dict[str, float]) -> str:
 def budget_table(summary: dict[str, Any]) -> str:
     """The markdown table of one budget's summary."""
     T = int(summary["steps"])
+    home = any("return_home" in info for info in summary["methods"].values())
     lines = [
-        f"### T = {T:,} steps",
+        f"### T = {T:,} steps" + (" (return to home: AoI at landing)" if home else ""),
         "",
-        f"| method | n | AoI @ {T:,} | AoI AUC | steps to 90 % AoI | flown coverage |",
-        "|---|---|---|---|---|---|",
+        f"| method | n | AoI @ {T:,} | AoI AUC | steps to 90 % AoI | flown coverage |"
+        + (" landed | failed |" if home else ""),
+        "|---|---|---|---|---|---|" + ("---|---|" if home else ""),
     ]
     for name, info in summary["methods"].items():
         label = f"{name} (oracle)" if info.get("uses_ground_truth") else name
         s90 = info["steps_to_aoi"]["90"]
         missed = info["steps_to_aoi_not_reached"]["90"]
         steps = f"{s90['mean']:,.0f}" + (f" ({missed} never)" if missed else "")
+        landing = info.get("return_home")
         lines.append(
             f"| {label} | {info['n']} | {_cell(info['aoi_coverage'])} | "
             f"{_cell(info['aoi_auc'])} | {steps} | {_cell(info['flown_coverage'])} |"
+            + ("" if landing is None else f" {landing['landed']} | {landing['failed']} |")
         )
     return "\n".join(lines)
 
