@@ -23,7 +23,8 @@ from aoisearch.envs.core import (
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import cell_values, navigate_reward
 from aoisearch.errors import ConfigError
-from aoisearch.sim import EgoMode, World
+from aoisearch.sim import World
+from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
@@ -43,7 +44,7 @@ class NavigateTask:
         self.config = config
         self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
         self.starter = MissionStarter(self.world, config.start)
-        self.episode_step = np.zeros(num_missions, dtype=np.int64)  # (B,) steps this episode
+        self.legs = LegTracker(num_missions, config.handover, config.selector)  # one leg an episode
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -65,8 +66,7 @@ class NavigateTask:
         else:
             c = self.config
             regions = best_regions(self.world, missions, c.selector, c.exclude_current_region)
-        self.world.set_targets(regions, EgoMode.NAVIGATE, missions=missions)
-        self.episode_step[missions] = 0
+        self.legs.begin(self.world, missions, regions, Phase.NAVIGATE)
 
     def step(
         self, actions: np.ndarray, hold: IntArray
@@ -83,10 +83,9 @@ class NavigateTask:
             aoi_threshold=w.config.aoi_threshold,
             binary_visits=w.config.visit_encoding == "binary",
         )
-        self.episode_step += info.active
-        terminated = info.in_target_region & info.active
-        limit = (self.episode_step >= c.handover.navigate_max_steps) | info.done
-        truncated = limit & info.active & ~terminated
+        self.legs.advance(info.active)
+        terminated, truncated = self.legs.update(w, info.active)
+        truncated |= info.done & info.active & ~terminated  # the mission's budget is spent
         return reward, terminated, truncated
 
     def observe(self) -> dict[str, np.ndarray]:
@@ -99,7 +98,7 @@ class NavigateTask:
     def info(self) -> dict[str, np.ndarray]:
         """Metrics, the mission step, the episode step and the target region."""
         info = metrics_info(self.world)
-        info["episode_step"] = self.episode_step.copy()
+        info["episode_step"] = self.legs.steps.copy()
         info["target_region"] = self.world.target_region.copy()
         return info
 

@@ -4,7 +4,8 @@ Each mission cycles: the region selector (``world.select_regions``, paper Eq. 5)
 region; a navigation policy flies there until the drone stands in it or kappa_1 steps have passed;
 an exploitation policy then searches the region (the target region, or the region the drone is in
 after a kappa_1 timeout) until the kappa_2 rule or ``exploit_max_steps`` ends it; then the selector
-runs again. The hand-over rules are :mod:`aoisearch.sim.handover`'s, shared with the environments.
+runs again. The legs and their hand-over rules are :class:`aoisearch.sim.handover.LegTracker`'s,
+shared with the environments.
 
 The ``random`` baseline plugs a uniformly random action into both slots; the learned adaptive
 method plugs in its two networks.
@@ -13,31 +14,19 @@ method plugs in its two networks.
 from __future__ import annotations
 
 from collections.abc import Callable
-from enum import IntEnum
 
 import numpy as np
 
 from aoisearch.errors import ConfigError
-from aoisearch.sim import (
-    Action,
-    EgoMode,
-    HandoverConfig,
-    SelectorConfig,
-    World,
-    exploit_gain,
-    exploit_should_end,
-)
+from aoisearch.sim import Action, HandoverConfig, SelectorConfig, World
+from aoisearch.sim.handover import LegTracker, Phase
+from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, IntArray
 
 SubPolicyFn = Callable[[World, BoolArray], IntArray]
 """(world, missions mask (B,)) -> (B,) actions; only the entries under the mask are used."""
 
-
-class Phase(IntEnum):
-    """What a mission of the :class:`RegionController` is doing."""
-
-    NAVIGATE = 0
-    EXPLOIT = 1
+__all__ = ["STOP_CHECK_EVERY", "Phase", "RegionController", "SubPolicyFn"]
 
 
 class RegionController:
@@ -59,9 +48,10 @@ class RegionController:
         stop_min_gain: the relative gain below which a stalled mission stops.
 
     Attributes (after :meth:`reset`):
-        phase: (B,) :class:`Phase` of every mission.
-        steps_in_phase: (B,) steps flown in the current phase.
-        num_handovers: (B,) phases started so far (a diagnostic).
+        legs: the :class:`~aoisearch.sim.handover.LegTracker` of the missions' legs.
+        phase: (B,) :class:`Phase` of every mission (``legs.phase``).
+        steps_in_phase: (B,) steps flown in the current leg (``legs.steps``).
+        num_handovers: (B,) legs started so far (``legs.count``, a diagnostic).
     """
 
     def __init__(
@@ -100,59 +90,57 @@ class RegionController:
         if self.regions is not None:
             world.resegment(*self.regions)
         B = world.num_missions
-        self.phase = np.full(B, int(Phase.NAVIGATE), dtype=np.int64)
-        self.steps_in_phase = np.zeros(B, dtype=np.int64)
-        self.num_handovers = np.zeros(B, dtype=np.int64)
-        self._aoi_at_check = np.zeros(B, dtype=np.int64)  # (B,) region AoI count at last check
+        self.legs = LegTracker(B, self.handover, self.selector)
         self.stopped = np.zeros(B, dtype=np.bool_)  # (B,) missions ended by the stall rule
         slots = 1 if self.stop_window is None else self.stop_window // STOP_CHECK_EVERY
         self._detected = np.zeros((B, slots), dtype=np.int64)  # ring of AoI detections per check
         self._navigate(world, np.arange(B))
 
+    @property
+    def phase(self) -> IntArray:
+        """(B,) :class:`Phase` of every mission's leg."""
+        return self.legs.phase
+
+    @property
+    def steps_in_phase(self) -> IntArray:
+        """(B,) steps flown in every mission's current leg."""
+        return self.legs.steps
+
+    @property
+    def num_handovers(self) -> IntArray:
+        """(B,) legs started so far."""
+        return self.legs.count
+
     def _navigate(self, world: World, missions: IntArray) -> None:
         if missions.size == 0:
             return
-        best = world.select_regions(self.selector)[missions]
-        world.set_targets(best, EgoMode.NAVIGATE, missions=missions)
-        self.phase[missions] = int(Phase.NAVIGATE)
-        self.steps_in_phase[missions] = 0
-        self.num_handovers[missions] += 1
+        best = best_regions(world, missions, self.selector, exclude_current=False)
+        self.legs.begin(world, missions, best, Phase.NAVIGATE)
 
     def _exploit(self, world: World, missions: IntArray, regions: IntArray) -> None:
-        if missions.size == 0:
-            return
-        world.set_targets(regions, EgoMode.EXPLOIT, missions=missions)
-        self.phase[missions] = int(Phase.EXPLOIT)
-        self.steps_in_phase[missions] = 0
-        self.num_handovers[missions] += 1
-        self._aoi_at_check[missions] = world.region_aoi_seen[missions, regions]
+        self.legs.begin(world, missions, regions, Phase.EXPLOIT)
 
     def _hand_over(self, world: World) -> None:
         active = ~world.done & ~self.stopped  # a stopped mission hovers: nothing to hand over
-        h = self.handover
-        exploiting = active & (self.phase == int(Phase.EXPLOIT))
-        t = self.steps_in_phase
-        check = exploiting & (t > 0) & (t % h.check_every == 0)
-        end = exploiting & (t >= h.exploit_max_steps)
-        if check.any():
-            idx = np.flatnonzero(check)
-            region = world.target_region[idx]
-            now = world.region_aoi_seen[idx, region]
-            gain = exploit_gain(now, self._aoi_at_check[idx], world.segmentation.num_cells[region])
-            best = world.select_regions(self.selector)[idx]
-            stop = exploit_should_end(gain, best, region, h)
-            end[idx[stop]] = True
-            self._aoi_at_check[idx] = now  # the next gain is measured from this check
+        legs = self.legs
+        terminated, truncated = legs.update(world, active)
+        ended = terminated | truncated
+        was_navigating = legs.phase == int(Phase.NAVIGATE)
+        restart = np.flatnonzero(ended & ~was_navigating)
         # navigation starts before arrivals are tested, so a mission whose new target is the
         # region it stands in goes straight back to exploiting
-        self._navigate(world, np.flatnonzero(end))
-        navigating = active & (self.phase == int(Phase.NAVIGATE))
-        arrived = navigating & (world.current_region == world.target_region)
-        timeout = navigating & ~arrived & (self.steps_in_phase >= h.navigate_max_steps)
-        start = np.flatnonzero(arrived | timeout)
-        # after a timeout the drone exploits where it is
-        regions = np.where(arrived[start], world.target_region[start], world.current_region[start])
-        self._exploit(world, start, regions)
+        self._navigate(world, restart)
+        nav_ended, arrived = ended & was_navigating, terminated & was_navigating
+        if restart.size:
+            fresh = np.zeros_like(active)
+            fresh[restart] = True
+            back, _ = legs.update(world, fresh)  # a leg of 0 steps can only arrive
+            nav_ended |= back
+            arrived |= back
+        start = np.flatnonzero(nav_ended)
+        # after a kappa_1 timeout the drone exploits where it is
+        here = np.where(arrived[start], world.target_region[start], world.current_region[start])
+        self._exploit(world, start, here)
 
     def _stop_stalled(self, world: World) -> None:
         """Mark missions whose AoI detections stalled over the last ``stop_window`` steps."""
@@ -182,7 +170,7 @@ class RegionController:
             mask = active & (self.phase == int(phase))
             if mask.any():
                 actions[mask] = np.asarray(fn(world, mask), dtype=np.int64)[mask]
-        self.steps_in_phase[active] += 1
+        self.legs.advance(active)
         return actions
 
 

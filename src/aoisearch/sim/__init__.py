@@ -2,7 +2,13 @@
 
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, Action, EgoMode
-from aoisearch.sim.handover import HandoverConfig, exploit_gain, exploit_should_end
+from aoisearch.sim.handover import (
+    HandoverConfig,
+    LegTracker,
+    Phase,
+    exploit_gain,
+    exploit_should_end,
+)
 from aoisearch.sim.layout import StateLayout
 from aoisearch.sim.regions import Segmentation, segment
 from aoisearch.sim.world import Observation, StepInfo, World
@@ -12,7 +18,9 @@ __all__ = [
     "Action",
     "EgoMode",
     "HandoverConfig",
+    "LegTracker",
     "Observation",
+    "Phase",
     "Segmentation",
     "SelectorConfig",
     "StateLayout",

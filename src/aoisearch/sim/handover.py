@@ -1,17 +1,39 @@
 """The hand-over rules between target-directed navigation (pi_n) and AoI exploitation (pi_r).
 
-Shared by the Exploit-v1 environment and every controller of the selector / navigate / exploit
-framework, so the rules live in one place (BRIEF §3).
+A *leg* is one stretch of a mission flown by one sub-policy: a navigation leg towards a target
+region, or an exploitation leg over one region. :class:`LegTracker` holds every mission's leg
+(its :class:`Phase`, the steps flown in it, the kappa_2 check's AoI count) and applies the
+kappa_1 / kappa_2 rules of :class:`HandoverConfig`; the Navigate-v1 and Exploit-v1 environments,
+the :class:`~aoisearch.policies.framework.RegionController` of every selector / navigate /
+exploit method and, through it, the fine-tuner all use it, so the rules live in one place
+(BRIEF §3).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 
 import numpy as np
 
 from aoisearch.config import check_int, check_range
+from aoisearch.sim.config import SelectorConfig
+from aoisearch.sim.constants import EgoMode
+from aoisearch.sim.selector import best_regions
+from aoisearch.sim.world import World
 from aoisearch.types import BoolArray, Float64Array, IntArray
+
+
+class Phase(IntEnum):
+    """The sub-policy flying a mission's leg.
+
+    Its values are those of the :class:`~aoisearch.sim.EgoMode` the leg's egocentric map uses
+    (a navigation leg re-centres m_t on reaching T_L, an exploitation leg on leaving the window);
+    the FOLLOW mode belongs to no leg.
+    """
+
+    NAVIGATE = int(EgoMode.NAVIGATE)
+    EXPLOIT = int(EgoMode.EXPLOIT)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,3 +83,98 @@ def exploit_should_end(
 ) -> BoolArray:
     """(B,) the kappa_2 rule: the gain fell below ``min_gain`` and the best region moved on."""
     return (gain < config.min_gain) & (best_region != current_region)
+
+
+_NAV, _EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
+
+
+class LegTracker:
+    """Every mission's current leg and the rules that end it (kappa_1, kappa_2, the step limit).
+
+    Call :meth:`begin` when missions start a leg, :meth:`advance` for the missions that flew a
+    step of their leg, and :meth:`update` to apply the rules to the legs as they stand:
+
+    - a navigation leg ends *terminated* when the drone stands in its target region, *truncated*
+      after ``navigate_max_steps`` (kappa_1) steps;
+    - an exploitation leg is checked every ``check_every`` (kappa_2) steps: it ends *terminated*
+      when the AoI gain since the last check (:func:`exploit_gain`) is below ``min_gain`` and
+      the selector's best region is another one (:func:`exploit_should_end`); it ends
+      *truncated* after ``exploit_max_steps`` steps (a check that ends the leg on that step wins).
+
+    The environments advance and update after each world step; the controller updates before
+    it acts and advances after: both read the same world between two steps with the same step
+    count. A mission's budget is not a leg rule: the environments add it (truncated) themselves.
+
+    Args:
+        num_missions: B.
+        handover: kappa_1, kappa_2, the step limit and the gain threshold.
+        selector: the selector weights of the kappa_2 check (paper Eq. 5).
+
+    Attributes:
+        phase: (B,) int64 :class:`Phase` of every mission's leg.
+        steps: (B,) int64 steps flown in the leg.
+        count: (B,) int64 legs begun so far.
+        aoi_at_check: (B,) int64 imaged AoI cells of the exploited region at the last check.
+        gain: (B,) float64 the gain measured at the last check (0 at a leg's start).
+    """
+
+    def __init__(
+        self, num_missions: int, handover: HandoverConfig, selector: SelectorConfig
+    ) -> None:
+        self.handover, self.selector = handover, selector
+        B = num_missions
+        self.phase = np.full(B, _NAV, dtype=np.int64)
+        self.steps = np.zeros(B, dtype=np.int64)
+        self.count = np.zeros(B, dtype=np.int64)
+        self.aoi_at_check = np.zeros(B, dtype=np.int64)
+        self.gain = np.zeros(B, dtype=np.float64)
+
+    def begin(self, world: World, missions: IntArray, regions: IntArray, phase: Phase) -> None:
+        """Start a ``phase`` leg over ``regions`` for the listed missions (retargets the world).
+
+        Args:
+            world: the batched world.
+            missions: (M,) int64 indices of the missions.
+            regions: (M,) int64 target region of each (for exploitation: the region exploited).
+            phase: the sub-policy that flies the legs.
+        """
+        if missions.size == 0:
+            return
+        world.set_targets(regions, EgoMode(int(phase)), missions=missions)
+        self.phase[missions] = int(phase)
+        self.steps[missions] = 0
+        self.count[missions] += 1
+        if phase == Phase.EXPLOIT:
+            self.aoi_at_check[missions] = world.region_aoi_seen[missions, regions]
+        self.gain[missions] = 0.0
+
+    def advance(self, flew: BoolArray) -> None:
+        """One more step in the leg of every mission where ``flew`` (B,) is True."""
+        self.steps += flew
+
+    def update(self, world: World, missions: BoolArray) -> tuple[BoolArray, BoolArray]:
+        """(B,) terminated, truncated: the legs of the ``missions`` (B,) mask that end now.
+
+        Each kappa_2 check that runs moves ``aoi_at_check`` and ``gain`` to this step.
+        """
+        h, t, phase = self.handover, self.steps, self.phase
+        navigating = missions & (phase == _NAV)
+        arrived = navigating & (world.current_region == world.target_region)
+        exploiting = missions & (phase == _EXP)
+        terminated = arrived
+        check = exploiting & (t > 0) & (t % h.check_every == 0)
+        if check.any():
+            idx = np.flatnonzero(check)
+            region = world.target_region[idx]
+            now = world.region_aoi_seen[idx, region]
+            cells = world.segmentation.num_cells[region]
+            gain = exploit_gain(now, self.aoi_at_check[idx], cells)
+            best = best_regions(world, idx, self.selector, exclude_current=False)
+            terminated = arrived.copy()
+            terminated[idx] = exploit_should_end(gain, best, region, h)
+            self.aoi_at_check[idx] = now  # the next gain is measured from this check
+            self.gain[idx] = gain
+        limit = (navigating & (t >= h.navigate_max_steps)) | (
+            exploiting & (t >= h.exploit_max_steps)
+        )
+        return terminated, limit & ~terminated

@@ -226,14 +226,19 @@ class MissionTrainer:
         assert active.any(), "step() after the round's missions ended"
         pre_nav = observe_fresh(w, self.nav_env.ablation, with_offset=True, show_target=True)
         pre_exp = observe_fresh(w, self.exp_env.ablation, with_offset=False, show_target=False)
-        t0, handovers0 = ctl.steps_in_phase.copy(), ctl.num_handovers.copy()
+        t0, legs0 = ctl.legs.steps.copy(), ctl.legs.count.copy()
         target0 = w.target_region.copy()
         h_snap, stopped0 = self.exp_actor.hidden(), ctl.stopped.copy()
         self.nav_actor.clear()
         self.exp_actor.clear()
         actions = ctl.act(w)
         halted = active & ctl.stopped & ~stopped0  # the stall rule ended the mission: truncated
-        ended = active & ((ctl.num_handovers != handovers0) | halted)
+        ended = active & ((ctl.legs.count != legs0) | halted)
+        # The end flags are read from what the hand-over did, not from the LegTracker's own
+        # (terminated, truncated), so that scripted controllers train too and the flags stay
+        # as they were: an exploitation leg stopped by the kappa_2 check on its
+        # exploit_max_steps-th step is truncated here (Exploit-v1 says terminated), and a
+        # navigation leg stopped by the stall rule on arrival is terminated here.
         arrived = w.current_region == target0
         exp_terminal = (t0 < ctl.handover.exploit_max_steps) & ~halted  # else truncated
         self._end_legs(ended, arrived, exp_terminal, target0, pre_nav)
