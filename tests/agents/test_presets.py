@@ -4,13 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.errors import ConfigError
-from aoisearch.sim import World
 from aoisearch.training.presets import (
     CONFIG_DIR,
     PRESET_NAMES,
@@ -19,8 +16,6 @@ from aoisearch.training.presets import (
     load_preset_file,
     preset_to_toml,
 )
-from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
-from aoisearch.training.wrappers.shaping import ImagedMass, ShapedVectorEnv
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -41,35 +36,6 @@ def test_unknown_preset_and_bad_file(tmp_path: Path) -> None:
     bad.write_text("[ddqn]\nlearning_rate = 3\n")
     with pytest.raises(ConfigError, match="learning_rate"):
         load_preset_file("navigate", bad)
-
-
-def test_imaged_mass_equals_the_world_step(tiny_maps: list) -> None:
-    world = World(tiny_maps, 5)
-    world.reset(np.arange(5))
-    rng = np.random.default_rng(0)
-    probe = ImagedMass()
-    for _ in range(60):
-        probe.before(world)
-        info = world.step(rng.integers(0, 5, 5))
-        mass, cells, inside = probe.after(world, np.ones(5, dtype=bool))
-        np.testing.assert_allclose(mass, info.new_detector, atol=1e-5)
-        np.testing.assert_array_equal(cells, info.new_cells)
-        assert (inside <= cells).all()
-
-
-def test_progress_shaping_and_random_targets(tiny_maps: list) -> None:
-    base = NavigateVectorEnv(6, maps=tiny_maps)
-    env = ShapedVectorEnv(RandomTargetVectorEnv(base, 1.0), "progress", 10.0)
-    env.reset(seed=3)
-    world = base.world
-    plain = NavigateVectorEnv(6, maps=tiny_maps)
-    plain.reset(seed=3)
-    assert not np.array_equal(world.target_region, plain.world.target_region)
-    before = world.pos.copy()
-    _, shaped, _, _, _ = env.step(np.full(6, 4))  # hover: no progress, hover penalty only
-    _, reward, _, _, _ = plain.step(np.full(6, 4))
-    np.testing.assert_allclose(shaped, reward)
-    assert np.array_equal(world.pos, before)  # hovered: no progress to reward
 
 
 def test_cli_trains_and_resumes(tmp_path: Path, tiny_maps: list) -> None:

@@ -21,7 +21,7 @@ from aoisearch.envs.core import (
     step_world,
 )
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
-from aoisearch.envs.rewards import cell_values, navigate_reward
+from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.errors import ConfigError
 from aoisearch.sim import World
 from aoisearch.sim.handover import LegTracker, Phase
@@ -38,10 +38,18 @@ class NavigateTask:
         config: the environment's configuration.
         maps: the maps (or a preset name / directory; None: ``config.maps``).
         num_missions: B.
+        shaping: training-only reward terms added to the task's reward (none by default).
     """
 
-    def __init__(self, config: NavigateEnvConfig, maps: MapsArg, num_missions: int) -> None:
+    def __init__(
+        self,
+        config: NavigateEnvConfig,
+        maps: MapsArg,
+        num_missions: int,
+        shaping: Shaping | None = None,
+    ) -> None:
         self.config = config
+        self.reward = LegReward(config.reward, config.reward_source, shaping=shaping)
         self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
         self.starter = MissionStarter(self.world, config.start)
         self.legs = LegTracker(num_missions, config.handover, config.selector)  # one leg an episode
@@ -73,16 +81,10 @@ class NavigateTask:
     ) -> tuple[Float64Array, BoolArray, BoolArray]:
         """Step; an episode ends in the target region (terminated), or after kappa_1 steps or
         when the mission's budget is spent (truncated)."""
-        c, w = self.config, self.world
+        w = self.world
+        self.reward.before(w)
         info = step_world(w, actions, hold)
-        p = cell_values(w, info, c.reward_source)
-        reward = navigate_reward(
-            info,
-            p,
-            c.reward,
-            aoi_threshold=w.config.aoi_threshold,
-            binary_visits=w.config.visit_encoding == "binary",
-        )
+        reward = self.reward.after(w, info)
         self.legs.advance(info.active)
         terminated, truncated = self.legs.update(w, info.active)
         truncated |= info.done & info.active & ~terminated  # the mission's budget is spent
@@ -137,7 +139,8 @@ _DOC = """
 
     Configuration:
         :class:`aoisearch.envs.NavigateEnvConfig`. Reset options: map_index, start (row, col),
-        new_mission, target_region.
+        new_mission, target_region. ``shaping``
+        (:class:`aoisearch.envs.rewards.Shaping`, training only) adds the progress term to R_n.
 """
 
 
@@ -150,8 +153,10 @@ class NavigateEnv(TaskEnv):
         *,
         maps: MapsArg = None,
         render_mode: str | None = None,
+        shaping: Shaping | None = None,
     ) -> None:
-        super().__init__(NavigateTask(as_config(NavigateEnvConfig, config), maps, 1), render_mode)
+        task = NavigateTask(as_config(NavigateEnvConfig, config), maps, 1, shaping)
+        super().__init__(task, render_mode)
 
 
 class NavigateVectorEnv(TaskVectorEnv):
@@ -166,5 +171,8 @@ class NavigateVectorEnv(TaskVectorEnv):
         config: NavigateEnvConfig | Mapping[str, Any] | None = None,
         *,
         maps: MapsArg = None,
+        shaping: Shaping | None = None,
     ) -> None:
-        super().__init__(NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs))
+        super().__init__(
+            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping)
+        )

@@ -1,5 +1,11 @@
 """Rewards of the three tasks as pure, vectorised functions of a world step (BRIEF §3).
 
+:class:`LegReward` is the reward of one leg task's world step as configured terms: R_n or R_e
+with its constants, the training-only :class:`Shaping` terms, and R_e's end-of-leg bonus. The
+Navigate-v1 / Exploit-v1 environments and the fine-tuner all score a step through it, so a new
+term is a field of a config here (and, for a shaping term, its weight in the algorithm's config)
+and one line of :meth:`LegReward.after`.
+
 Every function takes the batched world's :class:`~aoisearch.sim.StepInfo` (and the per-mission
 cell values the reward is computed from) and returns a ``(B,)`` float64 array, so the Gymnasium
 environments, the adaptive controller and the training code can all score a batched
@@ -22,7 +28,8 @@ import numpy as np
 
 from aoisearch.config import check_choice, check_range
 from aoisearch.sim import StepInfo, World
-from aoisearch.types import Float64Array, FloatArray, IntArray
+from aoisearch.sim.paths import UNREACHABLE
+from aoisearch.types import BoolArray, Float64Array, FloatArray, IntArray
 
 REVISIT_SCALINGS = ("visits", "flat")
 REWARD_SOURCES = ("detector", "truth")
@@ -211,3 +218,159 @@ def mission_reward(info: StepInfo, aoi_total: Float64Array, scale: float = 1.0) 
         info.new_truth, aoi_total, out=np.zeros(aoi_total.shape[0]), where=aoi_total > 0
     )
     return scale * gain
+
+
+@dataclass(frozen=True, kw_only=True)
+class Shaping:
+    """Training-only terms added to R_n / R_e (the tuned presets); 0 switches a term off.
+
+    Computed from what the drone knows (its position, T_L, ``world.seen`` before the step and
+    ``world.known`` after it), never from the ground truth.
+    """
+
+    progress: float = 0.0
+    """pi_n: reward per cell of progress towards the local target T_L: the decrease of the
+    flyable travel distance (:meth:`World.travel`) to the cells from which T_L is inside the
+    footprint, against the T_L of before the step. T_L is what the policy observes and following
+    it always leads to the region; going away and back nets zero."""
+    imaged: float = 0.0
+    """pi_r: reward per unit of detector mass (sum of detector values) of the cells a step
+    images for the first time (pi_r is judged by the AoI it images, not the cells it flies)."""
+    imaged_cell: float = 0.0
+    """pi_r: reward per newly imaged cell of the exploited region (so that it covers its region
+    rather than flying straight out of it)."""
+
+    def __post_init__(self) -> None:
+        for name in ("progress", "imaged", "imaged_cell"):
+            check_range("Shaping", name, getattr(self, name), 0.0)
+
+
+class NewlyImaged:
+    """The cells one step images for the first time, around every drone.
+
+    Call :meth:`before` just before stepping the world and :meth:`after` just after.
+    """
+
+    def before(self, world: World) -> None:
+        """Record the seen flags around every drone (a step moves at most one cell)."""
+        s = world.config.camera_half_size
+        k = s + 1
+        offs = np.arange(-k, k + 1)
+        rows = world.pos[:, 0, None] + offs[None, :]  # (B, 2k+1)
+        cols = world.pos[:, 1, None] + offs[None, :]
+        rr = np.clip(rows, 0, world.height - 1)[:, :, None]
+        cc = np.clip(cols, 0, world.width - 1)[:, None, :]
+        b = np.arange(world.num_missions)[:, None, None]
+        inside = ((rows >= 0) & (rows < world.height))[:, :, None] & (
+            (cols >= 0) & (cols < world.width)
+        )[:, None, :]
+        self._seen = world.seen[b, rr, cc] | ~inside  # (B, 2k+1, 2k+1)
+        self._pos = world.pos.copy()
+        self._k = k
+
+    def after(
+        self, world: World, valid: BoolArray
+    ) -> tuple[Float64Array, Float64Array, Float64Array]:
+        """(B,) detector mass and number of the cells the step imaged for the first time, and
+        how many of those lie in the mission's target region; 0 where ``valid`` is False."""
+        s, k = world.config.camera_half_size, self._k
+        delta = np.clip(world.pos - self._pos, -1, 1)  # (B, 2); held/reset lanes are masked
+        offs = np.arange(-s, s + 1)
+        wi = (delta[:, 0, None] + offs[None, :] + k)[:, :, None]  # (B, 2s+1, 1)
+        wj = (delta[:, 1, None] + offs[None, :] + k)[:, None, :]
+        b = np.arange(world.num_missions)[:, None, None]
+        new = ~self._seen[b, wi, wj]
+        rr = np.clip(world.pos[:, 0, None] + offs[None, :], 0, world.height - 1)[:, :, None]
+        cc = np.clip(world.pos[:, 1, None] + offs[None, :], 0, world.width - 1)[:, None, :]
+        values = world.known[b, rr, cc].astype(np.float64)
+        mass = (values * new).sum(axis=(1, 2))
+        count = new.sum(axis=(1, 2)).astype(np.float64)
+        region = world.segmentation.region_id[rr, cc] == world.target_region[:, None, None]
+        inside = (new & region).sum(axis=(1, 2)).astype(np.float64)
+        return np.where(valid, mass, 0.0), np.where(valid, count, 0.0), np.where(valid, inside, 0)
+
+
+def footprint_travel(world: World, targets: IntArray) -> IntArray:
+    """(B,) flyable steps from every drone to the nearest cell whose footprint holds its target.
+
+    The travel distance is the world's (:meth:`World.travel`: breadth-first over the flyable
+    cells, the Manhattan distance where a map has no zones);
+    :data:`~aoisearch.sim.paths.UNREACHABLE` where no such cell can be reached.
+    """
+    s = world.config.camera_half_size
+    offs = np.arange(-s, s + 1)
+    box = np.stack(np.meshgrid(offs, offs, indexing="ij"), axis=-1).reshape(1, -1, 2)
+    return world.travel(targets[:, None, :] + box).min(axis=1)  # type: ignore[no-any-return]
+
+
+class LegReward:
+    """The reward of one world step of a leg task: R_n or R_e, its shaping, R_e's end bonus.
+
+    Call :meth:`before` just before stepping the world (it snapshots what the shaping terms
+    compare against) and :meth:`after` with the step's outputs.
+
+    Args:
+        reward: R_n's or R_e's constants (navigation or exploitation).
+        source: where p is read ('detector' or 'truth', :func:`cell_values`).
+        binary_visits: V is binary (the "binary V" ablation) even if the world counts visits;
+            a world with ``visit_encoding='binary'`` is binary anyway.
+        shaping: the training-only terms (all off by default).
+    """
+
+    def __init__(
+        self,
+        reward: NavigateRewardConfig | ExploitRewardConfig,
+        source: str,
+        *,
+        binary_visits: bool = False,
+        shaping: Shaping | None = None,
+    ) -> None:
+        check_choice("LegReward", "source", source, REWARD_SOURCES)
+        self.reward, self.source, self.binary_visits = reward, source, binary_visits
+        self.shaping = shaping if shaping is not None else Shaping()
+        sh = self.shaping
+        self._progress, self._imaged = sh.progress > 0, sh.imaged > 0 or sh.imaged_cell > 0
+        self._new = NewlyImaged()
+
+    def before(self, world: World) -> None:
+        """Snapshot T_L and its distance, and the seen cells, for the shaping terms."""
+        if self._progress:
+            self._target = world.local_target.copy()
+            self._distance = footprint_travel(world, self._target)
+        if self._imaged:
+            self._new.before(world)
+
+    def after(self, world: World, info: StepInfo, ended: IntArray | None = None) -> Float64Array:
+        """(B,) reward of the step (0 for the missions that did not act).
+
+        Args:
+            world: the world just stepped.
+            info: the step's outputs.
+            ended: missions whose exploitation leg ends on this step: they get the end bonus
+                (:meth:`end_bonus`); None: no leg ends (or the caller pays it later).
+        """
+        c = self.reward
+        binary = world.config.visit_encoding == "binary" or self.binary_visits
+        p = cell_values(world, info, self.source)
+        thr = world.config.aoi_threshold
+        if isinstance(c, NavigateRewardConfig):
+            r = navigate_reward(info, p, c, aoi_threshold=thr, binary_visits=binary)
+        else:
+            r = exploit_reward(info, p, c, aoi_threshold=thr, binary_visits=binary)
+        if ended is not None and ended.size:
+            r[ended] += self.end_bonus(world, ended, world.target_region[ended])
+        sh = self.shaping
+        if self._progress:
+            before, after = self._distance, footprint_travel(world, self._target)
+            known = info.active & (before != UNREACHABLE) & (after != UNREACHABLE)
+            r += sh.progress * np.where(known, before - after, 0).astype(np.float64)
+        if self._imaged:
+            mass, _, inside = self._new.after(world, info.active)
+            r += sh.imaged * mass + sh.imaged_cell * inside
+        return r
+
+    def end_bonus(self, world: World, missions: IntArray, regions: IntArray) -> Float64Array:
+        """(M,) R_e's bonus of the listed missions whose exploitation of ``regions`` ends."""
+        if not isinstance(self.reward, ExploitRewardConfig):
+            return np.zeros(missions.size)
+        return exploit_end_bonus(region_imaged_fraction(world, missions, regions), self.reward)

@@ -4,7 +4,7 @@
 - :class:`NavigateTrainer` (DDQN on the navigation task, pi_n), :class:`ExploitTrainer` (A2C on the
   exploitation task, pi_r) — each collects from the native vector envs through
   :mod:`~aoisearch.training.collectors`;
-- :mod:`~aoisearch.training.wrappers` — training-only env wrappers (reward shaping, random targets);
+- :mod:`~aoisearch.training.wrappers` — training-only env wrappers (random targets);
 - :mod:`~aoisearch.training.finetune` — joint fine-tuning of both sub-policies on whole missions;
 - :mod:`~aoisearch.training.references` and :mod:`~aoisearch.training.compare` — the scripted
   references the sub-policies are measured against;

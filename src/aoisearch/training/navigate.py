@@ -20,7 +20,6 @@ from aoisearch.sim.world import MapLike
 from aoisearch.training.collectors import Lanes
 from aoisearch.training.evaluate import run_episodes
 from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
-from aoisearch.training.wrappers.shaping import ShapedVectorEnv
 from aoisearch.types import IntArray
 
 
@@ -70,12 +69,10 @@ class NavigateTrainer:
         self.hidden = self.learner.online.initial_state(config.num_envs)
 
     def _env(self, num_envs: int, maps: Sequence[MapLike], random_targets: float) -> Any:
-        env: Any = NavigateVectorEnv(num_envs, self.env_config, maps=list(maps))
-        c = self.config
+        shaping = self.config.shaping
+        env: Any = NavigateVectorEnv(num_envs, self.env_config, maps=list(maps), shaping=shaping)
         if random_targets > 0:
             env = RandomTargetVectorEnv(env, random_targets)
-        if c.progress_reward > 0:
-            return ShapedVectorEnv(env, "progress", c.progress_reward)
         return env
 
     @property

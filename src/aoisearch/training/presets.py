@@ -10,7 +10,7 @@ What ``fast`` changes, and why (measured; see the agents' report):
 - navigation: 64 missions at once, one update per vector step on 10-step windows (burn-in 2),
   5-step double-DQN targets, gamma 0.97, a linear epsilon schedule over 250k steps; the map input
   centred on the drone (``NetworkConfig.center_on_drone``); a reward per cell of progress towards
-  T_L (:mod:`aoisearch.training.wrappers.shaping`) and random targets for half of the legs
+  T_L (:class:`aoisearch.envs.rewards.Shaping`) and random targets for half of the legs
   (:mod:`aoisearch.training.wrappers.random_targets`); R_n with a new AoI cell worth 60 p (not
   100 p) and the region 1000 (not 100). With the paper's setting the greedy policy hunted AoI and
   missed its region within kappa_1 in about 40 % of the legs, and it could not tell a T_L it had

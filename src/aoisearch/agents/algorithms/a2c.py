@@ -25,6 +25,7 @@ from aoisearch.agents.networks import (
     TwoStreamTrunk,
 )
 from aoisearch.config import check_int, check_range, from_mapping
+from aoisearch.envs.rewards import Shaping
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
@@ -64,7 +65,7 @@ class A2CConfig:
     """Normalize the advantages of each rollout to zero mean and unit variance."""
     imaged_reward: float = 200.0
     """Adds this times the detector mass a step newly images to R_e (0: the paper's R_e; see
-    :mod:`aoisearch.training.wrappers.shaping`)."""
+    :attr:`aoisearch.envs.rewards.Shaping.imaged`)."""
     imaged_cell_reward: float = 10.0
     """Adds this per cell of the exploited region a step newly images to R_e (0: the paper's)."""
     imitation_steps: int = 400_000
@@ -86,6 +87,11 @@ class A2CConfig:
         check_range(owner, "imaged_reward", self.imaged_reward, 0.0)
         check_range(owner, "imaged_cell_reward", self.imaged_cell_reward, 0.0)
         check_int(owner, "imitation_steps", self.imitation_steps, 0)
+
+    @property
+    def shaping(self) -> Shaping:
+        """The training-only reward terms added to R_e (the environment computes them)."""
+        return Shaping(imaged=self.imaged_reward, imaged_cell=self.imaged_cell_reward)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready field values."""

@@ -22,6 +22,7 @@ from aoisearch.agents.buffers import SequenceBatch
 from aoisearch.agents.checkpoint import load_optimizer_tensors, optimizer_tensors
 from aoisearch.agents.networks import NetworkConfig, RecurrentState, TwoStreamNet
 from aoisearch.config import check_choice, check_int, check_range, from_mapping
+from aoisearch.envs.rewards import Shaping
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import IntArray
 
@@ -76,7 +77,7 @@ class DDQNConfig:
     """Huber (smooth L1) loss rather than squared error."""
     progress_reward: float = 30.0
     """Reward per cell of progress towards the local target T_L (0: the paper's R_n only; see
-    :mod:`aoisearch.training.wrappers.shaping`)."""
+    :attr:`aoisearch.envs.rewards.Shaping.progress`)."""
     random_target_fraction: float = 0.5
     """Share of training legs whose target region is drawn at random instead of by the
     selector (see :mod:`aoisearch.training.wrappers.random_targets`); 0 for the paper."""
@@ -104,6 +105,11 @@ class DDQNConfig:
         check_range(owner, "reward_scale", self.reward_scale, 0.0, None, low_open=True)
         check_range(owner, "progress_reward", self.progress_reward, 0.0)
         check_range(owner, "random_target_fraction", self.random_target_fraction, 0.0, 1.0)
+
+    @property
+    def shaping(self) -> Shaping:
+        """The training-only reward terms added to R_n (the environment computes them)."""
+        return Shaping(progress=self.progress_reward)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready field values."""

@@ -56,13 +56,7 @@ from aoisearch.agents.checkpoint import (
 from aoisearch.config import check_int, from_mapping
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig
 from aoisearch.envs.observations import observe_fresh
-from aoisearch.envs.rewards import (
-    cell_values,
-    exploit_end_bonus,
-    exploit_reward,
-    navigate_reward,
-    region_imaged_fraction,
-)
+from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.framework import Phase, RegionController, SubPolicyFn
 from aoisearch.sim import NUM_ACTIONS, World, WorldConfig
@@ -74,7 +68,6 @@ from aoisearch.training.finetune.config import (
     check_weights,
 )
 from aoisearch.training.finetune.rollout import HOVER, LaneReplays, LegStats, PhaseActor
-from aoisearch.training.wrappers.shaping import ImagedMass, target_distance
 from aoisearch.types import BoolArray, IntArray
 
 NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
@@ -173,7 +166,16 @@ class MissionTrainer:
             B, config.replay_size or ddqn.buffer_size, nav_net.state_size, nav_net.map_side
         )
         self._stats = LegStats()
-        self._mass = ImagedMass()
+        self.rewards = {
+            t: LegReward(
+                env.reward, env.reward_source, binary_visits=env.ablation.binary_visits,
+                shaping=shaping if config.shaping else Shaping(),
+            )
+            for t, env, shaping in (
+                ("navigate", self.nav_env, self.ddqn_config.shaping),
+                ("exploit", self.exp_env, self.a2c_config.shaping),
+            )
+        }  # fmt: skip
         self.env_steps = self.vector_steps = 0
         self.nav_transitions = self.exp_transitions = 0
         self._credit = 0  # navigate transitions not yet paid for by a DDQN update
@@ -281,8 +283,7 @@ class MissionTrainer:
             last = self._rollout[-1]
             last["terminal"][idx] = exp_terminal[idx]
             last["truncated"][idx] = ~exp_terminal[idx]
-            fraction = region_imaged_fraction(self.world, idx, regions[idx])
-            bonus = exploit_end_bonus(fraction, self.exp_env.reward)
+            bonus = self.rewards["exploit"].end_bonus(self.world, idx, regions[idx])
             last["reward"][idx] += bonus
             self._leg_return[idx] += bonus
         cov = self.world.aoi_coverage
@@ -367,26 +368,11 @@ class MissionTrainer:
 
     def _step_world(self, actions: IntArray, nav: BoolArray, exp: BoolArray) -> np.ndarray:
         """Step the world; (B,) reward of every mission (R_n or R_e of its phase, 0 if idle)."""
-        w, s = self.world, self.world.config.camera_half_size
-        binary = w.config.visit_encoding == "binary"
-        target = w.local_target.copy()
-        before = target_distance(w.pos, target, s)
-        self._mass.before(w)
+        w, nav_reward, exp_reward = self.world, self.rewards["navigate"], self.rewards["exploit"]
+        nav_reward.before(w)
+        exp_reward.before(w)
         info = w.step(actions)
-        thr = w.config.aoi_threshold
-        r_nav = navigate_reward(
-            info, cell_values(w, info, self.nav_env.reward_source), self.nav_env.reward,
-            aoi_threshold=thr, binary_visits=binary or self.nav_env.ablation.binary_visits,
-        )  # fmt: skip
-        r_exp = exploit_reward(
-            info, cell_values(w, info, self.exp_env.reward_source), self.exp_env.reward,
-            aoi_threshold=thr, binary_visits=binary or self.exp_env.ablation.binary_visits,
-        )  # fmt: skip
-        if self.config.shaping:
-            r_nav += self.ddqn_config.progress_reward * (before - target_distance(w.pos, target, s))
-            mass, _, inside = self._mass.after(w, exp)
-            c = self.a2c_config
-            r_exp += c.imaged_reward * mass + c.imaged_cell_reward * inside
+        r_nav, r_exp = nav_reward.after(w, info), exp_reward.after(w, info)
         reward = np.where(nav, r_nav, np.where(exp, r_exp, 0.0))
         if self._pending is not None:
             self._pending["reward"] = reward[self._pending["lanes"]].astype(np.float32)

@@ -1,1 +1,2 @@
-"""Training-only vector-env wrappers: reward shaping and random navigation targets."""
+"""Training-only vector-env wrappers: random navigation targets (the reward shaping terms are
+:class:`aoisearch.envs.rewards.Shaping`, computed by the environments)."""
