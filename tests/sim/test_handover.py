@@ -59,7 +59,7 @@ def test_the_tracker_ends_legs_as_the_rules_say(case) -> None:
         navigate_max_steps=k1, check_every=k2, exploit_max_steps=max_steps, min_gain=min_gain
     )
     selector = SelectorConfig()
-    config = WorldConfig(camera_half_size=1, budget_steps=100, region_rows=2, region_cols=3)
+    config = WorldConfig(camera_half_size=1, budget_steps=40, region_rows=2, region_cols=3)
     world = World([random_map(12, 15, seed)], 3, config)
     world.reset([seed, seed + 1, seed + 2])
     legs = LegTracker(3, handover, selector)
@@ -73,13 +73,19 @@ def test_the_tracker_ends_legs_as_the_rules_say(case) -> None:
         moves = np.array([a, (a + step) % 5, 4 if step % 3 else a])
         flew = ~world.done
         world.step(moves)
-        legs.advance(flew)
         for b in np.flatnonzero(flew):
             refs[b].steps += 1
-        mask = np.array([True, step % 2 == 0, True])
-        terminated, truncated = legs.update(world, mask)
+        if step % 3 == 2:  # as the environments: advance, the rules, the budget, in one call
+            mask = flew
+            terminated, truncated = legs.update(world, mask, advance=True, spent=world.done)
+        else:  # as the controller: advance after acting, the rules before the next action
+            legs.advance(flew)
+            mask = np.array([True, step % 2 == 0, True])
+            terminated, truncated = legs.update(world, mask)
         for b in range(3):
             want = refs[b].update(world, b) if mask[b] else (False, False)
+            if step % 3 == 2 and mask[b] and world.done[b] and not want[0]:
+                want = (False, True)  # the budget ends the leg
             assert (bool(terminated[b]), bool(truncated[b])) == want, (b, step)
             if mask[b] and legs.phase[b] == Phase.EXPLOIT:
                 assert legs.gain[b] == refs[b].gain

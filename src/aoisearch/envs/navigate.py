@@ -85,9 +85,7 @@ class NavigateTask:
         self.reward.before(w)
         info = step_world(w, actions, hold)
         reward = self.reward.after(w, info)
-        self.legs.advance(info.active)
-        terminated, truncated = self.legs.update(w, info.active)
-        truncated |= info.done & info.active & ~terminated  # the mission's budget is spent
+        terminated, truncated = self.legs.update(w, info.active, advance=True, spent=info.done)
         return reward, terminated, truncated
 
     def observe(self) -> dict[str, np.ndarray]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numba as nb
 import numpy as np
 
 from aoisearch.config import check_int, check_range
@@ -85,9 +86,6 @@ def exploit_should_end(
     return (gain < config.min_gain) & (best_region != current_region)
 
 
-_NAV, _EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
-
-
 class LegTracker:
     """Every mission's current leg and the rules that end it (kappa_1, kappa_2, the step limit).
 
@@ -123,11 +121,12 @@ class LegTracker:
     ) -> None:
         self.handover, self.selector = handover, selector
         B = num_missions
-        self.phase = np.full(B, _NAV, dtype=np.int64)
+        self.phase = np.full(B, int(Phase.NAVIGATE), dtype=np.int64)
         self.steps = np.zeros(B, dtype=np.int64)
         self.count = np.zeros(B, dtype=np.int64)
         self.aoi_at_check = np.zeros(B, dtype=np.int64)
         self.gain = np.zeros(B, dtype=np.float64)
+        self._check: BoolArray | None = None  # (B,) scratch: the kappa_2 checks due
 
     def begin(self, world: World, missions: IntArray, regions: IntArray, phase: Phase) -> None:
         """Start a ``phase`` leg over ``regions`` for the listed missions (retargets the world).
@@ -152,29 +151,81 @@ class LegTracker:
         """One more step in the leg of every mission where ``flew`` (B,) is True."""
         self.steps += flew
 
-    def update(self, world: World, missions: BoolArray) -> tuple[BoolArray, BoolArray]:
+    def update(
+        self,
+        world: World,
+        missions: BoolArray,
+        *,
+        advance: bool = False,
+        spent: BoolArray | None = None,
+    ) -> tuple[BoolArray, BoolArray]:
         """(B,) terminated, truncated: the legs of the ``missions`` (B,) mask that end now.
 
         Each kappa_2 check that runs moves ``aoi_at_check`` and ``gain`` to this step.
+
+        Args:
+            world: the batched world.
+            missions: (B,) the missions whose legs the rules are applied to.
+            advance: first count one more step in those legs (:meth:`advance`), as the
+                environments do after a world step.
+            spent: (B,) missions whose budget is spent: their leg ends too (truncated unless a
+                rule terminates it).
         """
-        h, t, phase = self.handover, self.steps, self.phase
-        navigating = missions & (phase == _NAV)
-        arrived = navigating & (world.current_region == world.target_region)
-        exploiting = missions & (phase == _EXP)
-        terminated = arrived
-        check = exploiting & (t > 0) & (t % h.check_every == 0)
-        if check.any():
+        h, B = self.handover, missions.shape[0]
+        terminated, truncated = np.zeros(B, np.bool_), np.zeros(B, np.bool_)
+        check = self._check
+        if check is None or check.shape[0] != B:
+            check = self._check = np.zeros(B, np.bool_)
+        checks = _leg_rules(
+            missions, bool(advance), _NO_SPENT if spent is None else spent, self.phase,
+            self.steps, world.segmentation.region_id, world.pos, world.target_region,
+            h.navigate_max_steps, h.check_every, h.exploit_max_steps, terminated, truncated, check,
+        )  # fmt: skip
+        if checks:
             idx = np.flatnonzero(check)
             region = world.target_region[idx]
             now = world.region_aoi_seen[idx, region]
             cells = world.segmentation.num_cells[region]
             gain = exploit_gain(now, self.aoi_at_check[idx], cells)
             best = best_regions(world, idx, self.selector, exclude_current=False)
-            terminated = arrived.copy()
-            terminated[idx] = exploit_should_end(gain, best, region, h)
+            stop = exploit_should_end(gain, best, region, h)
+            terminated[idx] = stop
+            truncated[idx] &= ~stop  # a check that ends the leg wins over the step limit
             self.aoi_at_check[idx] = now  # the next gain is measured from this check
             self.gain[idx] = gain
-        limit = (navigating & (t >= h.navigate_max_steps)) | (
-            exploiting & (t >= h.exploit_max_steps)
-        )
-        return terminated, limit & ~terminated
+        return terminated, truncated
+
+
+_NO_SPENT = np.zeros(0, np.bool_)
+
+
+@nb.njit(cache=True, nogil=True)
+def _leg_rules(
+    missions, advance, spent, phase, steps, region_id, pos, target_region, navigate_max_steps,
+    check_every, exploit_max_steps, terminated, truncated, check,
+):  # fmt: skip  # pragma: no cover - jitted
+    """Every rule of :meth:`LegTracker.update` but the kappa_2 checks, which it marks in
+    ``check``; returns how many are due (one pass, no temporaries: the B = 1 environments pay
+    for each NumPy call)."""
+    due = 0
+    for b in range(missions.shape[0]):
+        check[b] = False
+        if not missions[b]:
+            continue
+        if advance:
+            steps[b] += 1
+        t = steps[b]
+        if phase[b] == 0:  # Phase.NAVIGATE
+            if region_id[pos[b, 0], pos[b, 1]] == target_region[b]:
+                terminated[b] = True
+            elif t >= navigate_max_steps:
+                truncated[b] = True
+        else:
+            if t > 0 and t % check_every == 0:
+                check[b] = True
+                due += 1
+            if t >= exploit_max_steps:
+                truncated[b] = True
+        if spent.shape[0] and spent[b] and not terminated[b]:
+            truncated[b] = True
+    return due
