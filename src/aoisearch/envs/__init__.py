@@ -26,6 +26,8 @@ _EXPORTS = {
     "StartConfig": "aoisearch.envs.config",
     "ExploitRewardConfig": "aoisearch.envs.rewards",
     "NavigateRewardConfig": "aoisearch.envs.rewards",
+    "LegReward": "aoisearch.envs.rewards",
+    "Shaping": "aoisearch.envs.rewards",
     "NavigateEnv": "aoisearch.envs.navigate",
     "NavigateVectorEnv": "aoisearch.envs.navigate",
     "NavigateTask": "aoisearch.envs.navigate",

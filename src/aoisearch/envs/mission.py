@@ -9,9 +9,10 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs import kernels
-from aoisearch.envs.base import TaskEnv, TaskVectorEnv
 from aoisearch.envs.config import MissionEnvConfig, StartConfig
-from aoisearch.envs.core import (
+from aoisearch.envs.observations import ego_space, observe_fresh, state_space
+from aoisearch.envs.rewards import mission_reward
+from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
     MissionStarter,
@@ -21,8 +22,7 @@ from aoisearch.envs.core import (
     resolve_maps,
     step_world,
 )
-from aoisearch.envs.observations import ego_space, observe_fresh, state_space
-from aoisearch.envs.rewards import mission_reward
+from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.sim import World
 from aoisearch.types import BoolArray, Float64Array, IntArray
 

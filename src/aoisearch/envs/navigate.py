@@ -8,9 +8,10 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from aoisearch.envs.base import TaskEnv, TaskVectorEnv
 from aoisearch.envs.config import NavigateEnvConfig
-from aoisearch.envs.core import (
+from aoisearch.envs.observations import ego_space, observe_fresh, state_space
+from aoisearch.envs.rewards import LegReward, Shaping
+from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
     MissionStarter,
@@ -20,8 +21,7 @@ from aoisearch.envs.core import (
     resolve_maps,
     step_world,
 )
-from aoisearch.envs.observations import ego_space, observe_fresh, state_space
-from aoisearch.envs.rewards import LegReward, Shaping
+from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
 from aoisearch.sim import World
 from aoisearch.sim.handover import LegTracker, Phase

@@ -34,7 +34,7 @@ from aoisearch.errors import ConfigError
 
 
 class Sb3VecEnv(VecEnv):
-    """A native vector environment (:class:`~aoisearch.envs.base.TaskVectorEnv`) for SB3.
+    """A native vector environment (:class:`~aoisearch.envs.task_env.TaskVectorEnv`) for SB3.
 
     Args:
         env: a ``NavigateVectorEnv``, ``ExploitVectorEnv`` or ``MissionVectorEnv`` (any native

@@ -1,10 +1,10 @@
 """Stepping a native vector env (next-step autoreset) and keeping per-lane episode bookkeeping.
 
 Gymnasium's next-step autoreset: the step after a sub-environment ends only resets it (its
-action is ignored, reward 0). :class:`Lanes` turns that into the stream the learners store: for
-each step, the observation acted on, whether it starts an episode, an episode id, and whether the
-step was a real transition (``valid``), plus the returns, lengths and outcomes of finished
-episodes.
+action is ignored, reward 0). :class:`VectorCollector` turns that into the stream the learners
+store: for each step of every lane (sub-environment), the observation acted on, whether it
+starts an episode, an episode id, and whether the step was a real transition (``valid``), plus
+the returns, lengths and outcomes of finished episodes.
 """
 
 from __future__ import annotations
@@ -58,8 +58,8 @@ class EpisodeStats:
         return out
 
 
-class Lanes:
-    """A vector env with the bookkeeping of :mod:`aoisearch.training.collectors`.
+class VectorCollector:
+    """Steps a vector env and keeps each lane's episode bookkeeping (the module docstring).
 
     Args:
         env: a Gymnasium vector env with next-step autoreset and Dict(state, ego) observations.

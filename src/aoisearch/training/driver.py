@@ -40,7 +40,7 @@ from aoisearch.agents.checkpoint import (
 from aoisearch.config import check_int
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
-from aoisearch.training.collectors import Lanes
+from aoisearch.training.collectors import VectorCollector
 from aoisearch.training.logger import RunLogger
 
 #: RunConfig fields that do not change a run's result (a resume may change them).
@@ -110,7 +110,7 @@ class Trainer(Protocol):
     # ``first_update_step`` (env steps before the first update, e.g. ``learning_starts``)
 
     @property
-    def lanes(self) -> Lanes: ...
+    def collector(self) -> VectorCollector: ...
 
 
 def load_run_maps(run: RunConfig) -> tuple[list[MapLike], list[MapLike]]:
@@ -306,5 +306,5 @@ def _check_learning_starts(trainer: Trainer, run: RunConfig) -> None:
 
 def _train_scalars(running: _Running, trainer: Trainer) -> dict[str, float]:
     scalars = {f"train/{k}": v for k, v in running.drain().items()}
-    scalars.update({f"train/{k}": v for k, v in trainer.lanes.stats.drain().items()})
+    scalars.update({f"train/{k}": v for k, v in trainer.collector.stats.drain().items()})
     return scalars

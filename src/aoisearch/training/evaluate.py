@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium.vector import VectorEnv
 from torch import Tensor
 
-from aoisearch.training.collectors import Lanes
+from aoisearch.training.collectors import VectorCollector
 from aoisearch.types import IntArray
 
 ActFn = Callable[[Tensor, Tensor, Tensor, Any], tuple[IntArray, Any]]
@@ -48,7 +48,7 @@ def run_episodes(
         ``episode_aoi_gain`` (AoI coverage gained during the episode), ``episodes``; with
         ``per_episode`` the arrays under ``per_episode``.
     """
-    lanes = Lanes(env)
+    lanes = VectorCollector(env)
     lanes.reset(seed)
     B = lanes.num_envs
     per_lane = math.ceil(episodes / B)

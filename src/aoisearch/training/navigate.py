@@ -17,7 +17,7 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.errors import ConfigError
 from aoisearch.sim.world import MapLike
-from aoisearch.training.collectors import Lanes
+from aoisearch.training.collectors import VectorCollector
 from aoisearch.training.evaluate import run_episodes
 from aoisearch.training.wrappers.random_targets import RandomTargetVectorEnv
 from aoisearch.types import IntArray
@@ -57,7 +57,9 @@ class NavigateTrainer:
         torch.manual_seed(seed)
         self.learner = DDQNLearner(config)
         self.rng = np.random.default_rng(seed)
-        self.lanes = Lanes(self._env(config.num_envs, maps, config.random_target_fraction))
+        self.collector = VectorCollector(
+            self._env(config.num_envs, maps, config.random_target_fraction)
+        )
         self.eval_env = self._env(min(eval_episodes, 64), eval_maps, 0.0)
         self.eval_episodes = eval_episodes
         net = config.network
@@ -92,16 +94,16 @@ class NavigateTrainer:
 
     def begin_round(self, seed: int) -> None:
         """Start every mission afresh (rounds make a checkpoint an exact restart point)."""
-        self.lanes.reset(seed)
+        self.collector.reset(seed)
         self.hidden = self.learner.online.initial_state(self.num_envs)
 
     def step(self) -> dict[str, float]:
         """One vector step of collection, then the updates that fall due; diagnostics."""
         c = self.config
-        state, ego, first = self.lanes.tensors()
+        state, ego, first = self.collector.tensors()
         eps = self.learner.epsilon(self.env_steps)
         actions, self.hidden = self.learner.act(state, ego, self.hidden, first, eps, self.rng)
-        tr = self.lanes.step(actions)
+        tr = self.collector.step(actions)
         self.replay.push(
             tr.state, tr.ego, tr.first, tr.episode, tr.action,
             tr.reward.astype(np.float32), tr.terminal, tr.truncated, tr.valid,

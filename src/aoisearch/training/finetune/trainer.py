@@ -71,6 +71,7 @@ from aoisearch.training.finetune.rollout import HOVER, LaneReplays, LegStats, Ph
 from aoisearch.types import BoolArray, IntArray
 
 NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
+_OLD_COUNTERS = {"_credit": "_unpaid"}  # counters renamed since checkpoints were written
 
 
 def _jsonable(value: Any) -> Any:
@@ -178,7 +179,7 @@ class MissionTrainer:
         }  # fmt: skip
         self.env_steps = self.vector_steps = 0
         self.nav_transitions = self.exp_transitions = 0
-        self._credit = 0  # navigate transitions not yet paid for by a DDQN update
+        self._unpaid = 0  # navigate transitions not yet paid for by a DDQN update
         self.round_missions = 0
 
     # ------------------------------------------------------------------ protocol
@@ -193,7 +194,7 @@ class MissionTrainer:
         return self.round_missions
 
     @property
-    def lanes(self) -> Any:
+    def collector(self) -> Any:
         """Holds ``stats``: the finished legs since the last log point."""
         return self._stats
 
@@ -329,7 +330,7 @@ class MissionTrainer:
                 "truncated": np.zeros(n, np.bool_), "valid": np.zeros(n, np.bool_),
             })  # fmt: skip
         self.nav_transitions += idx.size
-        self._credit += idx.size
+        self._unpaid += idx.size
         self._pending = None
 
     def _record(
@@ -423,8 +424,8 @@ class MissionTrainer:
     def _learn_navigate(self) -> dict[str, float]:
         """The DDQN updates this step's navigate transitions paid for."""
         c, out = self.ddqn_config, {}
-        while self._credit >= self.update_every:
-            self._credit -= self.update_every
+        while self._unpaid >= self.update_every:
+            self._unpaid -= self.update_every
             if self.nav_transitions < self.learning_starts:
                 continue
             batch = self.replay.sample(c.batch_size, c.seq_len, c.burn_in, self.rng)
@@ -461,7 +462,7 @@ class MissionTrainer:
         out.update({f"exploit.{k}": v for k, v in self.a2c.train_state().items()})
         out.update({f"replay.{k}": v for k, v in self.replay.state_dict().items()})
         out.update(rng_tensors(self.rng, "rng"))
-        for name in ("env_steps", "vector_steps", "nav_transitions", "exp_transitions", "_credit"):
+        for name in ("env_steps", "vector_steps", "nav_transitions", "exp_transitions", "_unpaid"):
             out[f"counter.{name}"] = torch.tensor(getattr(self, name), dtype=torch.int64)
         return out
 
@@ -479,4 +480,4 @@ class MissionTrainer:
         self.replay.load_state_dict(part(state, "replay."))
         load_rng_tensors(self.rng, state, "rng")
         for name, value in part(state, "counter.").items():
-            setattr(self, name, int(value))
+            setattr(self, _OLD_COUNTERS.get(name, name), int(value))

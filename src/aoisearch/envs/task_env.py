@@ -1,4 +1,4 @@
-"""The single and the native vector environment over any :class:`~aoisearch.envs.core.Task`.
+"""The single and the native vector environment over any :class:`~aoisearch.envs.task.Task`.
 
 :class:`TaskEnv` is a view of a task over a world of one mission; :class:`TaskVectorEnv` is the
 task over a world of ``num_envs`` missions, with Gymnasium's next-step autoreset: the step after
@@ -18,8 +18,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from aoisearch.envs.core import Task
 from aoisearch.envs.render import render_frame
+from aoisearch.envs.task import Task
 from aoisearch.errors import ConfigError
 from aoisearch.sim import NUM_ACTIONS
 

@@ -1,8 +1,9 @@
-"""What every task shares: maps, starting or continuing missions, holding missions still.
+"""The task protocol and what every task shares: maps, starting missions, holding missions still.
 
 A *task* (navigation, exploitation, the whole mission) is the batched logic of one environment
 over a :class:`~aoisearch.sim.World` of B missions; the single environment runs it with B = 1 and
-the vector environment with B = ``num_envs``, so both share one copy of every rule.
+the vector environment with B = ``num_envs`` (:mod:`aoisearch.envs.task_env`), so both share one
+copy of every rule.
 """
 
 from __future__ import annotations
