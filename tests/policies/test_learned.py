@@ -18,6 +18,8 @@ from aoisearch.sim import EgoMode, World
 
 ABLATION = {"no_visits": False, "binary_visits": False, "no_ego_map": False}
 
+pytestmark = pytest.mark.usefixtures("single_threaded")
+
 
 def make_checkpoint(tmp_path: Path, task: str, algorithm: str | None = None) -> Path:
     torch.manual_seed(11)
