@@ -44,7 +44,7 @@ class ScriptedController(RegionController):
         self.log: list[np.ndarray] = []
 
     def _hand_over(self, world: World) -> None:
-        active, t = ~world.done, self.steps_in_phase
+        active, t = ~world.done, self.legs.steps
         nav_len = 3 + np.arange(world.num_missions) % 4
         end_exp = np.flatnonzero(active & (self.phase == int(Phase.EXPLOIT)) & (t >= 11))
         end_nav = np.flatnonzero(active & (self.phase == int(Phase.NAVIGATE)) & (t >= nav_len))

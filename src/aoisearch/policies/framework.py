@@ -49,9 +49,8 @@ class RegionController:
 
     Attributes (after :meth:`reset`):
         legs: the :class:`~aoisearch.sim.handover.LegTracker` of the missions' legs.
-        phase: (B,) :class:`Phase` of every mission (``legs.phase``).
-        steps_in_phase: (B,) steps flown in the current leg (``legs.steps``).
-        num_handovers: (B,) legs started so far (``legs.count``, a diagnostic).
+        phase: (B,) :class:`Phase` of every mission (``legs.phase``); ``legs.steps`` counts the
+            steps flown in each leg and ``legs.count`` the legs begun.
     """
 
     def __init__(
@@ -100,16 +99,6 @@ class RegionController:
     def phase(self) -> IntArray:
         """(B,) :class:`Phase` of every mission's leg."""
         return self.legs.phase
-
-    @property
-    def steps_in_phase(self) -> IntArray:
-        """(B,) steps flown in every mission's current leg."""
-        return self.legs.steps
-
-    @property
-    def num_handovers(self) -> IntArray:
-        """(B,) legs started so far."""
-        return self.legs.count
 
     def _navigate(self, world: World, missions: IntArray) -> None:
         if missions.size == 0:
