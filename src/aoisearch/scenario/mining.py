@@ -27,7 +27,8 @@ with five non-overlapping 8 × 8 km windows of Earth Genome's 2024 Amazon Mining
 4. rasterise each chosen window with :func:`aoisearch.scenario.geo.import_geojson` (180 × 180).
 
 The results are cached in ``data/mining_windows.npz`` (stratified),
-``data/mining_dense_windows.npz`` and ``data/mining_train_windows.npz`` so that loading needs neither rasterio nor the search;
+``data/mining_dense_windows.npz`` and ``data/mining_train_windows.npz`` so that loading needs
+neither rasterio nor the search;
 :func:`build_mining_preset` rebuilds them (a test checks each cache equals a rebuild).
 """
 
