@@ -134,6 +134,7 @@ class FleetWorld(World):
         *,
         missions: ArrayLike | None = None,
         starts: ArrayLike | None = None,
+        homes: ArrayLike | None = None,
     ) -> None:
         """(Re)start missions (all their drones): all of them, or those listed in ``missions``.
 
@@ -143,6 +144,8 @@ class FleetWorld(World):
             missions: indices of the missions to reset; default all.
             starts: explicit start cells, (listed missions, K, 2); default
                 :meth:`fleet_start_cells`.
+            homes: explicit home cells, one per drone (listed missions, K, 2); default the
+                map's home, else each drone's start (:mod:`aoisearch.sim.battery`).
         """
         M, K = self.missions, self.drones
         idx = (
@@ -186,7 +189,8 @@ class FleetWorld(World):
                             f"(share_cells=False), but two start on one; got {cells.tolist()}"
                         )
         rows = self.rows_of(idx)
-        self._start(idx, rows, np.repeat(seeds_arr, K), row_maps, start_arr)
+        home_arr = None if homes is None else np.asarray(homes, dtype=np.int64).reshape(-1, 2)
+        self._start(idx, rows, np.repeat(seeds_arr, K), row_maps, start_arr, home_arr)
 
     # ------------------------------------------------------------------ mission-level values
     @property
