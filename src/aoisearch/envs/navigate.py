@@ -8,9 +8,10 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from aoisearch.envs.base import TaskEnv, TaskVectorEnv
 from aoisearch.envs.config import NavigateEnvConfig
-from aoisearch.envs.core import (
+from aoisearch.envs.observations import ego_space, observe_fresh, state_space
+from aoisearch.envs.rewards import LegReward, Shaping
+from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
     MissionStarter,
@@ -20,10 +21,10 @@ from aoisearch.envs.core import (
     resolve_maps,
     step_world,
 )
-from aoisearch.envs.observations import ego_space, observe_fresh, state_space
-from aoisearch.envs.rewards import cell_values, navigate_reward
+from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
-from aoisearch.sim import EgoMode, World
+from aoisearch.sim import World
+from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
@@ -37,13 +38,21 @@ class NavigateTask:
         config: the environment's configuration.
         maps: the maps (or a preset name / directory; None: ``config.maps``).
         num_missions: B.
+        shaping: training-only reward terms added to the task's reward (none by default).
     """
 
-    def __init__(self, config: NavigateEnvConfig, maps: MapsArg, num_missions: int) -> None:
+    def __init__(
+        self,
+        config: NavigateEnvConfig,
+        maps: MapsArg,
+        num_missions: int,
+        shaping: Shaping | None = None,
+    ) -> None:
         self.config = config
+        self.reward = LegReward(config.reward, config.reward_source, shaping=shaping)
         self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
         self.starter = MissionStarter(self.world, config.start)
-        self.episode_step = np.zeros(num_missions, dtype=np.int64)  # (B,) steps this episode
+        self.legs = LegTracker(num_missions, config.handover, config.selector)  # one leg an episode
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -65,28 +74,18 @@ class NavigateTask:
         else:
             c = self.config
             regions = best_regions(self.world, missions, c.selector, c.exclude_current_region)
-        self.world.set_targets(regions, EgoMode.NAVIGATE, missions=missions)
-        self.episode_step[missions] = 0
+        self.legs.begin(self.world, missions, regions, Phase.NAVIGATE)
 
     def step(
         self, actions: np.ndarray, hold: IntArray
     ) -> tuple[Float64Array, BoolArray, BoolArray]:
         """Step; an episode ends in the target region (terminated), or after kappa_1 steps or
         when the mission's budget is spent (truncated)."""
-        c, w = self.config, self.world
+        w = self.world
+        self.reward.before(w)
         info = step_world(w, actions, hold)
-        p = cell_values(w, info, c.reward_source)
-        reward = navigate_reward(
-            info,
-            p,
-            c.reward,
-            aoi_threshold=w.config.aoi_threshold,
-            binary_visits=w.config.visit_encoding == "binary",
-        )
-        self.episode_step += info.active
-        terminated = info.in_target_region & info.active
-        limit = (self.episode_step >= c.handover.navigate_max_steps) | info.done
-        truncated = limit & info.active & ~terminated
+        reward = self.reward.after(w, info)
+        terminated, truncated = self.legs.update(w, info.active, advance=True, spent=info.done)
         return reward, terminated, truncated
 
     def observe(self) -> dict[str, np.ndarray]:
@@ -99,7 +98,7 @@ class NavigateTask:
     def info(self) -> dict[str, np.ndarray]:
         """Metrics, the mission step, the episode step and the target region."""
         info = metrics_info(self.world)
-        info["episode_step"] = self.episode_step.copy()
+        info["episode_step"] = self.legs.steps.copy()
         info["target_region"] = self.world.target_region.copy()
         return info
 
@@ -138,7 +137,8 @@ _DOC = """
 
     Configuration:
         :class:`aoisearch.envs.NavigateEnvConfig`. Reset options: map_index, start (row, col),
-        new_mission, target_region.
+        new_mission, target_region. ``shaping``
+        (:class:`aoisearch.envs.rewards.Shaping`, training only) adds the progress term to R_n.
 """
 
 
@@ -151,8 +151,10 @@ class NavigateEnv(TaskEnv):
         *,
         maps: MapsArg = None,
         render_mode: str | None = None,
+        shaping: Shaping | None = None,
     ) -> None:
-        super().__init__(NavigateTask(as_config(NavigateEnvConfig, config), maps, 1), render_mode)
+        task = NavigateTask(as_config(NavigateEnvConfig, config), maps, 1, shaping)
+        super().__init__(task, render_mode)
 
 
 class NavigateVectorEnv(TaskVectorEnv):
@@ -167,5 +169,8 @@ class NavigateVectorEnv(TaskVectorEnv):
         config: NavigateEnvConfig | Mapping[str, Any] | None = None,
         *,
         maps: MapsArg = None,
+        shaping: Shaping | None = None,
     ) -> None:
-        super().__init__(NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs))
+        super().__init__(
+            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping)
+        )
