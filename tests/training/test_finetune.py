@@ -12,6 +12,7 @@ import torch
 from safetensors.torch import load_file
 from typer.testing import CliRunner
 
+from aoisearch.agents.checkpoint import Checkpoint
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.experiments.runner import mission_seeds
 from aoisearch.policies import Phase, RegionController, make_policy
@@ -242,3 +243,12 @@ def test_cli_trains_and_refuses_bad_input(tmp_path: Path, tiny_maps: list) -> No
     assert isinstance(bad.exception, ConfigError) and "episodes" in str(bad.exception)
     bad = runner.invoke(app, [*args, "--eval-maps", str(tmp_path / "train")])
     assert isinstance(bad.exception, ConfigError) and "held-out" in str(bad.exception)
+
+
+def test_a_checkpoint_from_before_the_counter_rename_still_resumes(tiny_maps: list) -> None:
+    trainer = MissionTrainer(small_config(), tiny_maps, episodes=3)
+    state = trainer.train_state()
+    state["counter._credit"] = state.pop("counter._unpaid") + 7  # as checkpoints wrote it
+    fresh = MissionTrainer(small_config(), tiny_maps, episodes=3)
+    fresh.load(Checkpoint(weights=trainer.weights(), meta=trainer.meta(), state=state))
+    assert fresh._unpaid == trainer._unpaid + 7 and not hasattr(fresh, "_credit")
