@@ -64,6 +64,9 @@ def evaluate(
             "--resume", help="After an interrupted run of this command: fly only the rest."
         ),
     ] = False,
+    drones: Annotated[
+        int, typer.Option("--drones", help="Drones per mission, sharing its map (K >= 1).")
+    ] = 1,
 ) -> None:
     """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report.
 
@@ -80,7 +83,7 @@ def evaluate(
             typer.echo(f"budget T = {budget:,} steps -> {target}")
         _evaluate_one(
             methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
-            ray_address, target, no_report, resume,
+            ray_address, target, no_report, resume, drones,
         )  # fmt: skip
     if len(budgets) > 1:
         typer.echo(f"wrote {write_budget_report(out, budgets)}")
@@ -88,7 +91,7 @@ def evaluate(
 
 def _evaluate_one(
     methods, maps, count, map_seed, seeds, seed, steps, batch, backend, workers, ray_address,
-    out, no_report, resume,
+    out, no_report, resume, drones=1,
 ) -> None:  # fmt: skip
     from aoisearch.experiments import EvalConfig, build_report, evaluate, save_results
     from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore
@@ -107,6 +110,7 @@ def _evaluate_one(
         backend=backend,
         num_workers=workers,
         ray_address=ray_address,
+        drones=drones,
     )
     try:
         result = evaluate(config, out=out, resume=resume)
@@ -124,6 +128,13 @@ def _evaluate_one(
             f"  {info['label']:<20} AoI {aoi['mean']:.3f} ± {aoi['std']:.3f}   "
             f"flown {flown['mean']:.3f} ± {flown['std']:.3f}   (n = {info['n']})"
         )
+        if "drones" in info:
+            s90 = info["steps_to_aoi"]["90"]["mean"]
+            typer.echo(
+                f"  {'':<20} {info['drones']} drones: steps to 90 % AoI {s90:,.0f}   "
+                f"overlap {info['overlap_at_90']['mean']:.3f} then, {info['overlap']['mean']:.3f} "
+                "at the end"
+            )
     typer.echo(f"wall time {result.summary['wall_time_s']:.1f} s")
 
 

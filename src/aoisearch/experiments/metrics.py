@@ -107,3 +107,24 @@ def method_summary(
         "aoi_at": {str(b): stat(per[f"aoi_at_{b}"]) for b in AOI_BUDGETS if b <= T},
         "aoi_auc": stat(per["aoi_auc"]),
     }
+
+
+def fleet_summary(
+    summary: dict[str, Any], fleet: dict[str, np.ndarray], drones: int
+) -> dict[str, Any]:
+    """The K-drone entries of a method's summary (:mod:`aoisearch.sim.fleet`).
+
+    ``steps_to_aoi`` counts wall-clock steps (all drones move at once); ``drone_steps_to_aoi``
+    is K times it (every drone flies each step); ``overlap`` is the per-mission fraction of the
+    imaged cells that more than one drone imaged (at the budget; ``overlap_at_90``: when the
+    mission reached 90 % AoI).
+    """
+    return {
+        "drones": int(drones),
+        "overlap": stat(fleet["overlap"]),
+        "overlap_at_90": stat(fleet["overlap_at_90"]),
+        "drone_steps_to_aoi": {
+            level: {key: drones * value for key, value in entry.items()}
+            for level, entry in summary["steps_to_aoi"].items()
+        },
+    }

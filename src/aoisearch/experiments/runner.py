@@ -27,6 +27,8 @@ left out of every AoI metric (``n_aoi`` missions); an evaluation whose maps all 
                         "aoi_auc": {...}}},
      "steps": T, "maps": [map names], "seeds": [seed indices], "mission_seeds": [[...] per map],
      "maps_without_aoi": [map names], "source": str,
+     (K > 1 drones per mission, each method also: "drones": K, "overlap": {...},
+      "drone_steps_to_aoi": {"50": {...}, ...}: K x the wall-clock steps to each level)
      "config": {... "world": the world actually flown (budget_steps = T)}, "wall_time_s": float}
 """
 
@@ -49,11 +51,19 @@ from tqdm.auto import tqdm
 
 from aoisearch.config import check_choice, check_int, to_dict
 from aoisearch.errors import ConfigError
-from aoisearch.experiments.metrics import CURVE_NAMES, method_summary
+from aoisearch.experiments.metrics import CURVE_NAMES, fleet_summary, method_summary
 from aoisearch.experiments.store import EvaluationInterruptedError, UnitStore, fingerprint
-from aoisearch.experiments.units import Grid, UnitResult, WorkUnit, quiet_worker, run_unit
+from aoisearch.experiments.units import (
+    FLEET_NAMES,
+    Grid,
+    UnitResult,
+    WorkUnit,
+    quiet_worker,
+    run_unit,
+)
 from aoisearch.policies import check_policy_names, make_policy
 from aoisearch.sim import WorldConfig
+from aoisearch.sim.fleet import check_drones
 
 BACKENDS = ("local", "ray")
 
@@ -88,6 +98,8 @@ class EvalConfig:
     """Options per method, passed to ``make_policy(name, **options)``."""
     world: WorldConfig = field(default_factory=WorldConfig)
     """The world's parameters; its budget is replaced by ``budget_steps``."""
+    drones: int = 1
+    """K drones per mission, sharing its map (:mod:`aoisearch.sim.fleet`); each has the budget."""
 
     def __post_init__(self) -> None:
         owner = "EvalConfig"
@@ -100,6 +112,7 @@ class EvalConfig:
         check_int(owner, "budget_steps", self.budget_steps, 1, 10_000_000)
         check_int(owner, "batch_size", self.batch_size, 1, 100_000)
         check_choice(owner, "backend", self.backend, BACKENDS)
+        object.__setattr__(self, "drones", check_drones(self.drones))
         check_int(owner, "num_workers", self.num_workers, 0, 4096)
         unknown = sorted(set(self.method_options) - set(self.methods))
         if unknown:
@@ -173,6 +186,7 @@ def plan_units(config: EvalConfig, maps: Sequence[Any], *, single_thread: bool) 
                     world=config.world_config,
                     keep_visits=0 if lo == 0 else None,
                     single_thread=single_thread,
+                    drones=config.drones,
                 )
             )
     return units
@@ -356,6 +370,7 @@ def evaluate(
     n = len(maps) * config.num_seeds
     T = config.budget_steps
     curves = {m: {c: np.zeros((n, T + 1), np.float32) for c in CURVE_NAMES} for m in config.methods}
+    fleet = {m: {k: np.zeros(n) for k in FLEET_NAMES} for m in config.methods}
     visits: dict[str, np.ndarray] = {}
     uses_truth: dict[str, bool] = {}
     unit_seconds = dict.fromkeys(config.methods, 0.0)
@@ -363,6 +378,8 @@ def evaluate(
         unit_seconds[res.method] += res.wall_s
         for c in CURVE_NAMES:
             curves[res.method][c][res.mission_ids] = res.curves[c]
+        for k, values in res.fleet.items():
+            fleet[res.method][k][res.mission_ids] = values
         if res.visits is not None:
             visits[res.method] = res.visits
         uses_truth[res.method] = res.uses_ground_truth
@@ -377,6 +394,8 @@ def evaluate(
             "unit_time_s": round(unit_seconds[m], 3),
             **method_summary(curves[m], aoi_missions=with_aoi if empty else None),
         }
+        if config.drones > 1:
+            methods[m].update(fleet_summary(methods[m], fleet[m], config.drones))
     summary = {
         "methods": methods,
         "steps": T,

@@ -23,7 +23,7 @@ import numpy as np
 from aoisearch.config import to_dict
 from aoisearch.errors import AoiSearchError, ConfigError
 from aoisearch.experiments.metrics import CURVE_NAMES
-from aoisearch.experiments.units import UnitResult, WorkUnit
+from aoisearch.experiments.units import FLEET_NAMES, UnitResult, WorkUnit
 from aoisearch.fileio import atomic_write, atomic_write_text
 
 UNITS_DIR = "units"
@@ -100,9 +100,10 @@ class UnitStore:
             with np.load(path, allow_pickle=False) as data:
                 curves = {c: data[c] for c in CURVE_NAMES}
                 visits = data["visits"] if "visits" in data.files else None
+                fleet = {k: data[f"fleet_{k}"] for k in FLEET_NAMES if f"fleet_{k}" in data.files}
                 result = UnitResult(
                     str(data["method"]), bool(data["uses_ground_truth"]),
-                    data["mission_ids"], curves, visits, float(data["wall_s"]),
+                    data["mission_ids"], curves, visits, float(data["wall_s"]), fleet,
                 )  # fmt: skip
         except Exception:  # a damaged unit is flown again
             return None
@@ -121,6 +122,7 @@ class UnitStore:
         }
         if result.visits is not None:
             arrays["visits"] = result.visits
+        arrays.update({f"fleet_{k}": v for k, v in result.fleet.items()})
 
         def write(handle: io.BufferedIOBase) -> None:
             np.savez_compressed(handle, **arrays)

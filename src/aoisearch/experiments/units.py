@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from aoisearch.experiments.metrics import CURVE_NAMES
+from aoisearch.experiments.metrics import CURVE_NAMES, steps_to_level
 from aoisearch.policies import make_policy
 from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.fleet import FleetWorld
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class WorkUnit:
     world: WorldConfig
     keep_visits: int | None  # local mission whose visit counts are kept (the sample path)
     single_thread: bool  # limit Numba to one thread (when units run side by side)
+    drones: int = 1  # K drones per mission (a FleetWorld when K > 1)
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,26 @@ class UnitResult:
     curves: dict[str, np.ndarray]  # curve name -> (n, T+1) float32
     visits: np.ndarray | None  # (H, W) uint16 visit counts of the kept mission
     wall_s: float
+    fleet: dict[str, np.ndarray] = field(default_factory=dict)  # FLEET_NAMES -> (n,) (K > 1)
+
+
+FLEET_NAMES: tuple[str, ...] = ("overlap", "overlap_at_90")
+"""Per-mission measures of a unit of K > 1 drones: the cells imaged by more than one drone, as a
+fraction of the imaged cells (:attr:`aoisearch.sim.fleet.FleetWorld.overlap_fraction`), at the
+end of the budget and at the step the mission reached 90 % AoI (the end if it never did)."""
+
+
+def fleet_measures(
+    curves: dict[str, np.ndarray], overlap: np.ndarray, num_cells: int
+) -> dict[str, np.ndarray]:
+    """:data:`FLEET_NAMES` of each mission from its curves and its (n, T+1) overlap counts."""
+    imaged = curves["imaged_area"].astype(np.float64) * num_cells
+    at, _ = steps_to_level(curves["aoi_coverage"], 0.9)
+    rows = np.arange(len(at))
+    return {
+        "overlap": overlap[:, -1] / np.maximum(imaged[:, -1], 1.0),
+        "overlap_at_90": overlap[rows, at] / np.maximum(imaged[rows, at], 1.0),
+    }
 
 
 def quiet_worker() -> None:
@@ -68,21 +90,37 @@ def run_unit(unit: WorkUnit) -> UnitResult:
 
         numba.set_num_threads(1)
     t0 = time.perf_counter()
-    world = World(list(unit.maps), len(unit.mission_ids), unit.world)
+    n, K = len(unit.mission_ids), unit.drones
+    world = (
+        World(list(unit.maps), n, unit.world)
+        if K == 1
+        else FleetWorld(list(unit.maps), n, unit.world, drones=K)
+    )
     world.reset(unit.seeds, unit.local_map)
     policy = make_policy(unit.method, **unit.options)
     if "torch" in sys.modules:  # a learned method: its batches are small, threads cost more
         sys.modules["torch"].set_num_threads(1)
     policy.reset(world)
+    overlap = np.zeros((n, unit.world.budget_steps + 1), dtype=np.int64)  # (n, T+1), K > 1
     while not world.done.all():
         world.step(policy.act(world))
+        if K > 1:
+            overlap[:, world.steps[0]] = world.overlap  # type: ignore[attr-defined]
+    # a fleet's curves are its missions' (all drones at once, wall-clock steps); its flown
+    # coverage sums the drones' (a cell flown by two drones counts twice)
+    lead = np.arange(0, n * K, K)
     curves = {
-        "aoi_coverage": world.hist_aoi.copy(),
-        "flown_coverage": world.hist_flown.copy(),
-        "imaged_area": world.hist_imaged.copy(),
+        "aoi_coverage": world.hist_aoi[lead].copy(),
+        "flown_coverage": world.hist_flown.reshape(n, K, -1).sum(axis=1, dtype=np.float32),
+        "imaged_area": world.hist_imaged[lead].copy(),
     }
     assert set(curves) == set(CURVE_NAMES)
-    visits = None if unit.keep_visits is None else world.visits[unit.keep_visits].copy()
+    visits = (
+        None
+        if unit.keep_visits is None
+        else world.visits[unit.keep_visits * K : (unit.keep_visits + 1) * K].sum(axis=0)
+    )
+    fleet = {} if K == 1 else fleet_measures(curves, overlap, world.height * world.width)
     return UnitResult(
         unit.method,
         bool(policy.uses_ground_truth),
@@ -90,4 +128,5 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         curves,
         visits,
         time.perf_counter() - t0,
+        fleet,
     )
