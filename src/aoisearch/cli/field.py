@@ -182,6 +182,19 @@ def plan(
         str,
         typer.Option("--end", help="Last command, at home: rtl (return to launch) or land."),
     ] = "rtl",
+    drones: Annotated[
+        int,
+        typer.Option(
+            "--drones",
+            help="Vehicles sharing the mission: K > 1 writes OUT_vehicle1.plan .. "
+            "OUT_vehicleK.plan "
+            "(and .waypoints), vehicle ids 1..K.",
+        ),
+    ] = 1,
+    starts: Annotated[
+        str | None,
+        typer.Option("--starts", help="--drones: ROW,COL;ROW,COL;... one start per vehicle."),
+    ] = None,
 ) -> None:
     """Fly a mission in the simulator and write its flight plan (.plan and .waypoints).
 
@@ -218,6 +231,41 @@ def plan(
         )
     geo = _placement(aoi_map, origin, cell_size, heading)
     config = _world_config(steps, camera_half_size)
+    if drones != 1 or starts is not None:
+        if start is not None or picture is not None:
+            raise ConfigError(
+                "--drones flies several vehicles: give their starts with --starts (not --start); "
+                "--picture draws one vehicle's path"
+            )
+        from aoisearch.field.fleet_plans import parse_starts, simulate_fleet, write_fleet_plans
+        from aoisearch.sim.fleet import check_drones
+
+        K = check_drones(drones)
+        fleet = simulate_fleet([aoi_map], method, config, drones=K, seed=seed,
+                               starts=parse_starts(starts, K))  # fmt: skip
+        side_m = config.footprint_side * geo.cell_m
+        alt = altitude if altitude is not None else round(altitude_for_footprint(side_m, fov), 2)
+        plans = write_fleet_plans(
+            out, fleet, [aoi_map], config, geo, alt, map_shape=aoi_map.shape,
+            fence_margin_m=fence_margin, nofly=aoi_map.nofly, end=end,
+            firmware_type=firmwares[firmware], cruise_speed_m_s=speed,
+        )  # fmt: skip
+        typer.echo(
+            f"{method}, {K} vehicles: {fleet.steps} steps each, AoI coverage "
+            f"{fleet.aoi_coverage:.3f}, imaged area {fleet.imaged_area:.3f}, overlap "
+            f"{fleet.overlap:.3f}; {alt:.1f} m altitude"
+        )
+        for vehicle, flight, written in plans:
+            typer.echo(
+                f"  vehicle {vehicle}: {len(flight.waypoints)} waypoints, "
+                f"{flight.length_m() / 1000:.2f} km, {flight.flight_time_s() / 60:.1f} min"
+            )
+            warning = waypoint_warning(flight)
+            if warning is not None:
+                typer.echo(f"warning: vehicle {vehicle}: {warning}", err=True)
+            for path in written:
+                typer.echo(f"wrote {path}")
+        return
     start_cell = None if start is None else parse_pair(start, "--start", int)
     with warnings.catch_warnings(record=True) as caught:  # e.g. zones cut the start off the AoI
         warnings.simplefilter("always", UserWarning)
