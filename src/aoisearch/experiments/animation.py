@@ -1,4 +1,4 @@
-"""An animated GIF of one mission: the map, the drone, the imaged area growing.
+"""An animated GIF of one mission: the map, the drone (or all K drones), the imaged area growing.
 
 Frames are composed directly as RGB arrays with NumPy (one image per frame, no plotting library on
 the loop) and written with Pillow, so a whole 18,000-step mission animates in a few seconds.
@@ -17,6 +17,7 @@ from PIL import Image
 
 from aoisearch.fileio import atomic_write
 from aoisearch.sim import World, WorldConfig
+from aoisearch.sim.fleet import FleetWorld, check_drones
 
 _GROUND = np.array([238, 232, 214], dtype=np.float32)  # bare ground
 _AOI = np.array([196, 30, 30], dtype=np.float32)  # full AoI
@@ -25,6 +26,7 @@ _DRONE = np.array([255, 200, 0], dtype=np.uint8)
 
 
 def _frame(truth: np.ndarray, seen: np.ndarray, visits: np.ndarray, pos: np.ndarray, scale: int):
+    """One RGB frame; ``visits`` are the drones' summed counts, ``pos`` (K, 2) their cells."""
     g = truth[..., None]
     rgb = _GROUND * (1.0 - g) + _AOI * g
     rgb = np.where(seen[..., None], rgb, rgb * 0.35)  # never imaged: dimmed
@@ -33,9 +35,10 @@ def _frame(truth: np.ndarray, seen: np.ndarray, visits: np.ndarray, pos: np.ndar
         visits[..., None] > 0, rgb * (1 - 0.55 - 0.3 * flown) + _FLOWN * (0.55 + 0.3 * flown), rgb
     )
     img = np.repeat(np.repeat(rgb.clip(0, 255).astype(np.uint8), scale, 0), scale, 1)
-    r, c = int(pos[0]) * scale, int(pos[1]) * scale
     half = max(2, scale)
-    img[max(r - half, 0) : r + scale + half, max(c - half, 0) : c + scale + half] = _DRONE
+    for row, col in np.asarray(pos).reshape(-1, 2):  # every drone of the mission
+        r, c = int(row) * scale, int(col) * scale
+        img[max(r - half, 0) : r + scale + half, max(c - half, 0) : c + scale + half] = _DRONE
     return img
 
 
@@ -65,6 +68,7 @@ def animate_mission(
     num_frames: int = 120,
     scale: int = 2,
     frame_ms: int = 60,
+    drones: int = 1,
 ) -> Path:
     """Fly one mission of ``policy`` over ``aoi_map`` and write it as a looping GIF.
 
@@ -77,21 +81,30 @@ def animate_mission(
         num_frames: frames over the whole mission (the last one shows the end).
         scale: pixels per cell.
         frame_ms: display time of each frame.
+        drones: K drones sharing the mission (a :class:`~aoisearch.sim.fleet.FleetWorld`; the
+            policy's K-drone form); every drone is drawn, the tracks of all of them.
 
     Returns:
         The path written.
     """
-    world = World([aoi_map], 1, config if config is not None else WorldConfig())
+    config = config if config is not None else WorldConfig()
+    K = check_drones(drones)
+    world = World([aoi_map], 1, config) if K == 1 else FleetWorld([aoi_map], 1, config, drones=K)
     world.reset([seed])
     truth = world.truth[0]
     every = max(1, world.config.budget_steps // max(num_frames - 1, 1))
-    frames = [_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale)]
+
+    def frame() -> np.ndarray:
+        visits = world.visits[0] if K == 1 else world.visits.sum(axis=0)
+        return _frame(truth, world.seen[0], visits, world.pos, scale)
+
+    frames = [frame()]
     with _one_torch_thread():
         policy.reset(world)
-        while not world.done[0]:
+        while not world.done.all():
             world.step(policy.act(world))
-            if world.steps[0] % every == 0 or world.done[0]:
-                frames.append(_frame(truth, world.seen[0], world.visits[0], world.pos[0], scale))
+            if world.steps[0] % every == 0 or world.done.all():
+                frames.append(frame())
     images = [
         Image.fromarray(f).quantize(colors=64, method=Image.Quantize.MEDIANCUT) for f in frames
     ]
