@@ -164,8 +164,9 @@ def test_incremental_view_values_equal_a_full_recount(which) -> None:
     t1, g1 = np.zeros((3, 2), np.int64), np.zeros(3)
     t2, g2 = np.zeros((3, 2), np.int64), np.zeros(3)
     viewplan_kernels.plan_on_values(
-        missions, world.pos, policy.values, policy.row_max, remaining, 1.0, slot, fields, t1, g1
-    )
+        missions, world.pos, policy.values, policy.row_max, remaining, 1.0, slot, fields,
+        np.zeros((3, 0, 4), np.int64), 0, t1, g1,
+    )  # fmt: skip
     viewplan_kernels.plan_views(
         missions, world.pos, policy.belief, world.seen, remaining, s, bonus, 1.0, world.flyable,
         world.map_index, slot, fields, t2, g2,

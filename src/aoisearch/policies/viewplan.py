@@ -32,6 +32,7 @@ import numpy as np
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.policies import greedy_kernels, viewplan_kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
@@ -164,9 +165,13 @@ class ViewPlanPolicy:
         c = self.config
         missions = np.flatnonzero(world.imaged_count != self._imaged_last)
         self._imaged_last[:] = world.imaged_count
-        if missions.size:
+        # every drone of a mission images into its map: fold in each one's footprint
+        K, B = drones_of(world), world.num_missions
+        for q in range(K) if missions.size else ():
+            rows = np.arange(B)
+            pos = world.pos[rows - rows % K + (rows + q) % K]  # (B, 2): drone q ahead's cell
             viewplan_kernels.observe_new(
-                missions, world.pos, world.config.camera_half_size, world.seen, world.known,
+                missions, pos, world.config.camera_half_size, world.seen, world.known,
                 c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
                 self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
             )  # fmt: skip
@@ -174,18 +179,20 @@ class ViewPlanPolicy:
             # views whose footprint holds such a cell lie within 2 s + radius
             s = world.config.camera_half_size
             viewplan_kernels.update_view_values(
-                missions, world.pos, 2 * s + c.smoothing_radius, self.belief, world.seen, s,
+                missions, pos, 2 * s + c.smoothing_radius, self.belief, world.seen, s,
                 c.unseen_bonus, world.flyable, world.map_index, self.values, self.row_max,
             )  # fmt: skip
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         remaining = world.config.budget_steps - world.steps
-        slot, fields = world.travel_fields(missions)
-        viewplan_kernels.plan_on_values(
-            missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
-            fields, self.targets, self.gains,
-        )  # fmt: skip
+        for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
+            slot, fields = world.travel_fields(group)
+            viewplan_kernels.plan_on_values(
+                group, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
+                fields, claims_of(world, group, self.targets), claim_reach(world), self.targets,
+                self.gains,
+            )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:
@@ -193,7 +200,9 @@ class ViewPlanPolicy:
         c = self.config
         live = ~world.done
         age = world.steps - self.belief_step
-        new = world.imaged_count - self.belief_imaged
+        # the mission's K drones image K times as fast: each row refreshes after as many new
+        # cells per drone as one drone would (else the network would run K^2 times as often)
+        new = (world.imaged_count - self.belief_imaged) / drones_of(world)
         stale = live & ((age >= c.belief_every) | (new >= c.belief_new_cells))
         if stale.any():  # refresh the missions half-way there too: fewer, larger network calls
             stale = live & ((2 * age >= c.belief_every) | (2 * new >= c.belief_new_cells))

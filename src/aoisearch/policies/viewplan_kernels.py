@@ -18,6 +18,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from aoisearch.policies.claims import is_claimed, nearer_to_another
 from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
@@ -112,8 +113,9 @@ def update_view_values(
 
 @nb.njit(cache=True, nogil=True)
 def plan_on_values(
-    missions, pos, values, row_max, remaining, travel_exponent, slot, fields, targets, gains
-):  # pragma: no cover - jitted
+    missions, pos, values, row_max, remaining, travel_exponent, slot, fields, claims, reach,
+    targets, gains,
+):  # pragma: no cover - jitted  # fmt: skip
     """The best reachable view of each listed mission from its view values (:func:`view_values`).
 
     The view maximising G(x) / (d(x) + 1) ** travel_exponent with d(x) <= remaining (ties: the
@@ -129,6 +131,11 @@ def plan_on_values(
         remaining: (B,) steps left in each mission's budget.
         travel_exponent: the travel cost's exponent (1: gain per step of travel).
         slot, fields: travel fields of the listed missions (:meth:`World.travel_fields`).
+        claims: (K, C, 4) the views other drones of each listed drone's mission fly to (views
+            within ``reach`` of one are skipped) and their cells (views nearer to another drone
+            are taken only when none is nearer to this one): :mod:`aoisearch.policies.claims`;
+            C = 0 without a fleet.
+        reach: Chebyshev distance of a skipped view to a claim.
         targets: (B, 2) written: the chosen view (the drone's cell when nothing is left).
         gains: (B,) written: G of the chosen view (0 when nothing is left).
     """
@@ -148,6 +155,11 @@ def plan_on_values(
         best_gain = 0.0
         br = pr
         bc = pc
+        fleet = claims.shape[1] > 0
+        other = 0.0  # a fleet drone's best view outside its share (taken if the share is empty)
+        other_gain = 0.0
+        orr = pr
+        oc = pc
         for dr in range(height):
             if dr > budget or g_max <= 1e-12 or (best > 0.0 and g_max / _cost(dr + 1.0, e) <= best):
                 break
@@ -174,15 +186,27 @@ def plan_on_values(
                     near = dr + abs(c - pc)
                     if near > budget or (best > 0.0 and g / _cost(near + 1.0, e) <= best):
                         continue
+                    if fleet and is_claimed(claims, i, r, c, reach):
+                        continue  # another drone of the mission flies there
                     d = travel_at(fields, slot[i], pr, pc, r, c)
                     if d == UNREACHABLE or d > budget:
                         continue
                     score = g / _cost(d + 1.0, e)
-                    if score > best:
+                    if fleet and nearer_to_another(claims, i, r, c, pr, pc):
+                        if score > other:
+                            other = score
+                            other_gain = g
+                            orr = r
+                            oc = c
+                    elif score > best:
                         best = score
                         best_gain = g
                         br = r
                         bc = c
+        if best_gain == 0.0:
+            best_gain = other_gain
+            br = orr
+            bc = oc
         targets[b, 0] = br
         targets[b, 1] = bc
         gains[b] = best_gain
@@ -216,9 +240,11 @@ def plan_views(
     values = np.zeros(belief.shape, dtype=np.float64)
     row_max = np.zeros(belief.shape[:2], dtype=np.float64)
     view_values(missions, belief, seen, s, bonus, flyable, map_index, values, row_max)
+    no_claims = np.zeros((missions.shape[0], 0, 4), dtype=np.int64)
     plan_on_values(
-        missions, pos, values, row_max, remaining, travel_exponent, slot, fields, targets, gains
-    )
+        missions, pos, values, row_max, remaining, travel_exponent, slot, fields, no_claims, 0,
+        targets, gains,
+    )  # fmt: skip
 
 
 @nb.njit(cache=True, nogil=True)
