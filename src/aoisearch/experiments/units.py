@@ -26,6 +26,7 @@ class Grid:
     truth: np.ndarray  # (H, W) float32
     detector: np.ndarray  # (H, W) float32
     nofly: np.ndarray | None = None  # (H, W) bool no-fly cells, or None
+    home: tuple[int, int] | None = None  # the map's home cell, or None (the start)
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,8 @@ class UnitResult:
     curves: dict[str, np.ndarray]  # curve name -> (n, T+1) float32
     visits: np.ndarray | None  # (H, W) uint16 visit counts of the kept mission
     wall_s: float
+    landed: np.ndarray | None = None  # (n,) bool landed home (WorldConfig.return_home)
+    steps_flown: np.ndarray | None = None  # (n,) int64 steps each mission took
     fleet: dict[str, np.ndarray] = field(default_factory=dict)  # FLEET_NAMES -> (n,) (K > 1)
 
 
@@ -84,7 +87,7 @@ def quiet_worker() -> None:
 
 
 def run_unit(unit: WorkUnit) -> UnitResult:
-    """Fly every mission of the unit to the end of its budget."""
+    """Fly every mission of the unit to the end of its budget (or its landing)."""
     if unit.single_thread:
         import numba
 
@@ -128,5 +131,7 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         curves,
         visits,
         time.perf_counter() - t0,
+        world.landed.reshape(n, K).all(axis=1),  # a fleet's mission: every drone landed
+        world.steps.reshape(n, K).max(axis=1),
         fleet,
     )
