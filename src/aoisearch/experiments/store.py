@@ -104,7 +104,8 @@ class UnitStore:
                 fleet = {k: data[f"fleet_{k}"] for k in FLEET_NAMES if f"fleet_{k}" in data.files}
                 result = UnitResult(
                     str(data["method"]), bool(data["uses_ground_truth"]),
-                    data["mission_ids"], curves, visits, float(data["wall_s"]), *ends, fleet,
+                    data["mission_ids"], curves, visits, float(data["wall_s"]), landed=ends[0],
+                    steps_flown=ends[1], fleet=fleet,
                 )  # fmt: skip
         except Exception:  # a damaged unit is flown again
             return None

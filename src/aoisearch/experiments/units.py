@@ -131,7 +131,7 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         curves,
         visits,
         time.perf_counter() - t0,
-        world.landed.reshape(n, K).all(axis=1),  # a fleet's mission: every drone landed
+        np.asarray(world.landed.reshape(n, K).all(axis=1)),  # a fleet's: every drone landed
         world.steps.reshape(n, K).max(axis=1),
         fleet,
     )
