@@ -1,5 +1,6 @@
-"""Greedy's incremental bookkeeping equals a from-scratch recompute, and its bounded plan picks
-exactly the view of the full scan (:func:`greedy_kernels.plan_views`, the brute force)."""
+"""Greedy's incremental bookkeeping (view terms, block maxima, the imaged mean that greedy and RDE
+share) equals a from-scratch recompute, and its bounded plan picks exactly the view of the full
+scan (:func:`greedy_kernels.plan_views`, the brute force)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aoisearch.policies import greedy_kernels, make_policy
+from aoisearch.policies.imaged_mean import ImagedMean
 from aoisearch.scenario import AoiMap
 from aoisearch.scenario.zones import random_zones
 from aoisearch.sim import World, WorldConfig
@@ -74,14 +76,13 @@ def test_bounded_plans_and_running_sums_equal_full_recomputes(
         world.map_index, greedy_kernels.BLOCK, maxima,
     )  # fmt: skip
     np.testing.assert_array_equal(policy.maxima, maxima)
-    np.testing.assert_array_equal(policy._row_sums, fresh._row_sums)
-    np.testing.assert_array_equal(policy._row_counts, fresh._row_counts)
+    if prior is None:  # the imaged mean's row sums, kept step by step, equal a recount
+        np.testing.assert_array_equal(policy._mean.sums, ImagedMean(world).sums)
+        np.testing.assert_array_equal(policy._mean.counts, ImagedMean(world).counts)
     means = np.zeros(B)
     greedy_kernels.seen_means(np.arange(B), world.seen, world.known, means)
     if prior is None:
-        rows = np.zeros(B)
-        missions = np.arange(B)
-        greedy_kernels.means_of_rows(missions, missions, policy._row_sums, policy._row_counts, rows)
+        rows = policy._mean.means(np.arange(B))
         np.testing.assert_allclose(rows, means, rtol=1e-12, atol=0)
     # the bounded search chooses the full scan's view, for any prior, from any drone position
     missions = np.arange(B)

@@ -25,6 +25,7 @@ from aoisearch.config import check_int, check_range
 from aoisearch.policies import greedy_kernels
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
+from aoisearch.policies.imaged_mean import ImagedMean
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
@@ -85,21 +86,17 @@ class GreedyPolicy:
         k = greedy_kernels.BLOCK
         blocks = (S, 3, -(-H // k), -(-W // k))
         self.maxima = np.zeros(blocks, dtype=np.float64)  # (S, 3, nbr, nbc) per block of views
-        self._row_sums = np.zeros((S, H), dtype=np.float64)  # (S, H) imaged detector sum per row
-        self._row_counts = np.zeros((S, H), dtype=np.int64)  # (S, H) imaged cells per row
+        self._mean = ImagedMean(world) if self.config.prior is None else None
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
         self._steps = world.steps.copy()  # (B,) world step at the last update
         self._seeds = world.seeds.copy()  # (B,) mission seeds at the last update
         self._imaged = world.imaged_count[self._lead].copy()  # (S,) imaged cells then
         everywhere = np.full((S, 2), max(H, W))
-        self._update(world, self._lead, 0 * everywhere, everywhere, everywhere * [0, 1])
+        self._update(world, self._lead, 0 * everywhere, everywhere)
         self._plan(world, np.arange(B))
 
-    def _update(
-        self, world: World, rows: IntArray, lo: IntArray, hi: IntArray, lines: IntArray
-    ) -> None:
-        """Recompute the view terms in the windows [lo, hi] of views of the listed drone rows,
-        and the imaged cells' sums of the map rows ``lines[k, 0]..lines[k, 1]`` (those imaged)."""
+    def _update(self, world: World, rows: IntArray, lo: IntArray, hi: IntArray) -> None:
+        """Recompute the view terms in the windows [lo, hi] of views of the listed drone rows."""
         c = self.config
         slots = self._slot[rows]
         greedy_kernels.update_terms(
@@ -111,11 +108,6 @@ class GreedyPolicy:
             rows, slots, lo, hi, self.terms, world.flyable, world.map_index,
             greedy_kernels.BLOCK, self.maxima,
         )  # fmt: skip
-        if c.prior is None:
-            greedy_kernels.row_sums(
-                rows, slots, lines[:, 0], lines[:, 1], world.seen, world.known, self._row_sums,
-                self._row_counts,
-            )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
         """Bring the view values up to date with what the drones imaged since the last call."""
@@ -141,23 +133,18 @@ class GreedyPolicy:
                     np.full((far.size, 2), max(world.height, world.width)),
                 ]
             )
-            s = world.config.camera_half_size  # only the footprints' map rows were imaged
-            footprint_rows = pos[near, :, 0].reshape(-1, 1) + np.array([-s, s])
-            lines = np.concatenate([footprint_rows, np.tile([0, world.height], (far.size, 1))])
-            self._update(
-                world, rows, lo.astype(np.int64), hi.astype(np.int64), lines.astype(np.int64)
-            )
+            self._update(world, rows, lo.astype(np.int64), hi.astype(np.int64))
         self._steps[:] = world.steps
         self._seeds[:] = world.seeds
         self._imaged[:] = world.imaged_count[self._lead]
+        if self._mean is not None:
+            self._mean.update(world)
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
-            slots = self._slot[missions]
-            greedy_kernels.means_of_rows(
-                missions, slots, self._row_sums, self._row_counts, self._prior
-            )
+            assert self._mean is not None
+            self._prior[missions] = self._mean.means(missions)
         for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
             slot, fields = world.travel_fields(group)
             claims = claims_of(world, group, self.targets)

@@ -55,6 +55,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.imaged_mean import ImagedMean
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import World, flight
 from aoisearch.sim.paths import UNREACHABLE
@@ -276,15 +277,13 @@ class RdePolicy:
         self.num_fallbacks = np.zeros(B, dtype=np.int64)  # (B,) plans that fell back to BFS
         self._live = np.zeros(B, dtype=np.bool_)  # (B,) the target still holds unimaged cells
         self._finished = np.zeros(B, dtype=np.bool_)  # (B,) the whole map is imaged
+        self._mean = ImagedMean(world)  # the imaged cells' mean, kept row by row
         self._plan(world, np.arange(B, dtype=np.int64))
 
     def _prior(self, world: World, missions: IntArray) -> Float64Array:
         if self.config.prior is not None:
             return np.full(missions.size, self.config.prior, dtype=np.float64)
-        seen = world.seen[missions]
-        total = np.where(seen, world.known[missions], 0.0).sum(axis=(1, 2), dtype=np.float64)
-        mean = total / np.maximum(seen.sum(axis=(1, 2)), 1)
-        return np.maximum(mean, self.config.min_prior)
+        return np.maximum(self._mean.means(missions), self.config.min_prior)
 
     def _uniforms(self, world: World, missions: IntArray) -> Float64Array:
         """(N+1, M, K, 4) draws in [0, 1): the chains' starts, then one row per iteration."""
@@ -363,6 +362,7 @@ class RdePolicy:
     def act(self, world: World) -> IntArray:
         """Plan again where the target is used up, then step every drone towards its own."""
         s = world.config.camera_half_size
+        self._mean.update(world)
         kernels.footprints_unseen(world.seen, self.targets, s, self._live)
         stale = np.flatnonzero(~self._live & ~world.done & ~self._finished)
         if stale.size:
