@@ -114,7 +114,7 @@ def main() -> None:
     numba.set_num_threads(1)
     load_before = os.getloadavg()[0]
     config = WorldConfig(budget_steps=args.steps + 10)
-    small = [random_map(60, 60, seed=0)]
+    small = [random_map(60, 60, seed=s) for s in range(2)]  # as many maps as below
     world_rate(World(small, args.missions, config), 5)  # warm-up: compile the kernels
     for name in args.planners:
         act_times(name, World(small, args.missions, config), 5)
