@@ -101,7 +101,8 @@ class LegTracker:
 
     The environments advance and update after each world step; the controller updates before
     it acts and advances after: both read the same world between two steps with the same step
-    count. A mission's budget is not a leg rule: the environments add it (truncated) themselves.
+    count. A spent budget ends a leg too (truncated) where the caller passes ``spent`` (the
+    environments do; the controller's missions simply stop flying).
 
     Args:
         num_missions: B.
