@@ -131,3 +131,35 @@ def test_flight_time_is_length_over_speed() -> None:
     plan = FlightPlan(home=(-6.0, 39.0), waypoints=[(-5.999, 39.0)], altitude_m=10.0)
     assert plan.length_m() == pytest.approx(2 * 110.6, rel=1e-3)
     assert plan.flight_time_s(4.0) == pytest.approx((plan.length_m() + 20.0) / 4.0)
+
+
+def test_zone_fences_lie_on_the_zone_cells_edges_in_the_maps_crs(tmp_path: Path) -> None:
+    """Exclusion polygons of a UTM map, back in UTM: the zone's cell edges grown by 0.2 cell."""
+    height, width, cell = 40, 60, 2.5
+    west, north = 530_000.0, 9_320_000.0
+    truth = np.zeros((height, width), dtype=np.float32)
+    truth[5:35, 35:55] = 1.0
+    nofly = np.zeros((height, width), dtype=bool)
+    nofly[10:15, 20:30] = True
+    meta = {
+        "name": "utm",
+        "crs": "EPSG:32737",
+        "geotransform": [cell, 0.0, west, 0.0, -cell, north],
+        "cell_size_m": [cell, cell],
+    }
+    save_map(tmp_path / "utm.npz", AoiMap(truth, truth.copy(), meta, nofly=nofly))
+    plan = tmp_path / "utm.plan"
+    result = runner.invoke(
+        app, ["plan", "--maps", str(tmp_path / "utm.npz"), "--method", "greedy", "--steps", "200",
+              "--start", "20,5", "--out", str(plan)],
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    fence = json.loads(plan.read_text())["geoFence"]["polygons"]
+    exclusion = [p["polygon"] for p in fence if not p["inclusion"]]
+    assert len(exclusion) == 1 and len(exclusion[0]) == 4
+    to_utm = Transformer.from_crs("EPSG:4326", "EPSG:32737", always_xy=True)
+    lat, lon = np.array(exclusion[0]).T
+    x, y = to_utm.transform(lon, lat)
+    pad = 0.2 * cell  # cell (r, c) spans x west + c*cell .. west + (c+1)*cell (rasterio's edges)
+    assert sorted({round(v, 3) for v in x}) == [west + 20 * cell - pad, west + 30 * cell + pad]
+    assert sorted({round(v, 3) for v in y}) == [north - 15 * cell - pad, north - 10 * cell + pad]
