@@ -6,8 +6,11 @@ uninformed prior: the mean detector value seen so far, or :attr:`GreedyConfig.pr
 small bonus per unimaged cell; it is divided by the travel + 1 (the shortest flyable path:
 Manhattan on maps without no-fly zones). The best view is chosen
 over all candidates at once; the view values are cached and updated from summed-area tables only
-where the drone images (:mod:`aoisearch.policies.greedy_kernels`), so a plan is one scan. The drone
-flies there, and plans again on arrival or every :attr:`GreedyConfig.replan_every` steps.
+where the drone images (:mod:`aoisearch.policies.greedy_kernels`), with the largest value terms of
+every 16 x 16 block of views, so a plan searches only the blocks whose bound can beat the best
+view found (the same view as a full scan: a test compares them; a fleet's drones, which skip each
+other's claims, still scan in full). The drone flies there, and plans again on arrival or every
+:attr:`GreedyConfig.replan_every` steps.
 
 It reads ``world.seen``, ``world.known`` and ``world.pos`` only.
 """
@@ -79,27 +82,52 @@ class GreedyPolicy:
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) value of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
         self.terms = np.zeros((S, 3, H, W), dtype=np.float64)  # (S, 3, H, W) A, C, U per view
+        k = greedy_kernels.BLOCK
+        blocks = (S, 3, -(-H // k), -(-W // k))
+        self.maxima = np.zeros(blocks, dtype=np.float64)  # (S, 3, nbr, nbc) per block of views
+        self._row_sums = np.zeros((S, H), dtype=np.float64)  # (S, H) imaged detector sum per row
+        self._row_counts = np.zeros((S, H), dtype=np.int64)  # (S, H) imaged cells per row
         self._prior = np.full(B, self.config.prior or 0.0, dtype=np.float64)  # (B,)
         self._steps = world.steps.copy()  # (B,) world step at the last update
+        self._seeds = world.seeds.copy()  # (B,) mission seeds at the last update
         self._imaged = world.imaged_count[self._lead].copy()  # (S,) imaged cells then
-        everywhere = np.zeros((S, 2), np.int64), np.full((S, 2), max(H, W))
-        self._update(world, self._lead, *everywhere)
+        everywhere = np.full((S, 2), max(H, W))
+        self._update(world, self._lead, 0 * everywhere, everywhere, everywhere * [0, 1])
         self._plan(world, np.arange(B))
 
-    def _update(self, world: World, rows: IntArray, lo: IntArray, hi: IntArray) -> None:
+    def _update(
+        self, world: World, rows: IntArray, lo: IntArray, hi: IntArray, lines: IntArray
+    ) -> None:
+        """Recompute the view terms in the windows [lo, hi] of views of the listed drone rows,
+        and the imaged cells' sums of the map rows ``lines[k, 0]..lines[k, 1]`` (those imaged)."""
         c = self.config
+        slots = self._slot[rows]
         greedy_kernels.update_terms(
-            rows, self._slot[rows], lo, hi, world.seen, world.known,
+            rows, slots, lo, hi, world.seen, world.known,
             world.config.camera_half_size, np.array(world.allowed_box, dtype=np.int64),
             c.smoothing_radius, c.prior_count, self.terms,
         )  # fmt: skip
+        greedy_kernels.block_maxima(
+            rows, slots, lo, hi, self.terms, world.flyable, world.map_index,
+            greedy_kernels.BLOCK, self.maxima,
+        )  # fmt: skip
+        if c.prior is None:
+            greedy_kernels.row_sums(
+                rows, slots, lines[:, 0], lines[:, 1], world.seen, world.known, self._row_sums,
+                self._row_counts,
+            )  # fmt: skip
 
     def _refresh(self, world: World) -> None:
         """Bring the view values up to date with what the drones imaged since the last call."""
-        changed = world.imaged_count[self._lead] != self._imaged
+        S, K = self._lead.size, drones_of(world)
+        # a mission restarted since (World.reset of some missions) is recomputed in full, even
+        # when its new start happens to image as many cells as it had imaged
+        restarted = (world.steps < self._steps) | (world.seeds != self._seeds)
+        restarted = np.any(restarted.reshape(S, K), axis=1)
+        changed = (world.imaged_count[self._lead] != self._imaged) | restarted
         if changed.any():
-            S, K = self._lead.size, drones_of(world)
-            once = changed & np.all((world.steps == self._steps + 1).reshape(S, K), axis=1)
+            stepped = np.all((world.steps == self._steps + 1).reshape(S, K), axis=1)
+            once = changed & ~restarted & stepped
             # one step images only the current footprints: views within 2s + radius change
             reach = 2 * world.config.camera_half_size + self.config.smoothing_radius
             pos = world.pos.reshape(S, K, 2)
@@ -113,20 +141,37 @@ class GreedyPolicy:
                     np.full((far.size, 2), max(world.height, world.width)),
                 ]
             )
-            self._update(world, rows, lo.astype(np.int64), hi.astype(np.int64))
+            s = world.config.camera_half_size  # only the footprints' map rows were imaged
+            footprint_rows = pos[near, :, 0].reshape(-1, 1) + np.array([-s, s])
+            lines = np.concatenate([footprint_rows, np.tile([0, world.height], (far.size, 1))])
+            self._update(
+                world, rows, lo.astype(np.int64), hi.astype(np.int64), lines.astype(np.int64)
+            )
         self._steps[:] = world.steps
+        self._seeds[:] = world.seeds
         self._imaged[:] = world.imaged_count[self._lead]
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         if c.prior is None:
-            greedy_kernels.seen_means(missions, world.seen, world.known, self._prior)
+            slots = self._slot[missions]
+            greedy_kernels.means_of_rows(
+                missions, slots, self._row_sums, self._row_counts, self._prior
+            )
         for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
             slot, fields = world.travel_fields(group)
+            claims = claims_of(world, group, self.targets)
+            if claims.shape[1] == 0:  # one drone per mission: the bounded search
+                greedy_kernels.plan_views_bounded(
+                    group, self._slot[group], world.pos, self.terms, self._prior,
+                    c.unseen_bonus, world.flyable, world.map_index, slot, fields, self.maxima,
+                    greedy_kernels.BLOCK, self.targets, self.gains,
+                )  # fmt: skip
+                continue
             greedy_kernels.plan_views(
                 group, self._slot[group], world.pos, self.terms, self._prior, c.unseen_bonus,
-                world.flyable, world.map_index, slot, fields, claims_of(world, group, self.targets),
-                claim_reach(world), self.targets, self.gains,
+                world.flyable, world.map_index, slot, fields, claims, claim_reach(world),
+                self.targets, self.gains,
             )  # fmt: skip
         self.since_plan[missions] = 0
 
