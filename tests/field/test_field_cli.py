@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import time
 from pathlib import Path
 
@@ -117,5 +118,7 @@ def test_fly_a_simulated_camera_over_a_scene(tmp_path: Path, synthetic_scene) ->
         while vehicle.modes[-1:] != [RTL] and time.monotonic() < deadline:
             time.sleep(0.01)
     assert result.exit_code == 0, result.output
-    assert "done: 13 cells flown" in result.output
+    # the return-to-home rule is on by default: half the 12 steps out, half back, landed home
+    assert re.search(r"done: \d+ cells flown, \d+ targets, landed home", result.output)
+    assert geo.cell_of(*vehicle.targets[-1][:2]) == (3, 3)
     assert vehicle.errors == [] and vehicle.modes[-1] == RTL

@@ -27,6 +27,7 @@ from aoisearch.sim import WorldConfig
 
 runner = CliRunner()
 GEO = GeoReference(origin_lat=18.54, origin_lon=-72.34, cell_m=2.0, heading_deg=20.0)
+GEO_PLAN = GeoReference(origin_lat=18.54, origin_lon=-72.34, cell_m=2.0)  # what _plan gives
 STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
@@ -273,3 +274,35 @@ def test_plan_and_fly_refuse_or_warn_about_bad_maps(tmp_path: Path, geo) -> None
     assert "warning: map 0: from the start (3, 3) a drone can image only" in result.output
     doc = json.loads((tmp_path / "bad.plan").read_text())
     assert doc["mission"]["items"][-1]["command"] == 20
+
+
+def test_plan_with_return_home_fits_the_budget(tmp_path: Path) -> None:
+    result = _plan(tmp_path, _zoned_map(), "--start", "3,3", "--return-home", "--reserve", "5")
+    assert result.exit_code == 0, result.output
+    assert "the last 0 steps home" in result.output  # the rule flew it home within the budget
+    items = json.loads((tmp_path / "bad.plan").read_text())["mission"]["items"]
+    cells = [GEO_PLAN.cell_of(*it["params"][4:6]) for it in items if it["command"] in (22, 16)]
+    assert cells[0] == cells[-1] == (3, 3)
+    flown = sum(abs(a[0] - b[0]) + abs(a[1] - b[1]) for a, b in itertools.pairwise(cells))
+    assert 0 < flown <= 40 - 5  # --steps 40 less the reserve
+
+
+def test_a_maps_home_is_where_the_plan_takes_off_and_lands(tmp_path: Path) -> None:
+    from aoisearch.errors import MapFormatError
+
+    zoned = _zoned_map()
+    homed = AoiMap(zoned.truth, zoned.detector, {"name": "h", "home": [24, 4]}, nofly=zoned.nofly)
+    result = _plan(tmp_path, homed, "--start", "3,3")
+    assert result.exit_code == 0, result.output
+    assert "(and the first 22 from home)" in result.output  # |24-3| + |4-3| round no zone
+    doc = json.loads((tmp_path / "bad.plan").read_text())
+    items = doc["mission"]["items"]
+    cells = [GEO_PLAN.cell_of(*it["params"][4:6]) for it in items if it["command"] in (22, 16)]
+    assert cells[0] == cells[-1] == (24, 4) and (3, 3) in cells
+    assert doc["mission"]["plannedHomePosition"][:2] == pytest.approx(GEO_PLAN.centre_latlon(24, 4))
+    for a, b in itertools.pairwise(cells):
+        assert not any(zoned.nofly[cell] for cell in _cells_of_leg(a, b))
+    blocked = AoiMap(zoned.truth, zoned.detector, {"name": "b", "home": [7, 5]}, nofly=zoned.nofly)
+    result = _plan(tmp_path, blocked, "--start", "3,3")  # a home in a zone
+    assert isinstance(result.exception, MapFormatError), result.output
+    assert "home [7, 5] is not flyable" in str(result.exception)

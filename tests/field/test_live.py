@@ -146,3 +146,35 @@ def test_zone_targets_and_starts_are_refused_naming_the_zone(synthetic_scene, ge
     assert live.target_cell == (5, 7) and waypoint == geo.centre_latlon(5, 7)
     with pytest.raises(MapFormatError, match="shape"):
         LiveMission((20, 24), geo, "lawnmower", nofly=np.zeros((20, 23), dtype=bool))
+
+
+def test_live_mission_flies_home_on_low_budget_by_the_simulators_rule(synthetic_scene, geo) -> None:
+    from aoisearch.sim.battery import must_return
+
+    scene, nofly = _zoned_scene(synthetic_scene)
+    config = WorldConfig(budget_steps=60, return_home=True, reserve_steps=4)
+    start = (3, 4)
+    zoned_map = dataclasses.replace(scene.aoi_map(), nofly=nofly)
+    world = World([zoned_map], 1, config)
+    policy = make_policy("greedy")
+    world.reset([0], starts=[start])
+    policy.reset(world)
+    path = [tuple(world.pos[0])]
+    while not world.done[0]:
+        world.step(policy.act(world))
+        path.append(tuple(world.pos[0]))
+    assert world.landed[0] and path[-1] == start
+    live = LiveMission(scene.shape, geo, "greedy", config, detector=scene.detector, nofly=nofly)
+    waypoint = live.start(*geo.centre_latlon(*start), scene.frame_at(*start))
+    turned = None
+    while waypoint is not None:
+        if live.returning and turned is None:
+            turned = len(live.path) - 1  # steps taken when the rule first sent it home
+            remaining = config.budget_steps - turned
+            steps_home = int(live.world.steps_home()[0])
+            assert must_return(remaining, steps_home, config.reserve_steps)
+        waypoint = live.update(*waypoint, scene.frame_at(*geo.cell_of(*waypoint)))
+    np.testing.assert_array_equal(live.path, path)  # the same turn, the same way home
+    assert live.landed and live.done and tuple(live.path[-1]) == live.home == start
+    assert turned is not None and len(live.path) - 1 <= config.budget_steps - config.reserve_steps
+    assert not nofly[live.path[:, 0], live.path[:, 1]].any()

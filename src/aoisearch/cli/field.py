@@ -118,12 +118,17 @@ def _geo(origin: str, cell_m: float, heading: float) -> GeoReference:
     return GeoReference(origin_lat=lat, origin_lon=lon, cell_m=cell_m, heading_deg=heading)
 
 
-def _world_config(steps: int | None, camera_half_size: int) -> WorldConfig:
+def _world_config(
+    steps: int | None, camera_half_size: int, return_home: bool = False, reserve: int = 0
+) -> WorldConfig:
     from aoisearch.sim import WorldConfig
 
-    if steps is None:
-        return WorldConfig(camera_half_size=camera_half_size)
-    return WorldConfig(budget_steps=steps, camera_half_size=camera_half_size)
+    options = {"camera_half_size": camera_half_size, "return_home": return_home}
+    if return_home:
+        options["reserve_steps"] = reserve
+    if steps is not None:
+        options["budget_steps"] = steps
+    return WorldConfig(**options)  # type: ignore[arg-type]
 
 
 def plan(
@@ -182,6 +187,17 @@ def plan(
         str,
         typer.Option("--end", help="Last command, at home: rtl (return to launch) or land."),
     ] = "rtl",
+    return_home: Annotated[
+        bool,
+        typer.Option(
+            "--return-home",
+            help="Fly home within --steps (the simulator's return-to-home rule, a battery of "
+            "--steps); without it the way home is flown after the --steps of the mission.",
+        ),
+    ] = False,
+    reserve: Annotated[
+        int, typer.Option("--reserve", help="--return-home: steps still held on landing.")
+    ] = 0,
 ) -> None:
     """Fly a mission in the simulator and write its flight plan (.plan and .waypoints).
 
@@ -217,7 +233,7 @@ def plan(
             "from a georeferenced photo that is still at the path in its meta"
         )
     geo = _placement(aoi_map, origin, cell_size, heading)
-    config = _world_config(steps, camera_half_size)
+    config = _world_config(steps, camera_half_size, return_home, reserve)
     start_cell = None if start is None else parse_pair(start, "--start", int)
     with warnings.catch_warnings(record=True) as caught:  # e.g. zones cut the start off the AoI
         warnings.simplefilter("always", UserWarning)
@@ -229,9 +245,10 @@ def plan(
     side_m = config.footprint_side * geo.cell_m
     alt = altitude if altitude is not None else round(altitude_for_footprint(side_m, fov), 2)
     flown = mission.path[: flown_steps + 1]
-    home = path_home([aoi_map], flown[-1], flown[0], config)
+    out_path = path_home([aoi_map], mission.home, flown[0], config)  # a map's home: to the start
+    home = path_home([aoi_map], flown[-1], mission.home, config)
     flight = plan_from_path(
-        np.concatenate([flown, home[1:]]),
+        np.concatenate([out_path, flown[1:], home[1:]]),
         geo,
         alt,
         map_shape=aoi_map.shape,
@@ -246,7 +263,9 @@ def plan(
         f"{method}: {mission.steps} steps ({flown_steps} before it hovers for good), AoI "
         f"coverage {mission.aoi_coverage:.3f}, imaged area {mission.imaged_area:.3f}; "
         f"{len(flight.waypoints)} waypoints at {alt:.1f} m ({side_m:.1f} m footprint), "
-        f"the last {len(home) - 1} steps home; {flight.length_m() / 1000:.2f} km, "
+        f"the last {len(home) - 1} steps home"
+        + (f" (and the first {len(out_path) - 1} from home)" if len(out_path) > 1 else "")
+        + f"; {flight.length_m() / 1000:.2f} km, "
         f"{flight.flight_time_s() / 60:.1f} min at {speed:g} m/s; geofence: the map "
         f"(inclusion) and {len(flight.exclusions)} no-fly polygons "
         f"({sum(len(p) for p in flight.exclusions)} vertices)"
@@ -323,6 +342,17 @@ def fly(
         float, typer.Option("--heartbeat-timeout", help="Seconds to wait for a HEARTBEAT.")
     ] = 10.0,
     camera_half_size: Annotated[int, typer.Option("--camera-half-size", help="s.")] = 2,
+    return_home: Annotated[
+        bool,
+        typer.Option(
+            "--return-home/--no-return-home",
+            help="Turn home when the remaining --steps come down to the way home plus --reserve "
+            "(the simulator's rule), and end on landing there.",
+        ),
+    ] = True,
+    reserve: Annotated[
+        int, typer.Option("--reserve", help="Steps still held on landing home.")
+    ] = 0,
 ) -> None:
     """Fly a policy on a MAVLink vehicle (guided mode), deciding each step from the camera."""
     from aoisearch.cli.scenario import parse_grid
@@ -338,7 +368,7 @@ def fly(
         )
     field_map = None if maps is None else load_map(maps)
     geo = _placement(field_map, origin, cell_m, heading)
-    config = _world_config(steps, camera_half_size)
+    config = _world_config(steps, camera_half_size, return_home, reserve)
     if scene is not None:
         if cell_m is None:
             raise ConfigError("--scene needs --cell-m (the side of a cell in metres)")
@@ -352,7 +382,10 @@ def fly(
     mission = LiveMission(shape, geo, method, config, nofly=nofly)
     cfg = FlyConfig(altitude_m=altitude, heartbeat_timeout_s=heartbeat_timeout)
     report = fly_vehicle(connect, mission, frames, cfg)
-    typer.echo(f"{report.outcome}: {len(report.path)} cells flown, {len(report.waypoints)} targets")
+    typer.echo(
+        f"{report.outcome}: {len(report.path)} cells flown, {len(report.waypoints)} targets"
+        + (", landed home" if mission.landed else "")
+    )
 
 
 def _scene_camera(imagery: ImageryScene, geo: Placement) -> FrameSource:

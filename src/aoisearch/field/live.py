@@ -10,10 +10,15 @@ Protocol, one step per waypoint:
 
 1. ``start(lat, lon, frame)``: the drone stands over its start cell; returns the first waypoint.
 2. ``update(lat, lon, frame)``: the drone has reached the last waypoint returned and took a frame
-   there; returns the next waypoint, or ``None`` when the budget is spent (return to launch).
+   there; returns the next waypoint, or ``None`` when the mission is over (return to launch):
+   the budget is spent, or, with ``WorldConfig.return_home``, the drone has landed home.
 
-A waypoint is the (lat, lon) of the centre of the cell the policy's action leads to (the same cell
-again for a hover or a move blocked at the map's edge or by a no-fly zone).
+A waypoint is the (lat, lon) of the centre of the cell the action leads to (the same cell again for
+a hover or a move blocked at the map's edge or by a no-fly zone). The action is the policy's, as
+the world will fly it (:meth:`aoisearch.sim.World.resolve_actions`): with
+``WorldConfig(return_home=True, reserve_steps=R)`` the simulator's one return-to-home rule
+(:func:`aoisearch.sim.battery.must_return`) turns the drone home when its remaining budget comes
+down to the shortest flyable path home plus the reserve, and the mission ends when it lands there.
 
 No-fly zones: give the field's ``nofly`` layer (``aoisearch fly --maps`` passes the map's) and the
 world flies around them exactly as in the simulator. A start over a zone, a reported position in
@@ -130,6 +135,21 @@ class LiveMission:
     def cell(self) -> tuple[int, int]:
         """The drone's current cell in the mission's map."""
         return int(self.world.pos[0, 0]), int(self.world.pos[0, 1])
+
+    @property
+    def returning(self) -> bool:
+        """Whether the last waypoint was a step home by the return-to-home rule."""
+        return self.started and bool(self.world.returning[0])
+
+    @property
+    def landed(self) -> bool:
+        """Whether the drone flew home and landed (``WorldConfig.return_home``)."""
+        return self.started and bool(self.world.landed[0])
+
+    @property
+    def home(self) -> tuple[int, int]:
+        """The cell the drone returns to (its start)."""
+        return int(self.world.home[0, 0]), int(self.world.home[0, 1])
 
     @property
     def target_cell(self) -> tuple[int, int] | None:
@@ -267,6 +287,7 @@ class LiveMission:
         action = int(np.asarray(self.policy.act(self.world)).reshape(-1)[0])
         if not 0 <= action < NUM_ACTIONS:
             raise FieldError(f"the policy returned action {action}; expected 0..{NUM_ACTIONS - 1}")
+        action = int(self.world.resolve_actions(np.array([action], dtype=np.int64))[0])
         target = self.check_target(self._destination(action))
         self._pending = (action, target)
         return self.geo.centre_latlon(*target)

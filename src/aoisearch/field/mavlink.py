@@ -15,7 +15,8 @@ It then flies each waypoint with SET_POSITION_TARGET_GLOBAL_INT (relative altitu
 waits until the reported position is within ``arrival_tolerance_m`` of the cell centre, takes a
 frame and asks the mission for the next waypoint. It stops early, without fighting the pilot, if
 the mode leaves guided; on a lost link or a waypoint not reached in time it commands RTL and raises;
-at the end of the budget it commands RTL.
+at the end of the mission (the budget spent, or the drone landed home by the return-to-home rule of
+``WorldConfig.return_home``) it commands RTL.
 """
 
 from __future__ import annotations

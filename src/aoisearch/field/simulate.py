@@ -25,6 +25,8 @@ class SimulatedMission:
     aoi_coverage: float  # truth mass ever imaged / truth mass of the map
     imaged_area: float  # fraction of the cells ever imaged
     steps: int  # actions taken
+    home: tuple[int, int]  # the launch and landing cell (the map's home, else the start)
+    landed: bool  # flew home and landed (WorldConfig.return_home)
 
 
 def simulate_mission(
@@ -65,6 +67,8 @@ def simulate_mission(
         aoi_coverage=float(world.aoi_coverage[0]),
         imaged_area=float(world.imaged_area[0]),
         steps=int(world.steps[0]),
+        home=(int(world.home[0, 0]), int(world.home[0, 1])),
+        landed=bool(world.landed[0]),
     )
 
 
