@@ -56,13 +56,7 @@ from aoisearch.agents.checkpoint import (
 from aoisearch.config import check_int, from_mapping
 from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig
 from aoisearch.envs.observations import observe_fresh
-from aoisearch.envs.rewards import (
-    cell_values,
-    exploit_end_bonus,
-    exploit_reward,
-    navigate_reward,
-    region_imaged_fraction,
-)
+from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.framework import Phase, RegionController, SubPolicyFn
 from aoisearch.sim import NUM_ACTIONS, World, WorldConfig
@@ -74,10 +68,10 @@ from aoisearch.training.finetune.config import (
     check_weights,
 )
 from aoisearch.training.finetune.rollout import HOVER, LaneReplays, LegStats, PhaseActor
-from aoisearch.training.wrappers.shaping import ImagedMass, target_distance
 from aoisearch.types import BoolArray, IntArray
 
 NAV, EXP = int(Phase.NAVIGATE), int(Phase.EXPLOIT)
+_OLD_COUNTERS = {"_credit": "_unpaid"}  # counters renamed since checkpoints were written
 
 
 def _jsonable(value: Any) -> Any:
@@ -173,10 +167,19 @@ class MissionTrainer:
             B, config.replay_size or ddqn.buffer_size, nav_net.state_size, nav_net.map_side
         )
         self._stats = LegStats()
-        self._mass = ImagedMass()
+        self.rewards = {
+            t: LegReward(
+                env.reward, env.reward_source, binary_visits=env.ablation.binary_visits,
+                shaping=shaping if config.shaping else Shaping(),
+            )
+            for t, env, shaping in (
+                ("navigate", self.nav_env, self.ddqn_config.shaping),
+                ("exploit", self.exp_env, self.a2c_config.shaping),
+            )
+        }  # fmt: skip
         self.env_steps = self.vector_steps = 0
         self.nav_transitions = self.exp_transitions = 0
-        self._credit = 0  # navigate transitions not yet paid for by a DDQN update
+        self._unpaid = 0  # navigate transitions not yet paid for by a DDQN update
         self.round_missions = 0
 
     # ------------------------------------------------------------------ protocol
@@ -191,7 +194,7 @@ class MissionTrainer:
         return self.round_missions
 
     @property
-    def lanes(self) -> Any:
+    def collector(self) -> Any:
         """Holds ``stats``: the finished legs since the last log point."""
         return self._stats
 
@@ -226,14 +229,19 @@ class MissionTrainer:
         assert active.any(), "step() after the round's missions ended"
         pre_nav = observe_fresh(w, self.nav_env.ablation, with_offset=True, show_target=True)
         pre_exp = observe_fresh(w, self.exp_env.ablation, with_offset=False, show_target=False)
-        t0, handovers0 = ctl.steps_in_phase.copy(), ctl.num_handovers.copy()
+        t0, legs0 = ctl.legs.steps.copy(), ctl.legs.count.copy()
         target0 = w.target_region.copy()
         h_snap, stopped0 = self.exp_actor.hidden(), ctl.stopped.copy()
         self.nav_actor.clear()
         self.exp_actor.clear()
         actions = ctl.act(w)
         halted = active & ctl.stopped & ~stopped0  # the stall rule ended the mission: truncated
-        ended = active & ((ctl.num_handovers != handovers0) | halted)
+        ended = active & ((ctl.legs.count != legs0) | halted)
+        # The end flags are read from what the hand-over did, not from the LegTracker's own
+        # (terminated, truncated), so that scripted controllers train too and the flags stay
+        # as they were: an exploitation leg stopped by the kappa_2 check on its
+        # exploit_max_steps-th step is truncated here (Exploit-v1 says terminated), and a
+        # navigation leg stopped by the stall rule on arrival is terminated here.
         arrived = w.current_region == target0
         exp_terminal = (t0 < ctl.handover.exploit_max_steps) & ~halted  # else truncated
         self._end_legs(ended, arrived, exp_terminal, target0, pre_nav)
@@ -276,8 +284,7 @@ class MissionTrainer:
             last = self._rollout[-1]
             last["terminal"][idx] = exp_terminal[idx]
             last["truncated"][idx] = ~exp_terminal[idx]
-            fraction = region_imaged_fraction(self.world, idx, regions[idx])
-            bonus = exploit_end_bonus(fraction, self.exp_env.reward)
+            bonus = self.rewards["exploit"].end_bonus(self.world, idx, regions[idx])
             last["reward"][idx] += bonus
             self._leg_return[idx] += bonus
         cov = self.world.aoi_coverage
@@ -323,7 +330,7 @@ class MissionTrainer:
                 "truncated": np.zeros(n, np.bool_), "valid": np.zeros(n, np.bool_),
             })  # fmt: skip
         self.nav_transitions += idx.size
-        self._credit += idx.size
+        self._unpaid += idx.size
         self._pending = None
 
     def _record(
@@ -362,26 +369,11 @@ class MissionTrainer:
 
     def _step_world(self, actions: IntArray, nav: BoolArray, exp: BoolArray) -> np.ndarray:
         """Step the world; (B,) reward of every mission (R_n or R_e of its phase, 0 if idle)."""
-        w, s = self.world, self.world.config.camera_half_size
-        binary = w.config.visit_encoding == "binary"
-        target = w.local_target.copy()
-        before = target_distance(w.pos, target, s)
-        self._mass.before(w)
+        w, nav_reward, exp_reward = self.world, self.rewards["navigate"], self.rewards["exploit"]
+        nav_reward.before(w)
+        exp_reward.before(w)
         info = w.step(actions)
-        thr = w.config.aoi_threshold
-        r_nav = navigate_reward(
-            info, cell_values(w, info, self.nav_env.reward_source), self.nav_env.reward,
-            aoi_threshold=thr, binary_visits=binary or self.nav_env.ablation.binary_visits,
-        )  # fmt: skip
-        r_exp = exploit_reward(
-            info, cell_values(w, info, self.exp_env.reward_source), self.exp_env.reward,
-            aoi_threshold=thr, binary_visits=binary or self.exp_env.ablation.binary_visits,
-        )  # fmt: skip
-        if self.config.shaping:
-            r_nav += self.ddqn_config.progress_reward * (before - target_distance(w.pos, target, s))
-            mass, _, inside = self._mass.after(w, exp)
-            c = self.a2c_config
-            r_exp += c.imaged_reward * mass + c.imaged_cell_reward * inside
+        r_nav, r_exp = nav_reward.after(w, info), exp_reward.after(w, info)
         reward = np.where(nav, r_nav, np.where(exp, r_exp, 0.0))
         if self._pending is not None:
             self._pending["reward"] = reward[self._pending["lanes"]].astype(np.float32)
@@ -432,8 +424,8 @@ class MissionTrainer:
     def _learn_navigate(self) -> dict[str, float]:
         """The DDQN updates this step's navigate transitions paid for."""
         c, out = self.ddqn_config, {}
-        while self._credit >= self.update_every:
-            self._credit -= self.update_every
+        while self._unpaid >= self.update_every:
+            self._unpaid -= self.update_every
             if self.nav_transitions < self.learning_starts:
                 continue
             batch = self.replay.sample(c.batch_size, c.seq_len, c.burn_in, self.rng)
@@ -470,7 +462,7 @@ class MissionTrainer:
         out.update({f"exploit.{k}": v for k, v in self.a2c.train_state().items()})
         out.update({f"replay.{k}": v for k, v in self.replay.state_dict().items()})
         out.update(rng_tensors(self.rng, "rng"))
-        for name in ("env_steps", "vector_steps", "nav_transitions", "exp_transitions", "_credit"):
+        for name in ("env_steps", "vector_steps", "nav_transitions", "exp_transitions", "_unpaid"):
             out[f"counter.{name}"] = torch.tensor(getattr(self, name), dtype=torch.int64)
         return out
 
@@ -488,4 +480,4 @@ class MissionTrainer:
         self.replay.load_state_dict(part(state, "replay."))
         load_rng_tensors(self.rng, state, "rng")
         for name, value in part(state, "counter.").items():
-            setattr(self, name, int(value))
+            setattr(self, _OLD_COUNTERS.get(name, name), int(value))
