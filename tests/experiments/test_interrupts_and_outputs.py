@@ -53,7 +53,8 @@ def test_an_interrupt_keeps_finished_units_and_resume_flies_the_rest(
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)  # fmt: skip
     deadline = time.time() + 120
-    while time.time() < deadline and len(list((out / "units").glob("*.npz"))) < 2:
+    # "[!.]": a unit being written is a hidden temporary ".NAME.XXXX.tmp.npz" (fileio.atomic_write)
+    while time.time() < deadline and len(list((out / "units").glob("[!.]*.npz"))) < 2:
         time.sleep(0.02)
     os.killpg(proc.pid, sig) if sig == signal.SIGINT else proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
@@ -62,7 +63,7 @@ def test_an_interrupt_keeps_finished_units_and_resume_flies_the_rest(
     assert "interrupted after " in err and " of 32 units" in err and "--resume" in err
     done = int(err.split("interrupted after ")[1].split(" ")[0])
     assert 2 <= done < 32
-    assert len(list((out / "units").glob("*.npz"))) == done
+    assert len(list((out / "units").glob("[!.]*.npz"))) == done
     resumed = subprocess.run([AOISEARCH, *_args(maps_dir, out, "--resume")], capture_output=True,
                              text=True, check=True)  # fmt: skip
     assert f"resuming: {done} of 32 units already done, flying {32 - done}" in resumed.stdout
