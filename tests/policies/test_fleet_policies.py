@@ -76,3 +76,17 @@ def test_more_drones_than_passes_is_refused() -> None:
     world = _world(12, size=(20, 44))  # 16 allowed rows: 4 passes of 5
     with pytest.raises(ConfigError, match="12 drones cannot split 4 passes"):
         make_policy("lawnmower").reset(world)
+
+
+def test_random_drones_of_one_mission_draw_their_own_actions() -> None:
+    world = _world(3, budget=50)
+    policy = make_policy("random")
+    policy.reset(world)
+    moves = []
+    while not world.done.all():
+        moves.append(world.pos.copy())
+        world.step(policy.act(world))
+    paths = np.stack(moves)  # (T, 6, 2)
+    deltas = np.diff(paths, axis=0)
+    assert not np.array_equal(deltas[:, 0], deltas[:, 1])
+    assert not np.array_equal(deltas[:, 1], deltas[:, 2])

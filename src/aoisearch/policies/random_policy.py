@@ -35,12 +35,19 @@ class RandomConfig:
         check_int("RandomConfig", "seed", self.seed, 0)
 
 
+_DRONE_MIX = 0x5BD1E995  # separates the random actions of the drones of one mission
+
+
 def uniform_actions(stream: int, seed: int = 0) -> SubPolicyFn:
     """A sub-policy drawing a uniform action per mission and step from the mission's seed."""
 
     def act(world: World, missions: BoolArray) -> IntArray:
         del missions  # drawing for all is as cheap as drawing for some
-        return mission_random_ints(world.seeds + seed, world.steps, stream, NUM_ACTIONS)
+        seeds = world.seeds + seed
+        drone = getattr(world, "drone_index", None)  # a fleet's drones share the mission's seed
+        if drone is not None and drone.any():
+            seeds = seeds ^ (drone * _DRONE_MIX)  # drone 0 draws as the single drone would
+        return mission_random_ints(seeds, world.steps, stream, NUM_ACTIONS)
 
     return act
 
