@@ -88,3 +88,47 @@ def test_cli_trains_and_refuses_bad_budgets(tmp_path) -> None:
     assert doc["iteration"] == 1 and set(params) >= {"w1", "skip"}
     bad = runner.invoke(app, [*args[:2], "--out", str(tmp_path / "b"), "--budgets", "60,x"])
     assert bad.exit_code != 0 and "--budgets" in str(bad.exception or bad.output)
+
+
+def _killed_child(k: int, config: ViewPolicyTrainConfig, out) -> int:
+    """Fork a trainer that SIGKILLs itself at checkpoint boundary ``k``; its wait status."""
+    import os
+
+    from aoisearch.agents import checkpoint as ckpt_mod
+    from aoisearch.agents.checkpoint import KILL_AT_BOUNDARY_ENV
+
+    pid = os.fork()
+    if pid == 0:  # the child: train until the hook kills it (or to the end)
+        code = 1
+        try:
+            os.environ[KILL_AT_BOUNDARY_ENV] = str(k)
+            ckpt_mod._boundaries_passed = 0
+            train_viewpolicy(config, out, progress=False)
+            code = 0
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    return status
+
+
+@pytest.mark.slow
+def test_sigkill_at_checkpoint_boundaries_then_resume(tmp_path) -> None:
+    """SIGKILL at a file boundary of the first and of the second checkpoint (after its state,
+    its JSON, the commit rename, the pruning): the resumed run ends with the uninterrupted
+    run's weights. (Every boundary is covered for the trainer in test_checkpoint_kill.py; a
+    subset keeps this one to seconds.)"""
+    import os
+    import signal
+
+    config = replace(TINY, rl_iterations=0)
+    train_viewpolicy(config, tmp_path / "whole", progress=False)
+    want, _ = load_scorer(tmp_path / "whole" / "viewpolicy")
+    for k in (1, 3, 4, 5, 9):  # 5 boundaries per checkpoint: state, weights, json, commit, prune
+        out = tmp_path / f"kill{k}"
+        status = _killed_child(k, config, out)
+        assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL, k
+        train_viewpolicy(config, out, progress=False, resume=True)
+        got, _ = load_scorer(out / "viewpolicy")
+        for key, value in want.items():
+            assert np.array_equal(got[key], value), (k, key)
+        assert not list((out / "checkpoints").glob(".*")), "a killed write's temporary was kept"

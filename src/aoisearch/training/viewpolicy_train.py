@@ -403,6 +403,8 @@ def train_viewpolicy(
     total = config.iterations + config.rl_iterations
     logger = RunLogger(out, resume_step=start if resume else None)
     record: dict[str, Any] = {}
+    if checkpoint is not None:  # killed after its last checkpoint: the final weights are due
+        record = {k: checkpoint.meta[k] for k in ("config", "iteration", "train_s", "last")}
     stop = total if stop_after_iterations is None else min(total, start + stop_after_iterations)
     for it in tqdm(range(start, stop), desc="viewpolicy", unit="iter", disable=not progress):
         t0 = time.perf_counter()
