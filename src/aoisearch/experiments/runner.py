@@ -228,10 +228,22 @@ def _run_local(units: list[WorkUnit], workers: int, done: Done) -> None:
         for future in as_completed(futures):
             done(future.result())
     except BaseException:
-        for future in futures:
-            future.cancel()
-        for process in list(getattr(pool, "_processes", {}).values()):  # no public API for this
+        # Stop the workers, reap them, then close the parent's end of the result pipe: a worker
+        # stopped while sending a result leaves a partial message that the pool's manager thread
+        # would otherwise wait on forever (seen under load: Ctrl-C hung with two zombie workers).
+        # The pool then sees itself broken and fails the pending futures itself (cancelling them
+        # here first makes CPython 3.11's manager thread raise InvalidStateError). No public API.
+        processes = list(getattr(pool, "_processes", {}).values())
+        for process in processes:
             process.terminate()
+        for process in processes:
+            process.join(10)
+            if process.is_alive():
+                process.kill()
+                process.join()
+        writer = getattr(getattr(pool, "_result_queue", None), "_writer", None)
+        if writer is not None:
+            writer.close()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
