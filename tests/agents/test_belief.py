@@ -99,3 +99,18 @@ def test_resume_after_a_kill_gives_the_same_weights(tmp_path) -> None:
     assert (tmp_path / "cut" / "scalars.csv").read_text() == (
         tmp_path / "whole" / "scalars.csv"
     ).read_text()
+
+
+@pytest.mark.slow
+def test_a_run_killed_after_its_last_checkpoint_writes_the_weights_on_resume(tmp_path) -> None:
+    whole = train_belief(TINY, tmp_path / "run", progress=False)
+    written = sorted(p.name for p in (tmp_path / "run").glob("belief.*"))
+    a, _ = load_belief(tmp_path / "run" / "belief")
+    for name in written:  # the kill came between the last checkpoint and the weights
+        (tmp_path / "run" / name).unlink()
+    resumed = train_belief(TINY, tmp_path / "run", progress=False, resume=True)
+    assert sorted(p.name for p in (tmp_path / "run").glob("belief.*")) == written
+    assert resumed == whole
+    b, _ = load_belief(tmp_path / "run" / "belief")
+    for k, v in a.state_dict().items():
+        assert torch.equal(v, b.state_dict()[k]), k

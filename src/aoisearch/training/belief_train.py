@@ -281,6 +281,10 @@ OUTPUTS = ("belief", "data.npz", "val.npz", "scalars.csv", "tb")
 """What a run writes besides its checkpoints (``prepare_run`` guards and clears them)."""
 
 
+RECORD_KEYS = ("config", "epoch", "train_s", "data_s", "val", "train_states", "val_states")
+"""What :func:`train_belief` returns; every checkpoint's meta carries them too."""
+
+
 def train_belief(
     config: BeliefTrainConfig,
     out: str | Path,
@@ -371,6 +375,9 @@ def train_belief(
         }  # fmt: skip
         save_resumable(out, net.state_dict(), meta, optimizer_tensors(opt, "opt"))
     logger.close()
+    if not record and checkpoint is not None and start == config.epochs:
+        # killed after the last checkpoint but before the weights were written: write them now
+        record = {key: checkpoint.meta[key] for key in RECORD_KEYS}
     if record and record["epoch"] == config.epochs:
         save_belief(out / "belief", net, record)
     return record
