@@ -188,3 +188,18 @@ def test_a_start_in_a_zone_is_refused() -> None:
     world = _world(ZonedMap(base.truth, base.detector, nofly), s=1)
     with pytest.raises(ConfigError, match="flyable"):
         world.reset([0], starts=[[3, 3]])
+
+
+@SETTINGS
+@given(st.integers(1, 9), st.integers(1, 9), st.integers(1, 3), st.integers(0, 2**31 - 1))
+def test_the_compiled_action_mask_is_the_cell_rule_of_the_five_next_cells(h, w, m, seed) -> None:
+    from aoisearch.sim.constants import ACTION_DELTAS
+    from aoisearch.sim.flight import action_mask, cells_flyable
+
+    rng = np.random.default_rng(seed)
+    flyable = rng.random((m, h, w)) < 0.6
+    pos = np.stack([rng.integers(0, h, 20), rng.integers(0, w, 20)], axis=1)
+    maps = rng.integers(0, m, 20)
+    expected = cells_flyable(flyable, maps[:, None], pos[:, None, :] + ACTION_DELTAS[None])
+    expected[:, int(Action.HOVER)] = True
+    np.testing.assert_array_equal(action_mask(flyable, maps, pos), expected)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from aoisearch.config import check_choice, check_int, check_range
@@ -81,12 +82,18 @@ class WorldConfig:
 
     def state_layout(self, *, with_offset: bool = True) -> StateLayout:
         """Names and slices of the state vector (with the offset to T_L: navigation's)."""
-        return StateLayout(self.num_footprint_cells, with_offset)
+        return _state_layout(self.num_footprint_cells, with_offset)
 
     @property
     def state_size(self) -> int:
         """Length of the navigation state: o_t, V of 4 neighbours, offset to T_L (31 for s = 2)."""
         return self.state_layout().size
+
+
+@functools.cache
+def _state_layout(num_footprint_cells: int, with_offset: bool) -> StateLayout:
+    """One checked (frozen) layout per size: the envs ask for it on every step."""
+    return StateLayout(num_footprint_cells, with_offset)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -12,7 +12,7 @@ import numpy as np
 
 from aoisearch.errors import MapFormatError
 from aoisearch.sim import paths
-from aoisearch.sim.constants import ACTION_DELTAS, NUM_ACTIONS
+from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.types import BoolArray, Int32Array, IntArray
 
 
@@ -71,10 +71,18 @@ def cells_flyable(flyable: BoolArray, map_index: IntArray, cells: IntArray) -> B
 
 
 def action_mask(flyable: BoolArray, map_index: IntArray, pos: IntArray) -> BoolArray:
-    """(B, 5) the actions that move each drone onto a flyable cell (hover is always allowed)."""
-    new = pos[:, None, :] + ACTION_DELTAS[None, :, :]
-    mask = cells_flyable(flyable, map_index[:, None], new)
-    mask[:, NUM_ACTIONS - 1] = True
+    """(B, 5) the actions that move each drone onto a flyable cell (hover is always allowed).
+
+    The same rule as :func:`cells_flyable` of each drone's five next cells, in one compiled pass
+    (a test checks the two agree).
+    """
+    mask = np.empty((pos.shape[0], NUM_ACTIONS), dtype=np.bool_)
+    paths.action_masks(
+        flyable,
+        np.ascontiguousarray(map_index, dtype=np.int64),
+        np.ascontiguousarray(pos, dtype=np.int64),
+        mask,
+    )
     return mask
 
 

@@ -28,6 +28,21 @@ def manhattan(r0, c0, r1, c1):  # pragma: no cover - jitted
 
 
 @nb.njit(**_JIT)
+def action_masks(flyable, maps, pos, out):  # pragma: no cover - jitted
+    """Fill ``out`` (B, 5) bool: whether each action moves drone b onto a flyable cell of its map
+    ``flyable[maps[b]]``; hover is always allowed. Serial: the mask of one drone is 5 lookups."""
+    _, height, width = flyable.shape
+    for b in range(pos.shape[0]):
+        for a in range(ACTION_DELTAS.shape[0]):
+            if a == _HOVER:
+                out[b, a] = True
+                continue
+            r = pos[b, 0] + ACTION_DELTAS[a, 0]
+            c = pos[b, 1] + ACTION_DELTAS[a, 1]
+            out[b, a] = 0 <= r < height and 0 <= c < width and flyable[maps[b], r, c]
+
+
+@nb.njit(**_JIT)
 def bfs_field(flyable, r0, c0, out, queue, stop_r=-1, stop_c=-1):  # pragma: no cover - jitted
     """Fill ``out`` (H, W) int32 with the flyable-path distance of every cell to (r0, c0).
 
