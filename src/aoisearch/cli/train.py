@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 
 from aoisearch.cli.train_belief import belief as belief_command
+from aoisearch.cli.train_options import OVERWRITE, PROGRESS, RESUME
 from aoisearch.cli.train_viewpolicy import viewpolicy as viewpolicy_command
 
 if TYPE_CHECKING:
@@ -37,15 +38,8 @@ _NUM_EVAL = typer.Option(None, "--num-eval-maps", help="Held-out maps to use (de
 _STEPS = typer.Option(None, "--steps", help="Environment steps (default: the preset's).")
 _SEED = typer.Option(0, "--seed", help="Seed of initialisation, exploration and missions.")
 _OUT = typer.Option(..., "--out", help="Run folder: checkpoints, logs, curves, final weights.")
-_RESUME = typer.Option(
-    False, "--resume", help="Continue the run in OUT from its newest complete checkpoint."
-)
-_OVERWRITE = typer.Option(
-    False, "--overwrite", "--force", help="Delete the run held in OUT and start afresh."
-)
 _THREADS = typer.Option(1, "--threads", help="CPU threads for torch and numba (1 is best shared).")
 _ROUND = typer.Option(None, "--round-steps", help="Steps between checkpoints/evaluations.")
-_PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar.")
 _NO_LSTM = typer.Option(
     False, "--no-lstm", help="The ablation: a fully-connected layer for the LSTM."
 )
@@ -158,13 +152,13 @@ def _sub_policy_command(task: str, doc: str) -> Callable[..., None]:
         steps: int | None = _STEPS,
         seed: int = _SEED,
         out: Path = _OUT,
-        resume: bool = _RESUME,
+        resume: bool = RESUME,
         threads: int = _THREADS,
         round_steps: int | None = _ROUND,
-        progress: bool = _PROGRESS,
+        progress: bool = PROGRESS,
         no_lstm: bool = _NO_LSTM,
         ablation: str | None = _ABLATION,
-        overwrite: bool = _OVERWRITE,
+        overwrite: bool = OVERWRITE,
     ) -> None:
         _train(
             task, preset, config, maps, num_maps, eval_maps, num_eval_maps, steps, seed, out,
@@ -193,7 +187,7 @@ def curiosity(
     ),
     budget: int = typer.Option(18_000, "--budget", help="Budget T of every training mission."),
     threads: int = _THREADS,
-    overwrite: bool = _OVERWRITE,
+    overwrite: bool = OVERWRITE,
 ) -> None:
     """Train the curiosity baseline: SB3 PPO on Mission-v0 rewarded by the RND bonus."""
     from aoisearch.fileio import check_out_dir
@@ -253,10 +247,10 @@ def mission(
     eval_seeds: int = typer.Option(5, "--eval-seeds", help="Missions per held-out map."),
     seed: int = _SEED,
     out: Path = _OUT,
-    resume: bool = _RESUME,
+    resume: bool = RESUME,
     threads: int = _THREADS,
-    progress: bool = _PROGRESS,
-    overwrite: bool = _OVERWRITE,
+    progress: bool = PROGRESS,
+    overwrite: bool = OVERWRITE,
 ) -> None:
     """Fine-tune pi_n and pi_r jointly inside full adaptive missions, then evaluate on held-out
     maps before and after (OUT/navigate.*, OUT/exploit.*, OUT/mission_report.json)."""

@@ -8,6 +8,8 @@ from typing import Annotated
 
 import typer
 
+from aoisearch.cli.train_options import OVERWRITE, PROGRESS, RESUME
+
 
 def belief(
     out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
@@ -27,15 +29,9 @@ def belief(
     max_steps: Annotated[int, typer.Option("--max-steps", help="Latest snapshot step.")] = 5000,
     seed: Annotated[int, typer.Option("--seed", help="Seed of init, data and batch order.")] = 0,
     threads: Annotated[int, typer.Option("--threads", help="Torch CPU threads.")] = 1,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the newest checkpoint in OUT.")
-    ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Delete a run in OUT and start afresh.")
-    ] = False,
-    progress: Annotated[
-        bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
-    ] = True,
+    resume: bool = RESUME,
+    overwrite: bool = OVERWRITE,
+    progress: bool = PROGRESS,
 ) -> None:
     """Train the belief U-Net of `viewplan` on generated maps of every preset (and, with
     --mining-windows, real mining training windows: none of the `mining` test windows).

@@ -8,6 +8,8 @@ from typing import Annotated
 
 import typer
 
+from aoisearch.cli.train_options import OVERWRITE, PROGRESS, RESUME
+
 
 def viewpolicy(
     out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
@@ -28,15 +30,9 @@ def viewpolicy(
     ] = "cnn",
     seed: Annotated[int, typer.Option("--seed", help="Seed of init, missions, batches.")] = 0,
     threads: Annotated[int, typer.Option("--threads", help="Torch CPU threads.")] = 1,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the newest checkpoint in OUT.")
-    ] = False,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Delete a run in OUT and start afresh.")
-    ] = False,
-    progress: Annotated[
-        bool, typer.Option("--progress/--no-progress", help="Show a progress bar.")
-    ] = True,
+    resume: bool = RESUME,
+    overwrite: bool = OVERWRITE,
+    progress: bool = PROGRESS,
 ) -> None:
     """Train the viewpoint scorer of `viewpolicy` on generated training maps of every preset.
 

@@ -110,12 +110,7 @@ class BeliefTrainConfig:
         owner = "BeliefTrainConfig"
         object.__setattr__(self, "presets", tuple(self.presets))
         object.__setattr__(self, "methods", tuple(self.methods))
-        unknown = sorted(set(self.presets) - set(GENERATOR_PRESETS))
-        if unknown or not self.presets:
-            raise ConfigError(
-                f"{owner}.presets must be generator presets ({', '.join(GENERATOR_PRESETS)}; the "
-                f"mining windows are test maps); got {self.presets}"
-            )
+        check_generator_presets(owner, self.presets)
         check_int(owner, "maps_per_preset", self.maps_per_preset, 1)
         check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
         check_int(owner, "num_seeds", self.num_seeds, 1)
@@ -150,13 +145,28 @@ def mining_split(split: str, count: int | None = None) -> list[Any]:
     return windows[len(windows) - MINING_VAL_WINDOWS :]
 
 
-def split_maps(config: BeliefTrainConfig, split: str) -> list[Any]:
-    """The generated training or validation maps of every preset."""
+def check_generator_presets(owner: str, presets: tuple[str, ...]) -> None:
+    """Training maps come from the generator presets only (the mining windows are test maps)."""
+    unknown = sorted(set(presets) - set(GENERATOR_PRESETS))
+    if unknown or not presets:
+        raise ConfigError(
+            f"{owner}.presets must be generator presets ({', '.join(GENERATOR_PRESETS)}; the "
+            f"mining windows are test maps); got {presets}"
+        )
+
+
+def generated_maps(presets: tuple[str, ...], count: int, seed: int) -> list[Any]:
+    """``count`` maps of every preset, generated from ``seed``."""
     from aoisearch.scenario import load_maps
 
+    return [m for p in presets for m in load_maps(p, count=count, seed=seed)]
+
+
+def split_maps(config: BeliefTrainConfig, split: str) -> list[Any]:
+    """The generated training or validation maps of every preset."""
     count = config.maps_per_preset if split == "train" else config.val_maps_per_preset
     base = config.train_map_seed if split == "train" else config.val_map_seed
-    return [m for p in config.presets for m in load_maps(p, count=count, seed=base)]
+    return generated_maps(config.presets, count, base)
 
 
 def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
@@ -335,7 +345,8 @@ def train_belief(
     n = len(train)
     steps_per_epoch = -(-n // config.batch_size)
     logger = RunLogger(out, resume_step=start * steps_per_epoch if resume else None)
-    record: dict[str, Any] = {}
+    # killed after its last checkpoint: the record (and so the final weights) come from it
+    record = {k: checkpoint.meta[k] for k in RECORD_KEYS} if checkpoint is not None else {}
     epochs = range(start, config.epochs)
     if stop_after_epochs is not None:
         epochs = range(start, min(config.epochs, start + stop_after_epochs))
@@ -375,9 +386,6 @@ def train_belief(
         }  # fmt: skip
         save_resumable(out, net.state_dict(), meta, optimizer_tensors(opt, "opt"))
     logger.close()
-    if not record and checkpoint is not None and start == config.epochs:
-        # killed after the last checkpoint but before the weights were written: write them now
-        record = {key: checkpoint.meta[key] for key in RECORD_KEYS}
     if record and record["epoch"] == config.epochs:
         save_belief(out / "belief", net, record)
     return record

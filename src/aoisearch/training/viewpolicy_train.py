@@ -73,7 +73,11 @@ from aoisearch.policies.viewpolicy import (
 )
 from aoisearch.scenario.io import atomic_savez
 from aoisearch.sim import World, WorldConfig
-from aoisearch.training.belief_train import GENERATOR_PRESETS
+from aoisearch.training.belief_train import (
+    GENERATOR_PRESETS,
+    check_generator_presets,
+    generated_maps,
+)
 from aoisearch.training.logger import RunLogger
 from aoisearch.training.viewpolicy_net import ViewScorer, save_scorer
 
@@ -134,12 +138,7 @@ class ViewPolicyTrainConfig:
         owner = "ViewPolicyTrainConfig"
         object.__setattr__(self, "presets", tuple(self.presets))
         object.__setattr__(self, "budgets", tuple(self.budgets))
-        unknown = sorted(set(self.presets) - set(GENERATOR_PRESETS))
-        if unknown or not self.presets:
-            raise ConfigError(
-                f"{owner}.presets must be generator presets ({', '.join(GENERATOR_PRESETS)}; the "
-                f"mining windows are test maps); got {self.presets}"
-            )
+        check_generator_presets(owner, self.presets)
         if not self.budgets:
             raise ConfigError(f"{owner}.budgets must list at least one budget; got ()")
         for budget in self.budgets:
@@ -252,12 +251,7 @@ class _Recorder:
 
 def training_maps(config: ViewPolicyTrainConfig) -> list[Any]:
     """The training maps of every preset."""
-    from aoisearch.scenario import load_maps
-
-    return [
-        m for p in config.presets
-        for m in load_maps(p, count=config.maps_per_preset, seed=config.train_map_seed)
-    ]  # fmt: skip
+    return generated_maps(config.presets, config.maps_per_preset, config.train_map_seed)
 
 
 def rollout(
