@@ -30,7 +30,7 @@ from typing import Protocol
 import numpy as np
 
 from aoisearch.config import check_choice, check_int, check_range
-from aoisearch.policies import greedy_kernels, viewplan_kernels
+from aoisearch.policies import greedy_kernels, viewplan_kernels, viewplan_lookahead
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.policies.moves import at_target
@@ -68,6 +68,19 @@ class ViewPlanConfig:
     local_weight: float = 1.0
     """Learned belief: how much the local mean's change of odds since the last network run
     moves the belief's odds (0: the network's output alone until its next run)."""
+    detection_floor: float = 0.0
+    """Learned belief: a cell's belief is at least this times the share of detections among the
+    imaged cells near it (:func:`~aoisearch.policies.viewplan_kernels.detection_floor`; 0: off)."""
+    lookahead_candidates: int = 0
+    """Two-view look-ahead (:mod:`aoisearch.policies.viewplan_lookahead`): the number of best
+    myopic views re-scored by the worth per step of a tour to them and one view beyond (0: off,
+    the myopic plan)."""
+    lookahead_ratio: float = 0.5
+    """Look-ahead: a candidate's myopic worth per step is at least this share of the best's."""
+    lookahead_radius: int = 10
+    """Look-ahead: the second view lies within this Chebyshev distance of the first."""
+    lookahead_discount: float = 1.0
+    """Look-ahead: the second view's worth counts this much."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -81,6 +94,11 @@ class ViewPlanConfig:
         check_range(owner, "prior_count", self.prior_count, 0.0, None, low_open=True)
         check_range(owner, "min_prior", self.min_prior, 0.0, 1.0)
         check_range(owner, "local_weight", self.local_weight, 0.0, 10.0)
+        check_range(owner, "detection_floor", self.detection_floor, 0.0, 1.0)
+        check_int(owner, "lookahead_candidates", self.lookahead_candidates, 0, 256)
+        check_range(owner, "lookahead_ratio", self.lookahead_ratio, 0.0, 1.0)
+        check_int(owner, "lookahead_radius", self.lookahead_radius, 1, 1000)
+        check_range(owner, "lookahead_discount", self.lookahead_discount, 0.0, 10.0)
 
 
 class BeliefModel(Protocol):
@@ -154,6 +172,11 @@ class ViewPlanPolicy:
             self.logits, self.model is not None, self.mine, self.n_near, self.m_near, self.l0,
             self.belief,
         )  # fmt: skip
+        if c.detection_floor > 0.0:
+            viewplan_kernels.detection_floor(
+                missions, world.pos, -1, self.n_near, self.m_near, c.prior_count,
+                c.detection_floor, self.belief,
+            )  # fmt: skip
         self.belief_step[missions] = world.steps[missions]
         self.belief_imaged[missions] = world.imaged_count[missions]
         viewplan_kernels.view_values(
@@ -175,6 +198,11 @@ class ViewPlanPolicy:
                 c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
                 self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
             )  # fmt: skip
+            if c.detection_floor > 0.0:
+                viewplan_kernels.detection_floor(
+                    missions, pos, world.config.camera_half_size + c.smoothing_radius,
+                    self.n_near, self.m_near, c.prior_count, c.detection_floor, self.belief,
+                )  # fmt: skip
             # the belief moved within s + radius of the drone, the imaged cells within s: the
             # views whose footprint holds such a cell lie within 2 s + radius
             s = world.config.camera_half_size
@@ -193,6 +221,13 @@ class ViewPlanPolicy:
                 fields, claims_of(world, group, self.targets), claim_reach(world), self.targets,
                 self.gains,
             )  # fmt: skip
+            if c.lookahead_candidates and drones_of(world) == 1:
+                viewplan_lookahead.plan_lookahead(
+                    group, world.pos, self.values, self.row_max, self.belief, world.seen,
+                    world.config.camera_half_size, c.unseen_bonus, remaining, c.travel_exponent,
+                    slot, fields, c.lookahead_candidates, c.lookahead_ratio, c.lookahead_radius,
+                    c.lookahead_discount, self.targets, self.gains,
+                )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:

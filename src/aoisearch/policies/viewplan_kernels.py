@@ -346,3 +346,29 @@ def observe_new(
                     n_near[b, r, c], m_near[b, r, c], p, prior_count, logits[b, r, c],
                     l0[b, r, c], weight, use_logits,
                 )  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True)
+def detection_floor(
+    missions, pos, reach, n_near, m_near, prior_count, weight, belief
+):  # pragma: no cover - jitted
+    """Raise the belief to at least ``weight`` times the detections' share near each cell,
+    ``m_near / (n_near + prior_count)`` (the local mean without its prior: only what was
+    detected pulls a cell up), within ``reach`` (Chebyshev) of each listed drone, or over the
+    whole map where ``reach < 0``; so the cells next to a detected cluster keep the worth that
+    the imaged detections give them however low the learned belief puts them."""
+    height = belief.shape[1]
+    width = belief.shape[2]
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        r0, r1, c0, c1 = 0, height, 0, width
+        if reach >= 0:
+            r0 = max(pos[b, 0] - reach, 0)
+            r1 = min(pos[b, 0] + reach + 1, height)
+            c0 = max(pos[b, 1] - reach, 0)
+            c1 = min(pos[b, 1] + reach + 1, width)
+        for r in range(r0, r1):
+            for c in range(c0, c1):
+                floor = weight * m_near[b, r, c] / (n_near[b, r, c] + prior_count)
+                if belief[b, r, c] < floor:
+                    belief[b, r, c] = floor
