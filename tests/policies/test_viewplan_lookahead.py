@@ -118,7 +118,7 @@ def test_lookahead_is_the_best_short_tour_by_brute_force(seed) -> None:
 
 
 def test_viewplan_with_lookahead_obeys_the_world_and_never_reads_the_truth() -> None:
-    policy = make_policy("viewplan-local", lookahead_candidates=8)
+    policy = make_policy("viewplan-local", lookahead_candidates=32, lookahead_radius=3)
     maps = [random_map(40, 40, seed=i) for i in range(2)]
     check = check_policy(policy, maps, num_missions=4, steps=200, max_stall_steps=60)
     assert check.steps == 200 and (check.imaged_area > 0.3).all()

@@ -7,7 +7,10 @@ view with the largest worth per step of travel (the world's shortest flyable pat
 :meth:`~aoisearch.sim.World.travel_fields`, flown with :meth:`~aoisearch.sim.World.step_towards`)
 among those it can still reach within the
 remaining budget T - t (the method knows T), and plans again on arrival or every
-:attr:`ViewPlanConfig.replan_every` steps.
+:attr:`ViewPlanConfig.replan_every` steps. The best few views by that worth are then re-scored by
+a two-view look-ahead (:mod:`aoisearch.policies.viewplan_lookahead`): the worth per step of the
+best tour from the drone to the view and on to one more view near it, so a view inside a
+detected cluster wins over one of the same worth at its edge.
 
 Two beliefs, one planner:
 
@@ -71,10 +74,12 @@ class ViewPlanConfig:
     detection_floor: float = 0.0
     """Learned belief: a cell's belief is at least this times the share of detections among the
     imaged cells near it (:func:`~aoisearch.policies.viewplan_kernels.detection_floor`; 0: off)."""
-    lookahead_candidates: int = 0
+    lookahead_candidates: int = 8
     """Two-view look-ahead (:mod:`aoisearch.policies.viewplan_lookahead`): the number of best
     myopic views re-scored by the worth per step of a tour to them and one view beyond (0: off,
-    the myopic plan)."""
+    the myopic plan). Chosen on the validation missions (T = 6,000; AUC / steps to 90 %): off
+    0.788 / 2,568 on 100 `paper` missions and 0.708 / 3,509 on 80 mining ones; 8: 0.799 / 2,459
+    and 0.732 / 3,281; 16 and 32 no better. A fleet's drones plan myopically."""
     lookahead_ratio: float = 0.5
     """Look-ahead: a candidate's myopic worth per step is at least this share of the best's."""
     lookahead_radius: int = 10
