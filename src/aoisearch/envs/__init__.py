@@ -7,6 +7,10 @@
 - ``aoisearch/Mission-v1``: :class:`MissionEnv`, :class:`MissionVectorEnv`,
   :class:`MissionEnvConfig` (the whole search; reward = AoI coverage gained).
 
+PettingZoo parallel environments of the same tasks with K drones sharing one mission
+(:mod:`aoisearch.envs.parallel`): :class:`NavigateParallelEnv`, :class:`ExploitParallelEnv`,
+:class:`MissionParallelEnv`, or ``parallel_env("mission", drones=K)``.
+
 :class:`HistoryStack` / :class:`HistoryStackVector` stack the last 5 observations (the paper's
 [5, 31] and [5, 625] inputs).
 
@@ -40,6 +44,10 @@ _EXPORTS = {
     "HistoryStack": "aoisearch.envs.history",
     "HistoryStackVector": "aoisearch.envs.history",
     "ENV_IDS": "aoisearch.envs.registration",
+    "NavigateParallelEnv": "aoisearch.envs.parallel",
+    "ExploitParallelEnv": "aoisearch.envs.parallel",
+    "MissionParallelEnv": "aoisearch.envs.parallel",
+    "parallel_env": "aoisearch.envs.parallel",
 }
 
 __all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -10,12 +10,12 @@ from gymnasium import spaces
 
 from aoisearch.envs import kernels
 from aoisearch.envs.config import MissionEnvConfig, StartConfig
+from aoisearch.envs.fleet_start import build_starter, build_world, fleet_rows, update_fleet_view
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import mission_reward
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
-    MissionStarter,
     as_config,
     check_options,
     metrics_info,
@@ -23,7 +23,6 @@ from aoisearch.envs.task import (
     step_world,
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
-from aoisearch.sim import World
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 _NEW_MISSION = StartConfig(carry_knowledge=False)
@@ -36,20 +35,41 @@ class MissionTask:
         config: the environment's configuration.
         maps: the maps (or a preset name / directory; None: ``config.maps``).
         num_missions: B.
+        drones: K drones per mission over a :class:`~aoisearch.sim.fleet.FleetWorld` (the
+            PettingZoo environments, :mod:`aoisearch.envs.parallel`): every per-mission array
+            is then per drone row, and the global view's known and imaged channels are the
+            mission's (every drone's footprint); None: a World of one drone a mission.
+        share_cells: drones of a mission may stand on one cell (with ``drones`` only).
     """
 
-    def __init__(self, config: MissionEnvConfig, maps: MapsArg, num_missions: int) -> None:
+    def __init__(
+        self,
+        config: MissionEnvConfig,
+        maps: MapsArg,
+        num_missions: int,
+        *,
+        drones: int | None = None,
+        share_cells: bool = True,
+    ) -> None:
         self.config = config
-        w = self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
-        self.starter = MissionStarter(w, _NEW_MISSION)
+        w = self.world = build_world(
+            resolve_maps(maps, config.maps),
+            num_missions,
+            config.resolved_world,
+            drones,
+            share_cells,
+        )
+        self.starter = build_starter(w, _NEW_MISSION)
+        self._first = fleet_rows(w)  # (missions + 1,) first drone row of each; None: one drone
+        B = w.num_missions  # rows: one per drone
         k = config.global_block
         self.inv_cells = kernels.block_inverse_cells(w.height, w.width, k)
         rows, cols = self.inv_cells.shape
         # (B, 3, rows, cols) known AoI mass, imaged and flown fractions per block
-        self.view = np.zeros((num_missions, kernels.NUM_VIEW_CHANNELS, rows, cols), np.float32)
+        self.view = np.zeros((B, kernels.NUM_VIEW_CHANNELS, rows, cols), np.float32)
         s = w.config.camera_half_size
-        self._edges = np.zeros((num_missions, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1)
-        self._aoi_total = np.zeros(num_missions, dtype=np.float64)  # (B,) truth mass of the map
+        self._edges = np.zeros((B, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1)
+        self._aoi_total = np.zeros(B, dtype=np.float64)  # (B,) truth mass of the map
         self.observation_space = spaces.Dict(
             {
                 "state": state_space(w, with_offset=False),
@@ -90,10 +110,16 @@ class MissionTask:
             flown = w.resolve_actions(moves) if w.config.return_home else moves.astype(np.int64)
             kernels.snapshot_edges(s, pos_before, flown, w.seen, self._edges)
         info = step_world(w, actions, hold)
-        kernels.update_view(
-            s, self.config.global_block, pos_before, w.pos, info.active, info.prev_visits,
-            w.known, self._edges, self.inv_cells, self.view,
-        )  # fmt: skip
+        if self._first is None:
+            kernels.update_view(
+                s, self.config.global_block, pos_before, w.pos, info.active, info.prev_visits,
+                w.known, self._edges, self.inv_cells, self.view,
+            )  # fmt: skip
+        else:  # a cell one drone images is imaged for every drone of its mission
+            update_fleet_view(
+                self._first, s, self.config.global_block, pos_before, w.pos, info.active,
+                info.prev_visits, w.known, self._edges, self.inv_cells, self.view,
+            )  # fmt: skip
         reward = mission_reward(info, self._aoi_total, self.config.reward_scale)
         terminated = info.done & info.active
         return reward, terminated, np.zeros(w.num_missions, dtype=np.bool_)

@@ -9,12 +9,12 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs.config import NavigateEnvConfig
+from aoisearch.envs.fleet_start import build_starter, build_world
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
-    MissionStarter,
     as_config,
     check_options,
     metrics_info,
@@ -23,7 +23,6 @@ from aoisearch.envs.task import (
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
-from aoisearch.sim import World
 from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
@@ -39,6 +38,10 @@ class NavigateTask:
         maps: the maps (or a preset name / directory; None: ``config.maps``).
         num_missions: B.
         shaping: training-only reward terms added to the task's reward (none by default).
+        drones: K drones per mission over a :class:`~aoisearch.sim.fleet.FleetWorld` (the
+            PettingZoo environments, :mod:`aoisearch.envs.parallel`): every per-mission array
+            is then per drone row; None: a :class:`~aoisearch.sim.World` of one drone a mission.
+        share_cells: drones of a mission may stand on one cell (with ``drones`` only).
     """
 
     def __init__(
@@ -47,12 +50,22 @@ class NavigateTask:
         maps: MapsArg,
         num_missions: int,
         shaping: Shaping | None = None,
+        *,
+        drones: int | None = None,
+        share_cells: bool = True,
     ) -> None:
         self.config = config
         self.reward = LegReward(config.reward, config.reward_source, shaping=shaping)
-        self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
-        self.starter = MissionStarter(self.world, config.start)
-        self.legs = LegTracker(num_missions, config.handover, config.selector)  # one leg an episode
+        self.world = build_world(
+            resolve_maps(maps, config.maps),
+            num_missions,
+            config.resolved_world,
+            drones,
+            share_cells,
+        )
+        self.starter = build_starter(self.world, config.start)
+        # one leg an episode, one per drone row
+        self.legs = LegTracker(self.world.num_missions, config.handover, config.selector)
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )

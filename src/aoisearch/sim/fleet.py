@@ -117,15 +117,35 @@ class FleetWorld(World):
             box = np.argwhere(self.flyable[m, r0 : r1 + 1, c0 : c1 + 1]) + np.array([r0, c0])
             pool = box[np.any(box != first[n], axis=1)]
             if len(pool) < K - 1:
-                raise ConfigError(
-                    f"{K} drones need {K} distinct start cells, but map {m} has only "
-                    f"{len(pool) + 1} flyable cells in the start box rows [{r0}, {r1}] x "
-                    f"cols [{c0}, {c1}]; fly fewer drones or widen WorldConfig.start_low / "
-                    "start_high"
-                )
+                self._too_few_start_cells(int(m), len(pool) + 1)
             rng = np.random.default_rng([int(seed), 1])
             out[n, 1:] = pool[rng.choice(len(pool), K - 1, replace=False)]
         return out.reshape(-1, 2)
+
+    def start_box_cells(self) -> IntArray:
+        """(num_maps,) flyable cells of the start box on each map (the default starts' pool)."""
+        r0, r1, c0, c1 = self.start_box
+        return self.flyable[:, r0 : r1 + 1, c0 : c1 + 1].sum(axis=(1, 2)).astype(np.int64)
+
+    def check_start_box(self) -> None:
+        """Refuse maps whose start box cannot hold K distinct default starts.
+
+        Raises:
+            ConfigError: a map with fewer flyable start-box cells than drones.
+        """
+        counts = self.start_box_cells()
+        short = np.flatnonzero(counts < self.drones)
+        if short.size:
+            self._too_few_start_cells(int(short[0]), int(counts[short[0]]))
+
+    def _too_few_start_cells(self, map_index: int, cells: int) -> None:
+        r0, r1, c0, c1 = self.start_box
+        K = self.drones
+        raise ConfigError(
+            f"{K} drones need {K} distinct start cells, but map {map_index} has only {cells} "
+            f"flyable cells in the start box rows [{r0}, {r1}] x cols [{c0}, {c1}]; fly fewer "
+            "drones or widen WorldConfig.start_low / start_high"
+        )
 
     def reset(
         self,
