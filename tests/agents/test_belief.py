@@ -13,7 +13,13 @@ from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import random_map, replace_truth
-from aoisearch.training.belief_train import BeliefTrainConfig, auroc, mining_split, train_belief
+from aoisearch.training.belief_train import (
+    MINING_VAL_ROUNDS,
+    BeliefTrainConfig,
+    auroc,
+    mining_split,
+    train_belief,
+)
 
 
 def _world(maps) -> World:
@@ -64,13 +70,17 @@ def test_training_maps_are_never_the_test_maps() -> None:
     with pytest.raises(ConfigError, match="mining windows are test maps"):
         BeliefTrainConfig(presets=("paper", "mining"))
     with pytest.raises(ConfigError, match="mining_windows"):
-        BeliefTrainConfig(mining_windows=16)  # the last 5 training windows validate
+        BeliefTrainConfig(mining_windows=33)  # 20 of the 52 training windows validate
+    with pytest.raises(ConfigError, match="split must be 'train' or 'val'"):
+        mining_split("test")
     from aoisearch.scenario import load_maps
 
     train, val = mining_split("train"), mining_split("val")
-    assert len(train) == 15 and len(val) == 5 and len(mining_split("train", 4)) == 4
+    assert len(train) == 32 and len(val) == 20 and len(mining_split("train", 4)) == 4
+    assert {m.meta["round"] for m in val} == set(MINING_VAL_ROUNDS)
+    assert not {m.meta["round"] for m in train} & set(MINING_VAL_ROUNDS)
     names = {m.meta["name"] for m in train} | {m.meta["name"] for m in val}
-    assert len(names) == 20 and all(n.startswith("mining_train_") for n in names)
+    assert len(names) == 52 and all(n.startswith("mining_train_") for n in names)
     for test in load_maps("mining") + load_maps("mining-dense"):
         assert all(not np.array_equal(test.truth, m.truth) for m in train + val)
 

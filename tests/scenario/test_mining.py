@@ -24,7 +24,7 @@ pytest.importorskip("rasterio")
 def test_cache_equals_a_rebuild(selection: str) -> None:
     cached = load_mining_maps(selection=selection)
     rebuilt = build_mining_preset(write=False, selection=selection)
-    count = NUM_WINDOWS * (TRAIN_ROUNDS if selection == "train" else 1)
+    count = 52 if selection == "train" else NUM_WINDOWS
     assert len(cached) == len(rebuilt) == count
     for old, new in zip(cached, rebuilt, strict=True):
         assert np.array_equal(old.truth, new.truth)
@@ -72,17 +72,25 @@ def _outline(m) -> object:
 
 
 def test_training_windows_avoid_every_test_window() -> None:
-    """The belief's training windows overlap neither test set, nor each other, and each round
-    takes one window per stratum of 3-30 %."""
+    """The belief's training windows overlap neither test set, nor each other; rounds 1-7 take
+    one window per stratum of 3-30 % (densest first), the later rounds one of each stratum that
+    has a free window left."""
     train = load_mining_maps(selection="train")
     tests = load_mining_maps() + load_mining_maps(selection="dense")
     outlines = [_outline(m) for m in train]
     for i, a in enumerate(outlines):
         assert all(a.intersection(_outline(t)).area == 0.0 for t in tests)
         assert all(a.intersection(b).area == 0.0 for b in outlines[i + 1 :])
-    covered = np.array([float(m.truth.mean()) for m in train]).reshape(TRAIN_ROUNDS, NUM_WINDOWS)
+    rounds = np.array([m.meta["round"] for m in train])
+    assert rounds.tolist() == sorted(rounds.tolist()) and rounds.max() == TRAIN_ROUNDS
+    covered = np.array([float(m.truth.mean()) for m in train])
     strata = np.digitize(covered, np.geomspace(0.03, 0.30, NUM_WINDOWS + 1))
-    assert (strata == np.arange(NUM_WINDOWS, 0, -1)).all()
+    assert ((strata >= 1) & (strata <= NUM_WINDOWS)).all()
+    for r in range(1, TRAIN_ROUNDS + 1):
+        in_round = strata[rounds == r].tolist()
+        assert in_round == sorted(set(in_round), reverse=True)  # one per stratum, densest first
+        if r <= 7:
+            assert in_round == list(range(NUM_WINDOWS, 0, -1))
 
 
 def test_mining_count_and_bad_cache(tmp_path) -> None:

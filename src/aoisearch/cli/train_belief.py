@@ -20,7 +20,7 @@ def belief(
     mining_windows: Annotated[
         int,
         typer.Option(
-            "--mining-windows", help="Real mining training windows (never a test window; 0-15)."
+            "--mining-windows", help="Real mining training windows (never a test window; 0-32)."
         ),
     ] = 0,
     snapshots: Annotated[

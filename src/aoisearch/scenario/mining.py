@@ -22,7 +22,10 @@ with five non-overlapping 8 × 8 km windows of Earth Genome's 2024 Amazon Mining
    - training windows (selection ``"train"``, no preset: the belief of ``viewplan`` is trained
      and validated on them, :mod:`aoisearch.training.belief_train`): after the windows of both
      test sets above are taken, ``TRAIN_ROUNDS`` more rounds over the same strata, so they
-     overlap no test window (20 windows, four per stratum);
+     overlap no test window. Rounds 1-7 take one window per stratum; the densest stratum has
+     no free window left after round 7 and the others run out one by one, so rounds 8-12 take
+     one window from each stratum that still has one (52 windows in all; each window's
+     ``meta["round"]`` says its round);
 
 4. rasterise each chosen window with :func:`aoisearch.scenario.geo.import_geojson` (180 × 180).
 
@@ -54,8 +57,8 @@ SELECTIONS: dict[str, str] = {
 }
 """Window selection -> its cache file in ``data/``."""
 NUM_WINDOWS = 5
-TRAIN_ROUNDS = 4
-"""Training windows: up to this many per stratum (``selection="train"``)."""
+TRAIN_ROUNDS = 12
+"""Training windows: up to this many per stratum (``selection="train"``; 52 windows)."""
 STRATA_RANGE = (0.03, 0.30)
 """Mined fractions (of the coarse search raster) the stratified windows are spread over."""
 WINDOW_KM = 8.0
@@ -101,7 +104,7 @@ def find_mining_windows(
 
     Returns:
         One dict per window: ``lon``, ``lat`` (centre, degrees) and ``search_fraction`` (the mined
-        fraction measured by the coarse search raster).
+        fraction measured by the coarse search raster); "train" windows also their ``round``.
     """
     from aoisearch.scenario.geo import _require, rasterise_coverage, read_geojson_polygons
 
@@ -159,10 +162,10 @@ def find_mining_windows(
                     break
         return picks
 
-    def pick_strata(rounds: int, strict: bool) -> list[int]:
+    def pick_strata(rounds: int, strict: bool) -> list[tuple[int, int]]:
         picks = []
         orders = _stratum_order(sums / window_px**2)
-        for _ in range(rounds):
+        for round_ in range(1, rounds + 1):
             for order in orders:
                 pick = next((int(i) for i in order if free(int(i))), None)
                 if pick is None:
@@ -172,11 +175,11 @@ def find_mining_windows(
                         )
                     continue
                 chosen.append(pick)
-                picks.append(pick)
+                picks.append((pick, round_))
         return picks
 
     if selection == "dense":
-        picked = pick_dense()
+        picked = [(index, 0) for index in pick_dense()]
     elif selection == "stratified":
         picked = pick_strata(1, strict=True)
     else:  # training windows: away from both test sets' windows
@@ -185,15 +188,16 @@ def find_mining_windows(
         picked = pick_strata(TRAIN_ROUNDS, strict=False)
     to_lonlat = pyproj.Transformer.from_crs(SEARCH_CRS, "EPSG:4326", always_xy=True)
     windows = []
-    for index in picked:
+    for index, round_ in picked:
         lon, lat = to_lonlat.transform(centre_x[index], centre_y[index])
-        windows.append(
-            {
-                "lon": round(float(lon), 5),
-                "lat": round(float(lat), 5),
-                "search_fraction": float(sums[index]) / window_px**2,
-            }
-        )
+        window = {
+            "lon": round(float(lon), 5),
+            "lat": round(float(lat), 5),
+            "search_fraction": float(sums[index]) / window_px**2,
+        }
+        if selection == "train":
+            window["round"] = round_
+        windows.append(window)
     return windows
 
 
@@ -239,6 +243,8 @@ def build_mining_preset(
             search_fraction=window["search_fraction"],
             citation=CITATION,
         )
+        if "round" in window:
+            meta["round"] = window["round"]
         maps.append(AoiMap(truth=aoi_map.truth, detector=aoi_map.detector, meta=meta))
     if write:
         target = Path(out) if out is not None else data_dir() / SELECTIONS[selection]

@@ -4,10 +4,10 @@ Splits (never the test maps of the reports):
 
 - training maps: ``maps_per_preset`` maps of every generator preset from ``train_map_seed``, and
   the first ``mining_windows`` real training windows (:func:`mining_split`: the mining windows
-  of ``selection="train"``, which overlap no test window);
+  of ``selection="train"``, which overlap no test window, outside ``MINING_VAL_ROUNDS``);
 - validation maps: ``val_maps_per_preset`` maps of every preset from ``val_map_seed`` and the
-  last round of training windows (``MINING_VAL_WINDOWS``, one per stratum): the epoch count and
-  the planner's options were chosen on these;
+  training windows of ``MINING_VAL_ROUNDS`` (20 windows, four per stratum of 3-30 %): the
+  epoch count and the planner's options are chosen on these;
 - test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows — the test
   windows (and the ``mining-dense`` ones) are never trained or validated on.
 
@@ -57,8 +57,10 @@ from aoisearch.training.belief_data import QUANT, BeliefSamples, collect
 from aoisearch.training.logger import RunLogger
 
 GENERATOR_PRESETS = ("paper", "uniform", "clustered", "sparse", "clean")
-MINING_VAL_WINDOWS = 5
-"""The last this many real training windows (one per stratum) are the mining validation maps."""
+MINING_VAL_ROUNDS = (4, 5, 6, 7)
+"""Rounds of the real training windows (``meta["round"]``) that are the mining validation maps:
+20 windows, four per stratum, stratified like the test windows. The other 32 (rounds 1-3 and
+the partial rounds 8-12) are training maps."""
 NEAR_CELLS = 15
 """Evaluation: unimaged cells within this many cells (3 footprints) of the imaged area."""
 
@@ -78,9 +80,7 @@ class BeliefTrainConfig:
     val_map_seed: int = 2000
     """Base seed of the validation maps."""
     mining_windows: int = 0
-    """Real mining training windows (of the ``selection="train"`` windows; 0: none). 15 was
-    tried: better on the mining validation states, worse on the generated ones and worse for the
-    planner on the validation missions of both families, so the shipped run has 0."""
+    """Real mining training windows (the first of :func:`mining_split` ``("train")``; 0: none)."""
     mining_seeds: int = 1
     """Missions per mining window and method."""
     methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
@@ -114,7 +114,9 @@ class BeliefTrainConfig:
         check_int(owner, "maps_per_preset", self.maps_per_preset, 1)
         check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
         check_int(owner, "num_seeds", self.num_seeds, 1)
-        check_int(owner, "mining_windows", self.mining_windows, 0, _num_train_windows())
+        check_int(owner, "mining_windows", self.mining_windows, 0)
+        if self.mining_windows:
+            check_int(owner, "mining_windows", self.mining_windows, 0, len(mining_split("train")))
         check_int(owner, "mining_seeds", self.mining_seeds, 1)
         check_int(owner, "snapshots", self.snapshots, 1)
         check_int(owner, "min_step", self.min_step, 1)
@@ -128,21 +130,22 @@ class BeliefTrainConfig:
             object.__setattr__(self, "network", BeliefNetConfig(**self.network))
 
 
-def _num_train_windows() -> int:
-    from aoisearch.scenario.mining import NUM_WINDOWS, TRAIN_ROUNDS
-
-    return NUM_WINDOWS * TRAIN_ROUNDS - MINING_VAL_WINDOWS
-
-
 def mining_split(split: str, count: int | None = None) -> list[Any]:
-    """The real mining windows of a split: the first ``count`` training windows ("train") or
-    the last ``MINING_VAL_WINDOWS`` ("val"); never a test window."""
+    """The real mining windows of a split, never a test window.
+
+    Args:
+        split: ``"train"`` (the windows outside ``MINING_VAL_ROUNDS``, by rounds: 1-3, then the
+            partial rounds 8-12) or ``"val"`` (the 20 windows of ``MINING_VAL_ROUNDS``, round
+            by round, densest stratum first within each: validate planners and beliefs on these).
+        count: the first this many windows of the split (default: all).
+    """
     from aoisearch.scenario.mining import load_mining_maps
 
+    if split not in ("train", "val"):
+        raise ConfigError(f"mining_split: split must be 'train' or 'val'; got {split!r}")
     windows = load_mining_maps(selection="train")
-    if split == "train":
-        return windows[: len(windows) - MINING_VAL_WINDOWS][:count]
-    return windows[len(windows) - MINING_VAL_WINDOWS :]
+    chosen = [m for m in windows if (m.meta["round"] in MINING_VAL_ROUNDS) == (split == "val")]
+    return chosen[:count]
 
 
 def check_generator_presets(owner: str, presets: tuple[str, ...]) -> None:
