@@ -68,3 +68,23 @@ def test_k_drones_report_mission_curves_overlap_and_drone_steps(maps, tmp_path) 
 def test_a_bad_number_of_drones_is_refused(drones: object) -> None:
     with pytest.raises(ConfigError, match="drones per mission must be an integer"):
         _config(drones=drones)
+
+
+def test_fleet_measures_under_return_to_home_are_the_landed_missions(maps) -> None:
+    """Missions that land before the budget keep their overlap and AoI to the end of it."""
+    world_config = WorldConfig(start_low=2, start_high=31, return_home=True, reserve_steps=5)
+    config = _config(methods=("greedy",), budget_steps=300, world=world_config, drones=3)
+    result = evaluate(config, maps, progress=False)
+    world = FleetWorld(maps, 4, config.world_config, drones=3)
+    world.reset(result.mission_seeds, result.map_index)
+    policy = make_policy("greedy")
+    policy.reset(world)
+    while not world.done.all():
+        world.step(policy.act(world))
+    assert world.landed.all() and world.steps.max() < 300
+    summary = result.summary["methods"]["greedy"]
+    assert summary["overlap"]["mean"] == pytest.approx(world.overlap_fraction.mean())
+    assert 0.0 < summary["overlap_at_90"]["mean"] <= summary["overlap"]["mean"]
+    curves = result.curves["greedy"]["aoi_coverage"]
+    np.testing.assert_array_equal(curves[:, -1], world.mission_coverage.astype(np.float32))
+    np.testing.assert_array_equal(curves, world.hist_aoi[world.curve_rows])

@@ -167,3 +167,25 @@ def test_resetting_one_mission_leaves_the_others_alone() -> None:
     assert world.overlap[0] == before[1][0] and world.overlap[2] == before[1][2]
     assert (world.steps[2:4] == 0).all() and (world.steps[[0, 1, 4, 5]] == 20).all()
     assert (world.imaged_count[2:4] == world.seen[2].sum()).all()
+
+
+def test_mission_curves_under_return_to_home_are_read_from_the_last_drone_down() -> None:
+    """Drones land a step apart; the mission's curve is every step's mission value to the end."""
+    config = WorldConfig(budget_steps=120, return_home=True, reserve_steps=5)
+    world = FleetWorld(_maps(), 4, config, drones=3)
+    world.reset(np.arange(4) + 11)
+    policy = make_policy("random")
+    policy.reset(world)
+    recorded = [world.mission_coverage.copy()]
+    while not world.done.all():
+        world.step(policy.act(world))
+        recorded.append(world.mission_coverage.copy())
+    steps = world.steps.reshape(4, 3)
+    assert world.landed.all()
+    np.testing.assert_array_equal(world.steps[world.curve_rows], steps.max(axis=1))
+    for i in range(4):
+        curve = world.mission_history(i)["aoi_coverage"]
+        assert curve.shape == (steps[i].max() + 1,)
+        np.testing.assert_allclose(curve, [r[i] for r in recorded][: curve.size], rtol=1e-6)
+        full = world.hist_aoi[world.curve_rows[i]]  # held at the landing value to the budget
+        np.testing.assert_array_equal(full[curve.size :], full[curve.size - 1])

@@ -105,17 +105,21 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         sys.modules["torch"].set_num_threads(1)
     policy.reset(world)
     overlap = np.zeros((n, unit.world.budget_steps + 1), dtype=np.int64)  # (n, T+1), K > 1
+    missions = np.arange(n)
     while not world.done.all():
         world.step(policy.act(world))
-        if K > 1:
-            overlap[:, world.steps[0]] = world.overlap  # type: ignore[attr-defined]
-    # a fleet's curves are its missions' (all drones at once, wall-clock steps); its flown
-    # coverage sums the drones' (a cell flown by two drones counts twice)
-    lead = np.arange(0, n * K, K)
+        if isinstance(world, FleetWorld):  # at each mission's wall-clock step
+            overlap[missions, world.mission_steps] = world.overlap
+    # a mission that landed before the budget holds its overlap (a count that never falls)
+    np.maximum.accumulate(overlap, axis=1, out=overlap)
+    # a fleet's curves are its missions' (all drones at once, wall-clock steps), read from the
+    # drone that stopped last (FleetWorld.curve_rows); its flown coverage sums the drones' (a
+    # cell flown by two drones counts twice)
+    rows = world.curve_rows if isinstance(world, FleetWorld) else missions
     curves = {
-        "aoi_coverage": world.hist_aoi[lead].copy(),
+        "aoi_coverage": world.hist_aoi[rows].copy(),
         "flown_coverage": world.hist_flown.reshape(n, K, -1).sum(axis=1, dtype=np.float32),
-        "imaged_area": world.hist_imaged[lead].copy(),
+        "imaged_area": world.hist_imaged[rows].copy(),
     }
     assert set(curves) == set(CURVE_NAMES)
     visits = (

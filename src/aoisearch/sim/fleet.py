@@ -246,11 +246,24 @@ class FleetWorld(World):
         """(M,) actions taken by all drones of each mission together."""
         return self.steps.reshape(self.missions, self.drones).sum(axis=1)
 
+    @property
+    def curve_rows(self) -> IntArray:
+        """(M,) the row each mission's AoI and imaged-area curves are read from: the drone that
+        flew the most steps (the first of them on a tie; the lead without return-to-home).
+
+        Every step a drone of the mission flies writes the mission's values into all its rows,
+        and a drone that lands holds its own row at its landing values to the end of the budget
+        (``WorldConfig.return_home``). So the drone that stopped last carries the mission's
+        whole curve, while an earlier lander's row ends at its own landing.
+        """
+        steps = self.steps.reshape(self.missions, self.drones)
+        return self.lead + np.argmax(steps, axis=1)
+
     def mission_history(self, mission: int) -> dict[str, FloatArray]:
         """Per-step AoI coverage and imaged area of one mission (all drones), steps 0..t."""
         if not self.config.record_history:
             raise ConfigError("this world was built with WorldConfig.record_history = False")
-        b = int(self.lead[mission])
+        b = int(self.curve_rows[mission])
         t = int(self.mission_steps[mission]) + 1
         return {
             "aoi_coverage": self.hist_aoi[b, :t].copy(),
