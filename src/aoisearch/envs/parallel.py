@@ -222,6 +222,20 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
         return {a: {key: value[self._row[a]] for key, value in batch.items()} for a in self.agents}
 
 
+_ARGS = """
+    Args:
+        config: the single environment's configuration (or a dict of its fields).
+        drones: K, the drones (agents) of the mission, in [1, 127].
+        maps: the maps (or a preset name / directory; None: ``config.maps``).
+        share_cells: drones may stand on one cell; False: a move onto another drone's cell is a
+            hover (:class:`~aoisearch.sim.fleet.FleetWorld`).
+        render_mode: None or 'rgb_array'.
+
+    Raises:
+        ConfigError: K outside [1, 127], or a map whose start box holds fewer flyable cells than
+            drones.
+"""
+
 _NAVIGATE_DOC = """
 
     One Navigate-v1 leg per drone: the selector gives each drone its target region at reset; a
@@ -232,7 +246,9 @@ _NAVIGATE_DOC = """
 
 
 class NavigateParallelEnv(TaskParallelEnv):
-    __doc__ = "Target-directed navigation with K drones sharing one mission." + _NAVIGATE_DOC
+    __doc__ = (
+        "Target-directed navigation with K drones sharing one mission." + _NAVIGATE_DOC + _ARGS
+    )
 
     metadata: dict[str, Any] = {**TaskParallelEnv.metadata, "name": "aoisearch_navigate_v1"}  # noqa: RUF012
 
@@ -262,7 +278,7 @@ _EXPLOIT_DOC = """
 
 
 class ExploitParallelEnv(TaskParallelEnv):
-    __doc__ = "AoI exploitation with K drones sharing one mission." + _EXPLOIT_DOC
+    __doc__ = "AoI exploitation with K drones sharing one mission." + _EXPLOIT_DOC + _ARGS
 
     metadata: dict[str, Any] = {**TaskParallelEnv.metadata, "name": "aoisearch_exploit_v1"}  # noqa: RUF012
 
@@ -293,7 +309,7 @@ _MISSION_DOC = """
 
 
 class MissionParallelEnv(TaskParallelEnv):
-    __doc__ = "The whole search mission with K drones." + _MISSION_DOC
+    __doc__ = "The whole search mission with K drones." + _MISSION_DOC + _ARGS
 
     metadata: dict[str, Any] = {**TaskParallelEnv.metadata, "name": "aoisearch_mission_v1"}  # noqa: RUF012
 
