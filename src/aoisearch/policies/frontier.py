@@ -25,6 +25,7 @@ import numpy as np
 from aoisearch.config import check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.sim import World
 from aoisearch.types import IntArray
 
@@ -63,14 +64,18 @@ class FrontierPolicy:
         self._finished = np.zeros(world.num_missions, dtype=np.bool_)  # (B,) nothing left
         self._plan(world, np.arange(world.num_missions))
 
-    def _plan(self, world: World, missions: IntArray) -> None:
+    def _plan(self, world: World, missions: IntArray, claimed: bool = True) -> None:
         s = world.config.camera_half_size
         for need in np.unique(self._need[missions]):
             group = missions[self._need[missions] == need]
-            kernels.frontier_targets(
-                group, world.pos, world.seen, s, world.flyable, world.map_index, self.targets,
-                int(need),
-            )  # fmt: skip
+            # a fleet's drones plan in drone order, each skipping the others' views (claims)
+            for rows in drone_order(world, group) if claimed else [group]:
+                no_claims = not claimed or drones_of(world) == 1
+                claims = claims_of(world, rows, self.targets)[:, : 0 if no_claims else None]
+                kernels.claimed_frontier_targets(
+                    rows, world.pos, world.seen, s, world.flyable, world.map_index, self.targets,
+                    int(need), claims, claim_reach(world), False,
+                )  # fmt: skip
             if need > 1:
                 r, c = self.targets[group, 0], self.targets[group, 1]
                 offsets = np.arange(-s, s + 1)
@@ -87,10 +92,16 @@ class FrontierPolicy:
         stale = np.flatnonzero(~self._live & ~world.done & ~self._finished)
         if stale.size:
             self._plan(world, stale)
-            # a BFS that found no frontier leaves the target on the drone: the map is imaged
             kernels.footprints_unseen(
                 world.seen, self.targets, world.config.camera_half_size, self._live
             )
+            left = stale[~self._live[stale]]
+            if left.size and drones_of(world) > 1:  # all that is left is claimed: help there
+                self._plan(world, left, claimed=False)
+                kernels.footprints_unseen(
+                    world.seen, self.targets, world.config.camera_half_size, self._live
+                )
+            # a BFS that found no frontier leaves the target on the drone: the map is imaged
             self._finished[stale] = ~self._live[stale]
         return world.step_towards(self.targets)
 

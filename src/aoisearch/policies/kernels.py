@@ -11,6 +11,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from aoisearch.policies.claims import is_claimed, nearer_to_another
+
 # BFS neighbour order: +row, +col, -row, -col (the order of the world's actions).
 _NEIGHBOURS = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], dtype=np.int64)
 
@@ -55,6 +57,26 @@ def frontier_targets(
     first frontier view; when none holds ``min_unseen`` the nearest view with any unimaged cell is
     taken, and a mission with none left gets its own cell (it hovers).
 
+    :func:`claimed_frontier_targets` with no claims (the arguments are the same).
+    """
+    no_claims = np.zeros((missions.shape[0], 0, 4), dtype=np.int64)
+    claimed_frontier_targets(
+        missions, pos, seen, s, flyable, map_index, targets, min_unseen, no_claims, 0, False
+    )
+
+
+@nb.njit(cache=True, nogil=True)
+def claimed_frontier_targets(
+    missions, pos, seen, s, flyable, map_index, targets, min_unseen, claims, reach, share
+):  # pragma: no cover - jitted
+    """:func:`frontier_targets` for drones that skip the views other drones of a mission claim.
+
+    A view within ``reach`` (Chebyshev) of a claim (:func:`aoisearch.policies.claims.is_claimed`)
+    is no candidate; with ``share``, a frontier view nearer to another drone of the mission
+    (:func:`aoisearch.policies.claims.nearer_to_another`) is taken only when the drone's own
+    share holds none (the BFS then searches on). With no claims (C = 0) this is the BFS of
+    :func:`frontier_targets`, step for step.
+
     Args:
         missions: (K,) indices of the missions to plan.
         pos: (B, 2) drone cells.
@@ -75,6 +97,10 @@ def frontier_targets(
         targets[b, 1] = c0
         fly = flyable[map_index[b]]
         fallback = False  # a view with some unimaged cell was found (the target holds it)
+        fleet = claims.shape[1] > 0
+        found = False  # a frontier view outside the drone's share was found (in other_*)
+        other_r = r0
+        other_c = c0
         visited = np.zeros((height, width), dtype=np.bool_)
         queue = np.empty((height * width, 2), dtype=np.int64)
         head = 0
@@ -86,11 +112,19 @@ def frontier_targets(
             r = queue[head, 0]
             c = queue[head, 1]
             head += 1
-            unseen = _footprint_unseen_count(seen[b], r, c, s)
+            unseen = 0
+            if not (fleet and is_claimed(claims, i, r, c, reach)):
+                unseen = _footprint_unseen_count(seen[b], r, c, s)
             if unseen >= min_unseen:
-                targets[b, 0] = r
-                targets[b, 1] = c
-                break
+                if not (share and fleet and nearer_to_another(claims, i, r, c, r0, c0)):
+                    targets[b, 0] = r
+                    targets[b, 1] = c
+                    found = False
+                    break
+                if not found:
+                    found = True
+                    other_r = r
+                    other_c = c
             if unseen > 0 and not fallback:
                 fallback = True
                 targets[b, 0] = r
@@ -104,6 +138,9 @@ def frontier_targets(
                     queue[tail, 0] = nr
                     queue[tail, 1] = nc
                     tail += 1
+        if found:  # the share held no frontier view: the nearest one outside it
+            targets[b, 0] = other_r
+            targets[b, 1] = other_c
 
 
 @nb.njit(cache=True, nogil=True)

@@ -33,6 +33,7 @@ from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.policies import greedy_kernels, viewplan_kernels
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
+from aoisearch.policies.fleet_viewplan import MissionViewPlan
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
 from aoisearch.types import IntArray
@@ -123,6 +124,11 @@ class ViewPlanPolicy:
 
     def reset(self, world: World) -> None:
         """Compute every mission's belief and plan the first views."""
+        self.fleet: MissionViewPlan | None = None  # K > 1 drones: one belief per mission
+        if drones_of(world) > 1:
+            self.fleet = MissionViewPlan(self.config, self.model)
+            self.fleet.reset(world)
+            return
         B, H, W = world.num_missions, world.height, world.width
         self.belief = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) P(AoI) per cell
         self.logits = np.zeros((B, H, W), dtype=np.float32)  # (B, H, W) network's last logits
@@ -197,6 +203,8 @@ class ViewPlanPolicy:
 
     def act(self, world: World) -> IntArray:
         """Fold in the new cells, refresh stale beliefs, plan where due, step to the views."""
+        if self.fleet is not None:
+            return self.fleet.act(world)
         c = self.config
         live = ~world.done
         age = world.steps - self.belief_step

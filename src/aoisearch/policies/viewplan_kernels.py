@@ -175,10 +175,9 @@ def plan_on_values(
                 lo = 0
                 hi = width
                 if best > 0.0:  # |c - pc| beyond span cannot beat best
-                    span = (top / best) ** (1.0 / e) - 1.0 - dr
-                    reach = int(span) + 1
-                    lo = max(pc - reach, 0)
-                    hi = min(pc + reach + 1, width)
+                    span = int((top / best) ** (1.0 / e) - 1.0 - dr) + 1
+                    lo = max(pc - span, 0)
+                    hi = min(pc + span + 1, width)
                 for c in range(lo, hi):
                     g = values[b, r, c]
                     if g <= 1e-12:
