@@ -65,18 +65,47 @@ def drone_order(world: World, rows: IntArray) -> list[IntArray]:
     return [rows[number == j] for j in range(drones_of(world)) if np.any(number == j)]
 
 
+def partners_of(world: World, rows: IntArray) -> IntArray:
+    """(len(rows), K-1) the rows of the other drones of each listed row's mission."""
+    K = drones_of(world)
+    others = np.array([[x for x in range(K) if x != j] for j in range(K)], dtype=np.int64)
+    base = world.mission_of[rows] * K  # type: ignore[attr-defined]
+    return np.asarray(base[:, None] + others[world.drone_index[rows]])  # type: ignore[attr-defined]
+
+
 def claims_of(world: World, rows: IntArray, targets: IntArray) -> IntArray:
     """(len(rows), K-1, 4) the target and the cell of the other drones of each row's mission.
 
     Drones whose budget is spent claim nothing (their claim lies far off the map).
     """
     rows = np.asarray(rows, dtype=np.int64)
-    K = drones_of(world)
-    if K == 1:
+    if drones_of(world) == 1:
         return np.zeros((rows.size, 0, 4), dtype=np.int64)
-    others = np.array([[x for x in range(K) if x != j] for j in range(K)], dtype=np.int64)
-    base = world.mission_of[rows] * K  # type: ignore[attr-defined]
-    idx = base[:, None] + others[world.drone_index[rows]]  # type: ignore[attr-defined]
+    idx = partners_of(world, rows)
     claims = np.concatenate([targets[idx], world.pos[idx]], axis=2)
     claims[world.done[idx]] = -10 * (world.height + world.width)
     return np.ascontiguousarray(claims, dtype=np.int64)
+
+
+def claimed_cells(claims: IntArray, cells: IntArray, reach: int) -> np.ndarray:
+    """(n, ...) whether each of the cells (n, ..., 2) of listed drone i lies within ``reach``
+    (Chebyshev) of a claim in ``claims[i]`` (:func:`is_claimed`, for many cells at once)."""
+    view = claims[:, :, :2].reshape((claims.shape[0],) + (1,) * (cells.ndim - 2) + (-1, 2))
+    gap = np.abs(cells[..., None, :] - view).max(axis=-1)  # (n, ..., C)
+    return np.asarray((gap <= reach).any(axis=-1))
+
+
+def held_regions(world: World, rows: IntArray, holding: np.ndarray) -> np.ndarray | None:
+    """(len(rows), N) the target regions of the other drones of each row's mission.
+
+    Only drones where ``holding`` (B,) is True hold their region (a drone that finished, or one
+    choosing a new region in the same call, holds none). None without a fleet (K = 1).
+    """
+    rows = np.asarray(rows, dtype=np.int64)
+    if drones_of(world) == 1:
+        return None
+    idx = partners_of(world, rows)
+    held = np.zeros((rows.size, world.segmentation.num_regions), dtype=np.bool_)
+    lines = np.broadcast_to(np.arange(rows.size)[:, None], idx.shape)
+    held[lines[holding[idx]], world.target_region[idx][holding[idx]]] = True
+    return held

@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from aoisearch.errors import ConfigError
+from aoisearch.policies.claims import drone_order, held_regions
 from aoisearch.sim import Action, HandoverConfig, SelectorConfig, World
 from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
@@ -103,8 +104,14 @@ class RegionController:
     def _navigate(self, world: World, missions: IntArray) -> None:
         if missions.size == 0:
             return
-        best = best_regions(world, missions, self.selector, exclude_current=False)
-        self.legs.begin(world, missions, best, Phase.NAVIGATE)
+        # a fleet's drones choose in drone order, skipping the regions the others hold
+        holding = ~world.done & ~self.stopped
+        holding[missions] = False
+        for group in drone_order(world, missions):
+            held = held_regions(world, group, holding)
+            best = best_regions(world, group, self.selector, exclude_current=False, held=held)
+            self.legs.begin(world, group, best, Phase.NAVIGATE)
+            holding[group] = True
 
     def _exploit(self, world: World, missions: IntArray, regions: IntArray) -> None:
         self.legs.begin(world, missions, regions, Phase.EXPLOIT)

@@ -21,6 +21,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import drones_of
 from aoisearch.policies.coverage import pass_rows
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
@@ -149,9 +150,10 @@ class OraclePolicy:
         if last is not None and left[last[0]] >= last[1]:
             self._given_up[b].add(last[0])
         left[list(self._given_up[b])] = 0
+        left[self._held(world, b)] = 0  # a fleet: clusters another drone of the mission tours
         todo = np.flatnonzero(left > 0)
         if todo.size == 0:
-            return False
+            return self._share_passes(world, b, pos)
         s = world.config.camera_half_size
         lo_r, hi_r, lo_c, hi_c = world.allowed_box
         boxes = clusters.boxes[todo]
@@ -173,6 +175,40 @@ class OraclePolicy:
         if d_bottom[k] < d_top[k]:
             rows = rows[::-1]
         self._passes[b].extend((int(r), c0, c1) for r in rows)
+        return True
+
+    def _partners(self, world: World, b: int) -> list[int]:
+        """The other live drones of drone row b's mission (none in a single-drone world)."""
+        K = drones_of(world)
+        first = b - b % K
+        return [o for o in range(first, first + K) if o != b and not world.done[o]]
+
+    def _held(self, world: World, b: int) -> list[int]:
+        """The clusters the other drones of b's mission are flying passes over."""
+        return [
+            tour[0]
+            for o in self._partners(world, b)
+            if (tour := self._tour[o]) is not None and (self._passes[o] or self._pass_end[o])
+        ]
+
+    def _share_passes(self, world: World, b: int, pos: tuple[int, int]) -> bool:
+        """Take over the later half of the passes of the partner with the most passes left.
+
+        A fleet's drone with no cluster of its own splits another drone's cluster with it: the
+        partner keeps the passes it flies first, this drone flies the rest, from its nearer end.
+        """
+        partners = [o for o in self._partners(world, b) if len(self._passes[o]) >= 2]
+        if not partners:
+            return False
+        o = max(partners, key=lambda q: len(self._passes[q]))
+        queue = self._passes[o]
+        keep = len(queue) - len(queue) // 2
+        taken = [queue.pop() for _ in range(len(queue) - keep)][::-1]
+        if abs(taken[-1][0] - pos[0]) < abs(taken[0][0] - pos[0]):
+            taken = taken[::-1]
+        self._passes[b].extend(taken)
+        tour = self._tour[o]
+        self._tour[b] = None if tour is None else (tour[0], tour[1] + 1)  # never "given up"
         return True
 
     def _plan_greedy(self, world: World, b: int) -> None:

@@ -55,6 +55,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
+from aoisearch.policies.claims import claim_reach, claimed_cells, claims_of, drone_order
 from aoisearch.policies.imaged_mean import ImagedMean
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import World, flight
@@ -316,7 +317,14 @@ class RdePolicy:
         return summed_area(belief), corner
 
     def _plan(self, world: World, missions: IntArray) -> None:
+        # a fleet's drones plan in drone order, each skipping the views the others claim
+        for group in drone_order(world, missions):
+            claims = claims_of(world, group, self.targets)
+            self._plan_drones(world, group, claims if claims.shape[1] else None)
+
+    def _plan_drones(self, world: World, missions: IntArray, claims: IntArray | None) -> None:
         c, s = self.config, world.config.camera_half_size
+        reach = claim_reach(world)
         table, corner = self._window(world, missions)
         pos = world.pos[missions]
         bounds = world.allowed_box
@@ -333,16 +341,24 @@ class RdePolicy:
         start = pos[:, None, :] + hop[pick]
         start[..., 0] = np.clip(start[..., 0], bounds[0], bounds[1])
         start[..., 1] = np.clip(start[..., 1], bounds[2], bounds[3])
+
+        def allowed(cells: IntArray) -> BoolArray:
+            ok = world.is_flyable(cells, missions)
+            return ok if claims is None else ok & ~claimed_cells(claims, cells, reach)
+
         chains = metropolis_hastings(
-            log_density, pos, start, lambda cells: world.is_flyable(cells, missions),
+            log_density, pos, start, allowed,
             lambda i: draws[i + 1], horizon=c.horizon,
             num_iterations=c.num_iterations, proposal_radius=c.proposal_radius,
             jump_probability=c.jump_probability,
         )  # fmt: skip
         rows = np.arange(missions.size)
         log_flat = chains.log_density.reshape(missions.size, -1)
+        visited = chains.cells.reshape(missions.size, -1, 2)
+        if claims is not None:  # a chain's start may lie on a claim
+            log_flat = np.where(claimed_cells(claims, visited, reach), -np.inf, log_flat)
         best = np.argmax(log_flat, axis=1)
-        best_cells = chains.cells.reshape(missions.size, -1, 2)[rows, best]
+        best_cells = visited[rows, best]
         self.targets[missions] = best_cells
         self.best_robustness[missions] = log_flat[rows, best] * c.temperature
         self.num_plans[missions] += 1
@@ -352,11 +368,25 @@ class RdePolicy:
         empty |= (
             flight.lookup_travel(slot, fields, pos, best_cells[:, None, :])[:, 0] == UNREACHABLE
         )
+        if claims is not None:
+            empty |= ~np.isfinite(log_flat[rows, best])  # every visited view is claimed
         if empty.any():  # nothing unimaged in any sampled view: nearest unimaged view (BFS)
             fallback = missions[empty]
-            kernels.frontier_targets(
-                fallback, world.pos, world.seen, s, world.flyable, world.map_index, self.targets
-            )
+            if claims is None:
+                kernels.frontier_targets(
+                    fallback, world.pos, world.seen, s, world.flyable, world.map_index,
+                    self.targets,
+                )  # fmt: skip
+            else:  # the nearest unclaimed one; a claimed one when nothing else is left
+                kernels.claimed_frontier_targets(
+                    fallback, world.pos, world.seen, s, world.flyable, world.map_index,
+                    self.targets, 1, claims[empty], reach, False,
+                )  # fmt: skip
+                kernels.footprints_unseen(world.seen, self.targets, s, self._live)
+                left = fallback[~self._live[fallback]]
+                kernels.frontier_targets(
+                    left, world.pos, world.seen, s, world.flyable, world.map_index, self.targets
+                )
             self.num_fallbacks[fallback] += 1
 
     def act(self, world: World) -> IntArray:

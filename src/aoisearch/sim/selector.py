@@ -3,7 +3,8 @@
 :func:`best_regions` is the selector the environments call when some missions start a leg: a
 compiled pass over just those missions for the authors' measures, the NumPy scores of
 :meth:`World.selector_scores` (:func:`aoisearch.sim.regions.region_scores`) for the others; the
-tests check the two agree. Ties go to the lowest region index.
+tests check the two agree. Ties go to the lowest region index. A fleet's drone passes the
+regions other drones of its mission hold as ``held``: the selector skips them.
 """
 
 from __future__ import annotations
@@ -13,24 +14,42 @@ import numpy as np
 
 from aoisearch.sim.config import SelectorConfig
 from aoisearch.sim.world import World
-from aoisearch.types import IntArray
+from aoisearch.types import BoolArray, IntArray
 
 
 def best_regions(
-    world: World, missions: IntArray, config: SelectorConfig, exclude_current: bool
+    world: World,
+    missions: IntArray,
+    config: SelectorConfig,
+    exclude_current: bool,
+    held: BoolArray | None = None,
 ) -> IntArray:
-    """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions."""
+    """(len(missions),) the selector's best region (paper Eq. 5) for the listed missions.
+
+    ``held`` (len(missions), N): regions the selector skips for each listed mission (a fleet's
+    drone skips the regions other drones of its mission hold: :func:`aoisearch.policies.claims.
+    held_regions`); a mission whose every region is skipped chooses among all of them.
+    """
+    if held is None:
+        held = np.zeros((missions.size, 0), dtype=np.bool_)
+    elif held.shape[1]:
+        skipped = np.array(held, dtype=np.bool_)
+        if exclude_current:
+            skipped[np.arange(missions.size), world.current_region[missions]] = True
+        held = np.where(skipped.all(axis=1, keepdims=True), False, held)
     if not config.is_paper:  # the compiled pass knows the authors' measures only
         scores = world.selector_scores(config)[missions]
         if exclude_current:
             scores[np.arange(missions.size), world.current_region[missions]] = -np.inf
+        if held.shape[1]:
+            scores[held] = -np.inf
         return np.argmax(scores, axis=1).astype(np.int64)
     seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
     _best_regions(
         missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,
         seg.region_id, world.pos, float(config.coverage_weight), float(config.aoi_weight),
         float(config.distance_weight), float(config.current_region_weight),
-        bool(exclude_current), out,
+        bool(exclude_current), held, out,
     )  # fmt: skip
     return out
 
@@ -38,7 +57,8 @@ def best_regions(
 @nb.njit(cache=True, nogil=True)
 def _best_regions(
     missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
-    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, out,
+    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, held,
+    out,
 ):  # fmt: skip  # pragma: no cover - jitted
     """out[i]: the selector's best region (paper Eq. 5) for mission ``missions[i]``.
 
@@ -54,7 +74,7 @@ def _best_regions(
         best = -np.inf
         arg = 0
         for k in range(num_cells.shape[0]):
-            if exclude_current and k == current:
+            if (exclude_current and k == current) or (held.shape[1] > 0 and held[i, k]):
                 continue
             flown = np.float64(region_flown[b, k])
             alpha = flown / num_cells[k]
