@@ -14,6 +14,7 @@ from aoisearch.envs.mission import MissionTask
 from aoisearch.envs.navigate import NavigateTask
 from aoisearch.errors import ConfigError
 from aoisearch.sim import WorldConfig
+from aoisearch.sim.selector import best_regions
 
 from .conftest import blob_maps
 
@@ -82,3 +83,19 @@ def test_a_warm_up_flies_every_drone_its_own_walk() -> None:
     assert walked.max() > 0 and walked.max() <= 40
     assert len({tuple(w) for w in walked}) > 1  # lengths differ by drone and by seed
     assert (walked.std(axis=1) > 0).any()
+
+
+def test_drones_starting_legs_together_choose_distinct_regions_in_drone_order() -> None:
+    world = WorldConfig(start_low=2, start_high=12, region_rows=2, region_cols=2)
+    task = NavigateTask(NavigateEnvConfig(world=world), _MAPS, 2, drones=3)
+    rows = np.arange(6)
+    task.reset_missions(rows, [np.random.default_rng(4)] * 6, np.ones(6, np.bool_), None)
+    w = task.world
+    targets = w.target_region.reshape(2, 3)
+    assert all(len(set(t)) == 3 for t in targets)
+    assert (targets != w.current_region.reshape(2, 3)).all()  # exclude_current_region holds
+    alone = best_regions(w, w.lead, NavigateEnvConfig().selector, True)
+    np.testing.assert_array_equal(targets[:, 0], alone)  # drone 0 chooses as a lone drone
+    task = NavigateTask(NavigateEnvConfig(world=world), _MAPS, 1, drones=5)  # 5 drones, 4 regions
+    task.reset_missions(np.arange(5), [np.random.default_rng(0)] * 5, np.ones(5, np.bool_), None)
+    assert len(set(task.world.target_region[:3])) == 3

@@ -9,6 +9,8 @@ Three things differ, and live here:
 - :class:`FleetStarter` starts whole missions: a mission starts anew with all its drones, from
   the generator of its first listed row (the single-drone
   :class:`~aoisearch.envs.task.MissionStarter` starts one row at a time);
+- :func:`select_regions`: the drones of a mission starting navigation legs together choose their
+  target regions in drone order, each skipping the regions the drones before it chose;
 - :func:`update_fleet_view` keeps Mission-v1's global view the mission's: a cell one drone
   images is imaged for every drone of its mission.
 """
@@ -25,8 +27,9 @@ from aoisearch.envs.config import StartConfig
 from aoisearch.envs.kernels import FLOWN, IMAGED, KNOWN
 from aoisearch.envs.task import MissionStarter
 from aoisearch.errors import ConfigError
-from aoisearch.sim import World, WorldConfig
+from aoisearch.sim import SelectorConfig, World, WorldConfig
 from aoisearch.sim.fleet import FleetWorld
+from aoisearch.sim.selector import best_regions
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, IntArray
 
@@ -58,6 +61,30 @@ def fleet_rows(world: World) -> IntArray | None:
     if not isinstance(world, FleetWorld):
         return None
     return np.arange(world.missions + 1, dtype=np.int64) * world.drones
+
+
+def select_regions(
+    world: World, rows: IntArray, selector: SelectorConfig, exclude_current: bool
+) -> IntArray:
+    """(len(rows),) the selector's target region (paper Eq. 5) for each listed drone row.
+
+    Over a fleet the listed drones of a mission choose in drone order, each skipping the
+    regions the drones before it chose (the selector's ``held``; all regions again once every
+    one is taken), so K drones starting legs together fly to K regions; a World (or K = 1)
+    is :func:`~aoisearch.sim.selector.best_regions` itself.
+    """
+    if not isinstance(world, FleetWorld) or world.drones == 1:
+        return best_regions(world, rows, selector, exclude_current)
+    out = np.empty(rows.size, dtype=np.int64)
+    chosen = np.zeros((world.missions, world.segmentation.num_regions), dtype=np.bool_)
+    order, mission = world.drone_index[rows], world.mission_of[rows]
+    for k in range(world.drones):
+        pick = np.flatnonzero(order == k)
+        if pick.size:
+            held = chosen[mission[pick]]
+            out[pick] = best_regions(world, rows[pick], selector, exclude_current, held=held)
+            chosen[mission[pick], out[pick]] = True
+    return out
 
 
 class FleetStarter(MissionStarter):

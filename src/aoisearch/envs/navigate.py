@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs.config import NavigateEnvConfig
-from aoisearch.envs.fleet_start import build_starter, build_world
+from aoisearch.envs.fleet_start import build_starter, build_world, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.envs.task import (
@@ -24,7 +24,6 @@ from aoisearch.envs.task import (
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
 from aoisearch.sim.handover import LegTracker, Phase
-from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 OPTIONS = (*START_OPTIONS, "target_region")
@@ -86,7 +85,7 @@ class NavigateTask:
                 raise ConfigError(f"target_region must be an int; got {opts['target_region']!r}")
         else:
             c = self.config
-            regions = best_regions(self.world, missions, c.selector, c.exclude_current_region)
+            regions = select_regions(self.world, missions, c.selector, c.exclude_current_region)
         self.legs.begin(self.world, missions, regions, Phase.NAVIGATE)
 
     def step(

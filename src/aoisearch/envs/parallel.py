@@ -18,9 +18,10 @@ holds the single environment's info, ``action_mask`` included.
 What K drones change, task by task:
 
 - Navigate: at reset every drone gets its own target region from the selector (paper Eq. 5) as
-  it stands; a drone that reaches its region (or runs out of kappa_1 steps) is done while the
-  others fly on. With carried knowledge the next reset gives every drone its next leg over the
-  same mission.
+  it stands, in drone order, skipping the regions the drones before it chose (distinct regions
+  while there are enough); a drone that reaches its region (or runs out of kappa_1 steps) is
+  done while the others fly on. With carried knowledge the next reset gives every drone its
+  next leg over the same mission.
 - Exploit: every drone exploits the region it starts in (a distinct AoI cell each).
 - Mission: a drone's reward is the AoI coverage it imaged first (a cell two drones image in one
   step counts for the lower-numbered one), so the drones' rewards sum to the mission's gain; the
@@ -238,10 +239,11 @@ _ARGS = """
 
 _NAVIGATE_DOC = """
 
-    One Navigate-v1 leg per drone: the selector gives each drone its target region at reset; a
-    drone is terminated in its region, truncated after kappa_1 steps or when its budget is spent.
-    Observation, action, reward, info and configuration: :class:`aoisearch.envs.NavigateEnv`
-    (per agent). Reset options: map_index, start ((K, 2) cells), new_mission, target_region.
+    One Navigate-v1 leg per drone: the selector gives each drone its target region at reset (in
+    drone order, a region no earlier drone chose); a drone is terminated in its region,
+    truncated after kappa_1 steps or when its budget is spent. Observation, action, reward,
+    info and configuration: :class:`aoisearch.envs.NavigateEnv` (per agent). Reset options:
+    map_index, start ((K, 2) cells), new_mission, target_region.
 """
 
 
