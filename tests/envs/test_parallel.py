@@ -256,3 +256,23 @@ def test_bad_input_is_refused_with_clear_messages() -> None:
         env.observation_space("drone_2")
     with pytest.raises(ConfigError, match="share_cells=False needs several drones"):
         build_world(blob_maps(), 1, WorldConfig(), None, False)
+
+
+@pytest.mark.slow
+def test_the_shipped_single_drone_navigator_flies_every_drone() -> None:
+    """pi_n (weights/navigate.*) acts per drone row on the shared map, as it acts alone."""
+    from aoisearch.policies.learned import load_default_navigator
+    from aoisearch.scenario import load_maps
+
+    env = parallel_env("navigate", drones=3, maps=list(load_maps("paper", count=3, seed=0)))
+    navigator = load_default_navigator()
+    reached = legs = 0
+    for episode in range(3):
+        env.reset(seed=1000 + episode)
+        while env.agents:
+            acts = navigator(env.world, np.isin(env.possible_agents, env.agents))
+            row = env.possible_agents.index
+            _, _, terms, truncs, _ = env.step({a: int(acts[row(a)]) for a in env.agents})
+            legs += sum(terms[a] or truncs[a] for a in terms)
+            reached += sum(terms.values())
+    assert legs == 9 and reached >= 7  # measured 72 of 80 legs on 20 test maps x 4 drones
