@@ -79,8 +79,13 @@ def evaluate(
         typer.Option("--reserve", help="Budget steps kept at landing (with --return-home)."),
     ] = 0,
     drones: Annotated[
-        int, typer.Option("--drones", help="Drones per mission, sharing its map (K >= 1).")
-    ] = 1,
+        str,
+        typer.Option(
+            "--drones",
+            help="Drones per mission, sharing its map (K >= 1); several, comma-separated "
+            "(1,2,4,8), run one evaluation per K into OUT/K<k>/ and write OUT/drones.md.",
+        ),
+    ] = "1",
 ) -> None:
     """Fly METHODS over MAPS x SEEDS missions of STEPS steps; write results and a report.
 
@@ -88,19 +93,30 @@ def evaluate(
     results are written: Ctrl-C or SIGTERM stops the run, and the same command with --resume
     flies only the units that were not finished.
     """
+    from aoisearch.errors import ConfigError
     from aoisearch.experiments.budgets import budget_dir, parse_budgets, write_budget_report
+    from aoisearch.experiments.fleet_report import drones_dir, parse_drones, write_drones_report
 
-    budgets = parse_budgets(steps)
+    budgets, fleet = parse_budgets(steps), parse_drones(drones)
+    if len(budgets) > 1 and len(fleet) > 1:
+        raise ConfigError(
+            f"give several budgets (--steps {steps}) or several fleet sizes (--drones {drones}), "
+            "not both: run one command per budget"
+        )
     for budget in budgets:
-        target = out if len(budgets) == 1 else budget_dir(out, budget)
-        if len(budgets) > 1:
-            typer.echo(f"budget T = {budget:,} steps -> {target}")
-        _evaluate_one(
-            methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
-            ray_address, target, no_report, resume, return_home, reserve, drones,
-        )  # fmt: skip
+        for K in fleet:
+            target = out if len(budgets) == 1 else budget_dir(out, budget)
+            target = target if len(fleet) == 1 else drones_dir(out, K)
+            if len(budgets) > 1 or len(fleet) > 1:
+                typer.echo(f"budget T = {budget:,} steps, {K} drones -> {target}")
+            _evaluate_one(
+                methods, maps, count, map_seed, seeds, seed, budget, batch, backend, workers,
+                ray_address, target, no_report, resume, return_home, reserve, K,
+            )  # fmt: skip
     if len(budgets) > 1:
         typer.echo(f"wrote {write_budget_report(out, budgets)}")
+    if len(fleet) > 1:
+        typer.echo(f"wrote {write_drones_report(out, fleet)}")
 
 
 def _evaluate_one(

@@ -20,7 +20,8 @@ MAX_CURVE_POINTS = 1500
 _PATH_CMAP = ListedColormap(["#8c8cff", "#3a3aa8", "#0b0b40"])
 
 
-def _thin(num_steps: int) -> np.ndarray:
+def thinned_steps(num_steps: int) -> np.ndarray:
+    """The steps a figure draws of a curve of ``num_steps`` (at most :data:`MAX_CURVE_POINTS`)."""
     stride = max(1, -(-num_steps // MAX_CURVE_POINTS))
     idx = np.arange(0, num_steps, stride)
     return idx if idx[-1] == num_steps - 1 else np.append(idx, num_steps - 1)
@@ -45,7 +46,7 @@ def plot_curves(
     """
     fig, ax = plt.subplots(figsize=(7.5, 4.5), dpi=110)
     for method, values in curves.items():
-        idx = _thin(values.shape[1])
+        idx = thinned_steps(values.shape[1])
         mean = values[:, idx].mean(axis=0)
         std = values[:, idx].std(axis=0)
         (line,) = ax.plot(idx, mean, label=labels.get(method, method), lw=1.6)
