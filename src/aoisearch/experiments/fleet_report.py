@@ -14,7 +14,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-
 from aoisearch.errors import ConfigError
 from aoisearch.experiments.results import atomic_write, load_curves, load_summary
 from aoisearch.sim.fleet import check_drones
