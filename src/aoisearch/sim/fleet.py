@@ -117,15 +117,35 @@ class FleetWorld(World):
             box = np.argwhere(self.flyable[m, r0 : r1 + 1, c0 : c1 + 1]) + np.array([r0, c0])
             pool = box[np.any(box != first[n], axis=1)]
             if len(pool) < K - 1:
-                raise ConfigError(
-                    f"{K} drones need {K} distinct start cells, but map {m} has only "
-                    f"{len(pool) + 1} flyable cells in the start box rows [{r0}, {r1}] x "
-                    f"cols [{c0}, {c1}]; fly fewer drones or widen WorldConfig.start_low / "
-                    "start_high"
-                )
+                self._too_few_start_cells(int(m), len(pool) + 1)
             rng = np.random.default_rng([int(seed), 1])
             out[n, 1:] = pool[rng.choice(len(pool), K - 1, replace=False)]
         return out.reshape(-1, 2)
+
+    def start_box_cells(self) -> IntArray:
+        """(num_maps,) flyable cells of the start box on each map (the default starts' pool)."""
+        r0, r1, c0, c1 = self.start_box
+        return self.flyable[:, r0 : r1 + 1, c0 : c1 + 1].sum(axis=(1, 2)).astype(np.int64)
+
+    def check_start_box(self) -> None:
+        """Refuse maps whose start box cannot hold K distinct default starts.
+
+        Raises:
+            ConfigError: a map with fewer flyable start-box cells than drones.
+        """
+        counts = self.start_box_cells()
+        short = np.flatnonzero(counts < self.drones)
+        if short.size:
+            self._too_few_start_cells(int(short[0]), int(counts[short[0]]))
+
+    def _too_few_start_cells(self, map_index: int, cells: int) -> None:
+        r0, r1, c0, c1 = self.start_box
+        K = self.drones
+        raise ConfigError(
+            f"{K} drones need {K} distinct start cells, but map {map_index} has only {cells} "
+            f"flyable cells in the start box rows [{r0}, {r1}] x cols [{c0}, {c1}]; fly fewer "
+            "drones or widen WorldConfig.start_low / start_high"
+        )
 
     def reset(
         self,
@@ -226,11 +246,24 @@ class FleetWorld(World):
         """(M,) actions taken by all drones of each mission together."""
         return self.steps.reshape(self.missions, self.drones).sum(axis=1)
 
+    @property
+    def curve_rows(self) -> IntArray:
+        """(M,) the row each mission's AoI and imaged-area curves are read from: the drone that
+        flew the most steps (the first of them on a tie; the lead without return-to-home).
+
+        Every step a drone of the mission flies writes the mission's values into all its rows,
+        and a drone that lands holds its own row at its landing values to the end of the budget
+        (``WorldConfig.return_home``). So the drone that stopped last carries the mission's
+        whole curve, while an earlier lander's row ends at its own landing.
+        """
+        steps = self.steps.reshape(self.missions, self.drones)
+        return self.lead + np.argmax(steps, axis=1)
+
     def mission_history(self, mission: int) -> dict[str, FloatArray]:
         """Per-step AoI coverage and imaged area of one mission (all drones), steps 0..t."""
         if not self.config.record_history:
             raise ConfigError("this world was built with WorldConfig.record_history = False")
-        b = int(self.lead[mission])
+        b = int(self.curve_rows[mission])
         t = int(self.mission_steps[mission]) + 1
         return {
             "aoi_coverage": self.hist_aoi[b, :t].copy(),
