@@ -207,6 +207,11 @@ def test_the_start_option_places_every_drone() -> None:
         env.reset(seed=0, options={"start": [5, 6]})
     with pytest.raises(ConfigError, match="map_index must be an int in"):
         env.reset(seed=0, options={"map_index": 9})
+    env = make("navigate", 3)
+    env.reset(seed=0, options={"target_region": [1, 5, 8]})
+    np.testing.assert_array_equal(env.world.target_region, [1, 5, 8])
+    with pytest.raises(ConfigError, match=r"target_region must be an int \(or one per listed"):
+        env.reset(seed=0, options={"target_region": [1, 5]})
 
 
 def test_render_draws_every_drone() -> None:

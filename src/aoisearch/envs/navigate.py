@@ -80,9 +80,13 @@ class NavigateTask:
         opts = check_options(options, OPTIONS)
         self.starter.begin(missions, rngs, seeded, opts)
         if "target_region" in opts:
-            regions = np.full(missions.size, opts["target_region"])
-            if not np.issubdtype(regions.dtype, np.integer):
-                raise ConfigError(f"target_region must be an int; got {opts['target_region']!r}")
+            given = np.asarray(opts["target_region"])
+            if not np.issubdtype(given.dtype, np.integer) or given.size not in (1, missions.size):
+                raise ConfigError(
+                    f"target_region must be an int (or one per listed drone, {missions.size}); "
+                    f"got {opts['target_region']!r}"
+                )
+            regions = np.full(missions.size, given.reshape(-1))
         else:
             c = self.config
             regions = select_regions(self.world, missions, c.selector, c.exclude_current_region)

@@ -243,7 +243,7 @@ _NAVIGATE_DOC = """
     drone order, a region no earlier drone chose); a drone is terminated in its region,
     truncated after kappa_1 steps or when its budget is spent. Observation, action, reward,
     info and configuration: :class:`aoisearch.envs.NavigateEnv` (per agent). Reset options:
-    map_index, start ((K, 2) cells), new_mission, target_region.
+    map_index, start ((K, 2) cells), new_mission, target_region (one, or one per drone).
 """
 
 
