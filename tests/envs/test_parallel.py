@@ -281,3 +281,27 @@ def test_the_shipped_single_drone_navigator_flies_every_drone() -> None:
             legs += sum(terms[a] or truncs[a] for a in terms)
             reached += sum(terms.values())
     assert legs == 9 and reached >= 7  # measured 72 of 80 legs on 20 test maps x 4 drones
+
+
+def test_the_state_is_the_missions_global_view_and_the_drones(task: str) -> None:
+    from pettingzoo.test.state_test import test_parallel_env as state_in_its_space
+
+    env = make(task, 3)
+    state_in_its_space(env, seed=1)
+    rng = np.random.default_rng(3)
+    obs, _ = env.reset(seed=2)
+    for _ in range(30):
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: int(rng.integers(5)) for a in env.agents})
+    state, w = env.state(), env.world
+    assert state.shape == env.state_space.shape == (8, 4, 4) and env.state_space.contains(state)
+    assert state[1].mean() == pytest.approx(w.imaged_area[0], abs=1e-5)
+    for k in range(3):
+        assert state[2 + k].mean() == pytest.approx(w.flown_coverage[k], abs=1e-5)
+        block = tuple(w.pos[k] // 10)
+        assert state[5 + k].sum() == 1.0 and state[5 + k][block] == 1.0
+    if task == "mission":  # the same channels as each agent's incrementally kept global view
+        for k, a in enumerate(obs):
+            np.testing.assert_allclose(obs[a]["global"][:2], state[:2], atol=1e-5)
+            np.testing.assert_allclose(obs[a]["global"][2], state[2 + k], atol=1e-5)

@@ -13,7 +13,8 @@ Agents are ``drone_0`` .. ``drone_{K-1}``. All live drones act at once, one acti
 step; an agent whose episode ends (terminated or truncated by its task's rules) is removed from
 :attr:`~TaskParallelEnv.agents` and its drone holds still (it spends no budget; the others fly
 on and may still image around it). The episode ends when no agent is left. ``infos[agent]``
-holds the single environment's info, ``action_mask`` included.
+holds the single environment's info, ``action_mask`` included; :meth:`TaskParallelEnv.state`
+is a global state for a centralised critic (the mission's coarse view and every drone).
 
 What K drones change, task by task:
 
@@ -43,6 +44,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from aoisearch.config import check_choice
+from aoisearch.envs import kernels
 from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEnvConfig
 from aoisearch.envs.exploit import ExploitTask
 from aoisearch.envs.mission import MissionTask
@@ -56,6 +58,10 @@ from aoisearch.sim import NUM_ACTIONS, Action
 from aoisearch.sim.fleet import FleetWorld, check_drones
 
 AgentObs = dict[str, np.ndarray]
+
+STATE_BLOCK = 10
+"""Side, in cells, of the blocks of :meth:`TaskParallelEnv.state` for Navigate and Exploit
+(Mission's is its ``global_block``, whose default this is)."""
 
 
 def agent_names(drones: int) -> list[str]:
@@ -81,7 +87,11 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
     }
 
     def __init__(
-        self, task: Task, options: tuple[str, ...], render_mode: str | None = None
+        self,
+        task: Task,
+        options: tuple[str, ...],
+        render_mode: str | None = None,
+        state_block: int = STATE_BLOCK,
     ) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ConfigError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
@@ -102,6 +112,12 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
         self._alive = np.zeros(K, dtype=np.bool_)  # (K,) the drone's agent is in self.agents
         self._actions = np.full(K, int(Action.HOVER), dtype=np.int64)
         self._rng: np.random.Generator | None = None
+        self._block = state_block
+        self._inv_cells = kernels.block_inverse_cells(world.height, world.width, state_block)
+        rows, cols = self._inv_cells.shape
+        self._view = np.zeros((K, kernels.NUM_VIEW_CHANNELS, rows, cols), dtype=np.float32)
+        self.state_space = spaces.Box(0.0, 1.0, (2 + 2 * K, rows, cols), dtype=np.float32)
+        """Box of :meth:`state`."""
 
     @property
     def world(self) -> FleetWorld:
@@ -178,6 +194,25 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
         self._alive[rows] = ~(terminated[rows] | truncated[rows])
         self.agents = [a for a in live if self._alive[self._row[a]]]
         return obs, rewards, terms, truncs, info
+
+    def state(self) -> np.ndarray:
+        """The mission's global state for a centralised critic: float32 (2 + 2K, rows, cols).
+
+        Per block of ``k x k`` cells (``k`` = Mission-v1's ``global_block``, else
+        :data:`STATE_BLOCK`): the known AoI mass and the imaged fraction of the mission (the
+        channels of Mission-v1's global view), then each drone's flown fraction, then a one-hot
+        of the block each drone stands in (drone order).
+        """
+        w, K = self.world, self._rows.size
+        kernels.full_view(
+            self._rows, self._block, w.seen, w.visits, w.known, self._inv_cells, self._view
+        )
+        out = np.zeros(self.state_space.shape, dtype=np.float32)
+        out[0] = self._view[0, kernels.KNOWN]
+        out[1] = self._view[0, kernels.IMAGED]
+        out[2 : 2 + K] = self._view[:, kernels.FLOWN]
+        out[2 + K + self._rows, w.pos[:, 0] // self._block, w.pos[:, 1] // self._block] = 1.0
+        return np.clip(out, 0.0, 1.0, out=out)  # float32 sums of 1/cells may pass 1 by an ulp
 
     def action_masks(self) -> dict[str, np.ndarray]:
         """(5,) int8 per live agent: 1 for the moves onto a flyable cell (hover always); also
@@ -327,7 +362,7 @@ class MissionParallelEnv(TaskParallelEnv):
         config = as_config(MissionEnvConfig, config)
         K = check_drones(drones)
         task = MissionTask(config, maps, 1, drones=K, share_cells=share_cells)
-        super().__init__(task, START_OPTIONS, render_mode)
+        super().__init__(task, START_OPTIONS, render_mode, config.global_block)
 
 
 PARALLEL_ENVS: dict[str, type[TaskParallelEnv]] = {
