@@ -22,8 +22,10 @@ What K drones change, task by task:
   it stands, in drone order, skipping the regions the drones before it chose (distinct regions
   while there are enough); a drone that reaches its region (or runs out of kappa_1 steps) is
   done while the others fly on. With carried knowledge the next reset gives every drone its
-  next leg over the same mission.
-- Exploit: every drone exploits the region it starts in (a distinct AoI cell each).
+  next leg over the same mission. R_n's new-cell and revisit terms read the drone's own visit
+  counts (its V, as observed).
+- Exploit: every drone exploits the region it starts in (a distinct AoI cell each); R_e as
+  R_n reads the drone's own visits, its end bonus the mission's imaged share of the region.
 - Mission: a drone's reward is the AoI coverage it imaged first (a cell two drones image in one
   step counts for the lower-numbered one), so the drones' rewards sum to the mission's gain; the
   global view's known and imaged channels are the mission's, its flown channel the drone's.
