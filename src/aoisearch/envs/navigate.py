@@ -9,12 +9,12 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs.config import NavigateEnvConfig
+from aoisearch.envs.fleet_start import build_starter, build_world, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import LegReward, Shaping
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
-    MissionStarter,
     as_config,
     check_options,
     metrics_info,
@@ -23,9 +23,7 @@ from aoisearch.envs.task import (
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
-from aoisearch.sim import World
 from aoisearch.sim.handover import LegTracker, Phase
-from aoisearch.sim.selector import best_regions
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 OPTIONS = (*START_OPTIONS, "target_region")
@@ -39,6 +37,10 @@ class NavigateTask:
         maps: the maps (or a preset name / directory; None: ``config.maps``).
         num_missions: B.
         shaping: training-only reward terms added to the task's reward (none by default).
+        drones: K drones per mission over a :class:`~aoisearch.sim.fleet.FleetWorld` (the
+            PettingZoo environments, :mod:`aoisearch.envs.parallel`): every per-mission array
+            is then per drone row; None: a :class:`~aoisearch.sim.World` of one drone a mission.
+        share_cells: drones of a mission may stand on one cell (with ``drones`` only).
     """
 
     def __init__(
@@ -47,12 +49,22 @@ class NavigateTask:
         maps: MapsArg,
         num_missions: int,
         shaping: Shaping | None = None,
+        *,
+        drones: int | None = None,
+        share_cells: bool = True,
     ) -> None:
         self.config = config
         self.reward = LegReward(config.reward, config.reward_source, shaping=shaping)
-        self.world = World(resolve_maps(maps, config.maps), num_missions, config.resolved_world)
-        self.starter = MissionStarter(self.world, config.start)
-        self.legs = LegTracker(num_missions, config.handover, config.selector)  # one leg an episode
+        self.world = build_world(
+            resolve_maps(maps, config.maps),
+            num_missions,
+            config.resolved_world,
+            drones,
+            share_cells,
+        )
+        self.starter = build_starter(self.world, config.start)
+        # one leg an episode, one per drone row
+        self.legs = LegTracker(self.world.num_missions, config.handover, config.selector)
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -68,12 +80,16 @@ class NavigateTask:
         opts = check_options(options, OPTIONS)
         self.starter.begin(missions, rngs, seeded, opts)
         if "target_region" in opts:
-            regions = np.full(missions.size, opts["target_region"])
-            if not np.issubdtype(regions.dtype, np.integer):
-                raise ConfigError(f"target_region must be an int; got {opts['target_region']!r}")
+            given = np.asarray(opts["target_region"])
+            if not np.issubdtype(given.dtype, np.integer) or given.size not in (1, missions.size):
+                raise ConfigError(
+                    f"target_region must be an int (or one per listed drone, {missions.size}); "
+                    f"got {opts['target_region']!r}"
+                )
+            regions = np.full(missions.size, given.reshape(-1))
         else:
             c = self.config
-            regions = best_regions(self.world, missions, c.selector, c.exclude_current_region)
+            regions = select_regions(self.world, missions, c.selector, c.exclude_current_region)
         self.legs.begin(self.world, missions, regions, Phase.NAVIGATE)
 
     def step(
