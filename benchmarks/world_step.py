@@ -1,7 +1,9 @@
 """Env-steps per second of the batched world on 180 x 180 maps.
 
-Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024 (and
-1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``),
+Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024 (the
+missions' m_t follows the drone, as after a reset; then B = 1024 on navigation legs, where m_t
+stays put and the world updates its observations in place; with no-fly zones; with
+return-to-home; and 1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``),
 after a warm-up so Numba compilation is not counted. Prints a table whose last line reads
 ``B=1024 with observations: N env-steps/s`` and writes ``benchmarks/results/world_step.json``
 stamped with the git revision.
@@ -22,7 +24,7 @@ import numpy as np
 
 from _common import revision, write_json
 from aoisearch.scenario import generate_maps, get_preset
-from aoisearch.sim import World, WorldConfig
+from aoisearch.sim import EgoMode, World, WorldConfig
 from aoisearch.sim.fleet import FleetWorld
 
 BATCHES = (1, 64, 1024)
@@ -69,10 +71,20 @@ def main() -> None:
                     "rate": _rate(world, actions, observe, args.seconds),
                 }
             )
+    # the same B = 1024 run with observations while every mission flies a navigation leg (as in
+    # Navigate-v1 and Exploit-v1): m_t stays put until T_L is reached (or left), and the world
+    # updates its own observation buffers instead of rewriting each window
+    legs = World(maps, 1024, config)
+    legs.reset(np.arange(1024))
+    legs.set_targets(rng.integers(0, legs.segmentation.num_regions, 1024), EgoMode.NAVIGATE)
+    actions = rng.integers(0, 5, size=(20, 1024))
+    legs.step(actions[0])
+    legs.observe()
+    legs_rate = _rate(legs, actions, True, args.seconds)
+    del legs
     # the same B = 1024 run with observations over maps with no-fly zones (the `nofly` preset)
     zoned = World(generate_maps(get_preset("nofly"), 8, seed=0), 1024, config)
     zoned.reset(np.arange(1024))
-    actions = rng.integers(0, 5, size=(20, 1024))
     zoned.step(actions[0])
     zoned.observe()
     zones_rate = _rate(zoned, actions, True, args.seconds)
@@ -100,6 +112,7 @@ def main() -> None:
         "cpus": os.cpu_count(),
         "results": rows,
     }
+    record["navigate_legs_1024_observations"] = legs_rate
     record["nofly_1024_observations"] = zones_rate
     record["fleet_256x4_observations"] = fleet_rate
     record["return_home_1024_observations"] = homing_rate
@@ -109,6 +122,7 @@ def main() -> None:
         f"256 missions x 4 drones with observations: {int(fleet_rate)} drone-steps/s "
         f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
     )
+    print(f"B=1024 with observations, navigation legs: {int(legs_rate)} env-steps/s")
     print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} env-steps/s")
     print(f"B=1024 with observations, return-to-home on: {int(homing_rate)} env-steps/s")
     print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")

@@ -101,7 +101,9 @@ class MissionTask:
     def observe(self) -> dict[str, np.ndarray]:
         """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1)."""
         w = self.world
-        state, ego = observe_fresh(w, self.config.ablation, with_offset=False, show_target=False)
+        state, ego = observe_fresh(
+            w, self.config.ablation, with_offset=False, show_target=False, window_moves=True
+        )
         budget = 1.0 - w.steps.astype(np.float32) / np.float32(w.config.budget_steps)
         return {
             "state": state,

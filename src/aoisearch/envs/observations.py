@@ -49,10 +49,13 @@ def observe_fresh(
     with_offset: bool,
     show_target: bool,
     missions: IntArray | None = None,
+    window_moves: bool = False,
 ) -> tuple[FloatArray, FloatArray]:
     """(state, ego) of every mission (or of ``missions``, one row each) in new arrays.
 
-    The world writes into the new arrays: no copy.
+    Of every mission: a copy of the world's own buffers, which it updates in place
+    (:meth:`World.observe`; a few cells per mission while m_t stays put); of listed missions,
+    or with ``window_moves``: the world writes into the new arrays.
 
     Args:
         world: the batched world.
@@ -63,23 +66,33 @@ def observe_fresh(
         show_target: keep the T_L mark in m_t (else the map's value under it is restored).
         missions: (n,) indices of the missions to observe (row i is mission ``missions[i]``);
             default all, in order.
+        window_moves: m_t moves with the drone every step (a task that never sets a target:
+            its missions keep :attr:`EgoMode.FOLLOW`); the world then writes the new arrays
+            directly, as bringing its own buffers up to date would rewrite every window anyway.
     """
     c = world.config
-    idx = (
-        np.arange(world.num_missions, dtype=np.int64)
-        if missions is None
-        else np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
-    )
-    n = idx.size
-    out = Observation(
-        state=np.empty((n, c.state_size), dtype=np.float32),
-        ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
-    )
-    world.observe(out=out, missions=idx)
-    state, ego = out.state, out.ego
     layout = c.state_layout(with_offset=with_offset)
-    if not with_offset:
-        state = np.ascontiguousarray(state[:, : layout.size])
+    if missions is None and not window_moves:
+        # the world brings its own buffers up to date (a few cells per mission); one copy each
+        idx = np.arange(world.num_missions, dtype=np.int64)
+        own = world.observe()
+        state = own.state[:, : layout.size].copy()
+        ego = own.ego.copy()
+    else:
+        idx = (
+            np.arange(world.num_missions, dtype=np.int64)
+            if missions is None
+            else np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
+        )
+        n = idx.size
+        out = Observation(
+            state=np.empty((n, c.state_size), dtype=np.float32),
+            ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
+        )
+        world.observe(out=out, missions=idx)
+        state, ego = out.state, out.ego
+        if not with_offset:
+            state = np.ascontiguousarray(state[:, : layout.size])
     if ablation.no_visits:
         state[:, layout.visits] = 0.0
     elif ablation.binary_visits and c.visit_encoding != "binary":

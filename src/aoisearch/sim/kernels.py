@@ -15,12 +15,6 @@ import numpy as np
 
 from aoisearch.sim.constants import (
     ACTION_DELTAS,
-    BLOCKED_NEIGHBOUR_V,
-    DRONE_VALUE,
-    NEIGHBOUR_DELTAS,
-    NOFLY_VALUE,
-    OFF_MAP_VALUE,
-    TARGET_VALUE,
     UNSEEN_VALUE,
     EgoMode,
 )
@@ -29,11 +23,6 @@ _NAVIGATE = int(EgoMode.NAVIGATE)
 _EXPLOIT = int(EgoMode.EXPLOIT)
 _FOLLOW = int(EgoMode.FOLLOW)
 _UNSEEN = np.float32(UNSEEN_VALUE)
-_OFF_MAP = np.float32(OFF_MAP_VALUE)
-_TARGET = np.float32(TARGET_VALUE)
-_DRONE = np.float32(DRONE_VALUE)
-_NOFLY = np.float32(NOFLY_VALUE)
-_BLOCKED_V = np.float32(BLOCKED_NEIGHBOUR_V)
 _MAX_VISITS = 65535
 
 _JIT = {"cache": True, "nogil": True}
@@ -426,85 +415,6 @@ def step_kernel(
 
 
 @nb.njit(parallel=True, **_JIT)
-def observe_kernel(
-    missions,
-    map_index,
-    flyable,
-    nofly,
-    zoned,
-    s,
-    ego_half,
-    binary_visits,
-    mark_drone,
-    detector,
-    pos,
-    visits,
-    known,
-    ego_center,
-    local_target,
-    out_state,
-    out_ego,
-):  # pragma: no cover - jitted
-    """Fill o_t, V of the 4 neighbours, the offset to T_L (out_state) and m_t (out_ego).
-
-    Row ``row`` of the outputs is mission ``missions[row]``.
-    """
-    height = detector.shape[1]
-    width = detector.shape[2]
-    side = 2 * ego_half + 1
-    for row in nb.prange(missions.shape[0]):
-        b = missions[row]
-        m = map_index[b]
-        r = pos[b, 0]
-        c = pos[b, 1]
-        k = 0
-        for rr in range(r - s, r + s + 1):
-            for cc in range(c - s, c + s + 1):
-                out_state[row, k] = detector[m, rr, cc]
-                k += 1
-        for j in range(4):
-            nr = r + NEIGHBOUR_DELTAS[j, 0]
-            nc = c + NEIGHBOUR_DELTAS[j, 1]
-            if not _flyable(flyable, m, nr, nc, height, width):
-                out_state[row, k] = _BLOCKED_V
-            else:
-                n = visits[b, nr, nc]
-                if binary_visits:
-                    out_state[row, k] = 1.0 if n > 0 else 0.0
-                else:
-                    out_state[row, k] = n / (n + 1.0)
-            k += 1
-        out_state[row, k] = local_target[b, 0] - r
-        out_state[row, k + 1] = local_target[b, 1] - c
-        r0 = ego_center[b, 0] - ego_half
-        c0 = ego_center[b, 1] - ego_half
-        with_zones = zoned[m]
-        for i in range(side):
-            rr = r0 + i
-            if rr < 0 or rr >= height:
-                for j in range(side):
-                    out_ego[row, i, j] = _OFF_MAP
-                continue
-            for j in range(side):
-                cc = c0 + j
-                if cc < 0 or cc >= width:
-                    out_ego[row, i, j] = _OFF_MAP
-                elif with_zones and nofly[m, rr, cc]:
-                    out_ego[row, i, j] = _NOFLY
-                else:
-                    out_ego[row, i, j] = known[b, rr, cc]
-        ti = local_target[b, 0] - r0
-        tj = local_target[b, 1] - c0
-        if 0 <= ti < side and 0 <= tj < side:
-            out_ego[row, ti, tj] = _TARGET
-        if mark_drone:
-            di = r - r0
-            dj = c - c0
-            if 0 <= di < side and 0 <= dj < side:
-                out_ego[row, di, dj] = _DRONE
-
-
-@nb.njit(parallel=True, **_JIT)
 def retarget_kernel(
     missions,
     regions,
@@ -554,7 +464,7 @@ def _serial_twin(kernel: Any) -> Any:
 
 
 SERIAL: dict[Any, Any] = {
-    kernel: _serial_twin(kernel)
-    for kernel in (reset_kernel, step_kernel, observe_kernel, retarget_kernel)
+    kernel: _serial_twin(kernel) for kernel in (reset_kernel, step_kernel, retarget_kernel)
 }
-"""parallel kernel -> its serial twin (same code, same results; :meth:`World._run` picks)."""
+"""parallel kernel -> its serial twin (same code, same results; :meth:`World._run` picks);
+:mod:`aoisearch.sim.observe_kernels` adds its own."""

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from aoisearch.errors import ConfigError, MapFormatError
-from aoisearch.sim import battery, flight, kernels, paths
+from aoisearch.sim import battery, flight, kernels, observe_kernels, paths
 from aoisearch.sim.config import SelectorConfig, WorldConfig
 from aoisearch.sim.constants import NUM_ACTIONS, EgoMode
 from aoisearch.sim.regions import measured_features, region_features, region_scores, segment
@@ -58,6 +58,13 @@ class Observation:
 
     state: FloatArray  # (B, (2s+1)^2 + 6): o_t, V(left, right, top, bottom), (d_row, d_col) to T_L
     ego: FloatArray  # (B, (2s+1)^2, (2s+1)^2) egocentric map m_t with T_L (and drone) marked
+
+
+def _read_only_views(obs: Observation) -> Observation:
+    views = [obs.state.view(), obs.ego.view()]
+    for view in views:
+        view.flags.writeable = False
+    return Observation(state=views[0], ego=views[1])
 
 
 def _as_stack(arrays: Sequence[np.ndarray], name: str) -> FloatArray:
@@ -184,11 +191,28 @@ class World:
             state=np.zeros((B, self.config.state_size), dtype=np.float32),
             ego=np.zeros((B, E, E), dtype=np.float32),
         )
+        # what row b of _obs shows (observe() brings it up to date instead of rewriting it)
+        self._last_valid = np.zeros(B, dtype=np.bool_)  # (B,) row b holds mission b's last obs
+        self._last_steps = np.zeros(B, dtype=np.int64)  # (B,) its step count then
+        self._last_pos = np.zeros((B, 2), dtype=np.int64)  # (B, 2) the drone cell then
+        self._last_center = np.zeros((B, 2), dtype=np.int64)  # (B, 2) the centre of m_t then
+        self._last_target = np.zeros((B, 2), dtype=np.int64)  # (B, 2) T_L then
+        self._obs_view = _read_only_views(self._obs)  # what observe() hands out
         # one drone per mission: row b is mission b (a FleetWorld groups K rows, sim/fleet.py)
         self._first = np.arange(B + 1, dtype=np.int64)  # (missions + 1,) first row of each
         self.share_cells = True  # drones of a mission may stand on one cell
         self._owner = np.zeros((0, 1, 1), dtype=np.int8)  # first drone to image a cell (fleet)
         self._overlap = np.zeros(0, dtype=np.int64)  # cells imaged by two drones (fleet)
+
+    def __getstate__(self) -> dict[str, Any]:
+        # views do not survive pickling as views: the unpickled world makes its own again
+        state = self.__dict__.copy()
+        del state["_obs_view"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._obs_view = _read_only_views(self._obs)
 
     def _run(self, kernel: Any, *args: Any, work: int | None = None) -> None:
         """Call a kernel, or its serial twin for small batches (see PARALLEL_MIN_MISSIONS).
@@ -468,6 +492,7 @@ class World:
                 self.flyable, self.zoned, maps, starts, home_arr, c.budget_steps, c.reserve_steps
             )
         self._path_target[rows] = -1
+        self._last_valid[rows] = False
         self._check_reach(maps, starts)
         self._home.set(rows, maps, home_arr, self.zoned, (self.height, self.width), fields)
         self.seeds[rows] = seeds
@@ -573,8 +598,28 @@ class World:
                 ``missions[i]``; default all. Without ``out``, all missions fill the world's own
                 buffers, a list of missions new arrays.
                 A controller whose sub-policies act on a few missions each observes only those.
+
+        The world's own buffers (no ``out``, no ``missions``) are read-only views, overwritten by
+        the next call: each call brings the last observation up to date (the footprint, the marks
+        and the strips a moved window uncovers) instead of writing every window cell again
+        (:mod:`aoisearch.sim.observe_kernels`); copy them to keep them.
         """
         c = self.config
+        if out is None and missions is None:
+            if self._first.shape[0] == self.num_missions + 1:  # one drone per mission
+                o = self._obs
+                self._run(
+                    observe_kernels.observe_update_kernel,
+                    self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+                    c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
+                    self.detector, self.pos, self.steps, self.visits, self.known,
+                    self.ego_center, self.local_target, self._last_valid, self._last_steps,
+                    self._last_pos, self._last_center, self._last_target, o.state, o.ego,
+                )  # fmt: skip
+                return self._obs_view
+            # a fleet's drones image into one shared M: a row changes outside its own footprint
+            self._observe_into(self._obs, self._all)
+            return self._obs_view
         if missions is None:
             idx = self._all
         else:
@@ -584,9 +629,7 @@ class World:
                     f"mission indices must lie in [0, {self.num_missions}); got {idx}"
                 )
         n = idx.size
-        if out is None and missions is None:
-            o = self._obs
-        elif out is None:
+        if out is None:
             E = c.ego_side
             o = Observation(
                 state=np.empty((n, c.state_size), dtype=np.float32),
@@ -598,23 +641,29 @@ class World:
             or out.state.dtype != np.float32
             or out.ego.dtype != np.float32
             or not (out.state.flags.c_contiguous and out.ego.flags.c_contiguous)
+            or not (out.state.flags.writeable and out.ego.flags.writeable)
         ):
             raise ConfigError(
-                f"observe(out=...) needs C-contiguous float32 arrays of shapes "
+                f"observe(out=...) needs writeable C-contiguous float32 arrays of shapes "
                 f"{(n, c.state_size)} and {(n, c.ego_side, c.ego_side)} (one row per observed "
                 f"mission); got {out.state.shape} {out.state.dtype} and {out.ego.shape} "
                 f"{out.ego.dtype}"
             )
         else:
             o = out
+        self._observe_into(o, idx)
+        return o
+
+    def _observe_into(self, o: Observation, idx: IntArray) -> None:
+        """Write the observations of missions ``idx`` from scratch into the rows of ``o``."""
+        c = self.config
         self._run(
-            kernels.observe_kernel,
+            observe_kernels.observe_kernel,
             idx, self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
             c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
-            self.local_target, o.state, o.ego, work=n,
+            self.local_target, o.state, o.ego, work=idx.size,
         )  # fmt: skip
-        return o
 
     # ------------------------------------------------------------------ regions
     def resegment(self, region_rows: int, region_cols: int) -> None:

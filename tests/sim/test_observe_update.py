@@ -1,0 +1,143 @@
+"""The world's own observation buffers, brought up to date in place, equal observations written
+from scratch bit for bit, whatever happens between two calls."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from aoisearch.errors import ConfigError
+from aoisearch.sim import Action, World, WorldConfig
+from aoisearch.sim import world as world_module
+from aoisearch.sim.world import Observation
+from aoisearch.testing import random_map
+
+
+@dataclass(frozen=True)
+class _Zoned:
+    truth: np.ndarray
+    detector: np.ndarray
+    nofly: np.ndarray
+
+
+def _world(batch: int, seed: int, mark_drone: bool, binary: bool) -> World:
+    rng = np.random.default_rng(seed)
+    base = random_map(26, 31, seed)
+    nofly = rng.random((26, 31)) < 0.12
+    nofly[13, 15] = False
+    maps = [random_map(26, 31, seed + 1), _Zoned(base.truth, base.detector, nofly)]
+    config = WorldConfig(
+        budget_steps=50,
+        region_rows=3,
+        region_cols=3,
+        mark_drone=mark_drone,
+        visit_encoding="binary" if binary else "graded",
+    )
+    return World(maps, batch, config)
+
+
+def _from_scratch(world: World) -> Observation:
+    c = world.config
+    out = Observation(
+        state=np.empty((world.num_missions, c.state_size), np.float32),
+        ego=np.empty((world.num_missions, c.ego_side, c.ego_side), np.float32),
+    )
+    return world.observe(out=out, missions=np.arange(world.num_missions))
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    batch=st.integers(1, 6),
+    seed=st.integers(0, 10_000),
+    mark_drone=st.booleans(),
+    binary=st.booleans(),
+    # per step: 0 step + observe, 1 step twice then observe (a gap of two), 2 retarget some,
+    # 3 reset some, 4 observe twice, 5 observe listed missions only (the own buffer untouched)
+    events=st.lists(st.integers(0, 5), min_size=1, max_size=60),
+)
+def test_updated_observations_equal_observations_from_scratch(
+    batch: int,
+    seed: int,
+    mark_drone: bool,
+    binary: bool,
+    parallel: bool,
+    events: list[int],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    if parallel:
+        monkeypatch.setattr(world_module, "PARALLEL_MIN_MISSIONS", 0)
+    world = _world(batch, seed, mark_drone, binary)
+    rng = np.random.default_rng(seed)
+    world.reset(np.arange(batch) + seed)
+    world.set_targets(rng.integers(0, 9, batch), rng.integers(0, 3, batch))
+    # the drone mostly keeps going one way: windows in navigate mode jump, in follow mode shift
+    heading = rng.integers(0, 5, batch)
+    for event in events:
+        if event in (0, 1):
+            for _ in range(event + 1):
+                turn = rng.random(batch) < 0.3
+                heading = np.where(turn, rng.integers(0, 5, batch), heading)
+                world.step(heading)
+        elif event == 2:
+            some = np.flatnonzero(rng.random(batch) < 0.5)
+            world.set_targets(
+                rng.integers(0, 9, some.size), rng.integers(0, 3, some.size), missions=some
+            )
+        elif event == 3:
+            some = np.flatnonzero(rng.random(batch) < 0.5)
+            world.reset(rng.integers(0, 1000, some.size), missions=some)
+        elif event == 4:
+            world.observe()
+        else:
+            world.observe(missions=rng.integers(0, batch, 3))
+        own = world.observe()
+        fresh = _from_scratch(world)
+        np.testing.assert_array_equal(own.state, fresh.state)
+        np.testing.assert_array_equal(own.ego, fresh.ego)
+
+
+def test_own_buffers_are_read_only_and_out_must_be_writeable() -> None:
+    world = _world(2, 0, True, False)
+    world.reset([0, 1])
+    own = world.observe()
+    with pytest.raises(ValueError, match="read-only"):
+        own.ego[0, 0, 0] = 1.0
+    with pytest.raises(ConfigError, match="writeable"):
+        world.observe(out=own)
+
+
+def test_a_restarted_mission_is_observed_afresh() -> None:
+    # episode 1 observes the drone on A after one hover; episode 2 starts one cell left of A and
+    # steps onto A: same step count, same cell, same window as the buffer's row, other knowledge
+    world = _world(1, 1, True, False)
+    world.reset([0], map_indices=[0], starts=[[12, 15]])
+    world.step(np.array([Action.HOVER]))
+    world.observe()
+    world.reset([0], map_indices=[0], starts=[[12, 14]])
+    world.step(np.array([Action.RIGHT]))
+    assert world.steps[0] == 1 and tuple(world.pos[0]) == (12, 15)
+    own = world.observe()
+    fresh = _from_scratch(world)
+    np.testing.assert_array_equal(own.ego, fresh.ego)
+    np.testing.assert_array_equal(own.state, fresh.state)
+
+
+def test_a_pickled_world_keeps_updating_its_own_observations() -> None:
+    import pickle
+
+    world = _world(2, 3, True, False)
+    world.reset([0, 1])
+    world.set_targets([4, 5])
+    world.observe()
+    copy = pickle.loads(pickle.dumps(world))
+    for w in (world, copy):
+        w.step(np.array([Action.RIGHT, Action.LEFT]))
+    np.testing.assert_array_equal(copy.observe().ego, world.observe().ego)
+    np.testing.assert_array_equal(copy.observe().ego, _from_scratch(copy).ego)
