@@ -72,9 +72,10 @@ def observe_fresh(
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
+    idx: IntArray | None
     if missions is None and not window_moves:
         # the world brings its own buffers up to date (a few cells per mission); one copy each
-        idx = np.arange(world.num_missions, dtype=np.int64)
+        idx = None
         own = world.observe()
         state = own.state[:, : layout.size].copy()
         ego = own.ego.copy()
@@ -102,7 +103,8 @@ def observe_fresh(
         ego[...] = 0.0
     elif not show_target:
         unmark_target(
-            idx, c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
+            np.arange(world.num_missions, dtype=np.int64) if idx is None else idx,
+            c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
             world.known, ego,
         )  # fmt: skip
     return state, ego

@@ -447,6 +447,23 @@ def retarget_kernel(
         local_target[b, 1] = tc
 
 
+@nb.njit(**_JIT)
+def all_below(values, n):  # pragma: no cover - jitted
+    """Whether every value lies in [0, n)."""
+    for v in values:  # noqa: SIM110 (a compiled loop, not a generator)
+        if v < 0 or v >= n:
+            return False
+    return True
+
+
+@nb.njit(**_JIT)
+def aoi_coverage(aoi_mass, aoi_total, map_index, out):  # pragma: no cover - jitted
+    """out[b]: the truth mass mission b imaged / its map's (0 on a map without AoI)."""
+    for b in range(out.shape[0]):
+        total = aoi_total[map_index[b]]
+        out[b] = aoi_mass[b] / total if total > 0 else 0.0
+
+
 def _serial_twin(kernel: Any) -> Any:
     """``kernel`` compiled again without parallel regions (its ``prange`` runs as ``range``).
 

@@ -231,8 +231,9 @@ class World:
     @property
     def aoi_coverage(self) -> Float64Array:
         """(B,) truth mass ever inside the footprint / truth mass of the map (BRIEF §4)."""
-        total = self.aoi_total[self.map_index]
-        return np.divide(self.aoi_mass, total, out=np.zeros(self.num_missions), where=total > 0)
+        out = np.empty(self.num_missions)
+        kernels.aoi_coverage(self.aoi_mass, self.aoi_total, self.map_index, out)
+        return out
 
     @property
     def flown_coverage(self) -> Float64Array:
@@ -569,6 +570,8 @@ class World:
         acts = np.asarray(actions)
         if acts.shape != (self.num_missions,):
             raise ConfigError(f"actions must have shape ({self.num_missions},); got {acts.shape}")
+        if acts.dtype == np.int64 and kernels.all_below(acts, NUM_ACTIONS):
+            return acts  # the common case in one compiled pass (min and max cost 2 us at B = 1)
         if acts.dtype.kind not in "iu":
             if acts.dtype.kind == "f" and np.all(np.mod(acts, 1) == 0):
                 acts = acts.astype(np.int64)
