@@ -42,6 +42,12 @@ def ego_space(world: World) -> spaces.Box:
     return spaces.Box(OFF_MAP_VALUE, high, shape=(e, e), dtype=np.float32)
 
 
+_WRITE_FRESH_FROM = 64
+"""With ``window_moves``, batches from this size on have the world write fresh arrays: copying
+its buffers would cost more than updating them saves. Smaller batches still copy (the copy is
+cheaper than the Python of handing the world fresh arrays)."""
+
+
 def observe_fresh(
     world: World,
     ablation: AblationConfig,
@@ -55,7 +61,7 @@ def observe_fresh(
 
     Of every mission: a copy of the world's own buffers, which it updates in place
     (:meth:`World.observe`; a few cells per mission while m_t stays put); of listed missions,
-    or with ``window_moves``: the world writes into the new arrays.
+    or with ``window_moves`` at large batches: the world writes into the new arrays.
 
     Args:
         world: the batched world.
@@ -67,13 +73,14 @@ def observe_fresh(
         missions: (n,) indices of the missions to observe (row i is mission ``missions[i]``);
             default all, in order.
         window_moves: m_t moves with the drone every step (a task that never sets a target:
-            its missions keep :attr:`EgoMode.FOLLOW`); the world then writes the new arrays
-            directly, as bringing its own buffers up to date would rewrite every window anyway.
+            its missions keep :attr:`EgoMode.FOLLOW`); large batches then have the world write
+            the new arrays directly, as bringing its own buffers up to date would rewrite every
+            window anyway.
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
     idx: IntArray | None
-    if missions is None and not window_moves:
+    if missions is None and not (window_moves and world.num_missions >= _WRITE_FRESH_FROM):
         # the world brings its own buffers up to date (a few cells per mission); one copy each
         idx = None
         own = world.observe()
