@@ -66,6 +66,21 @@ def _observe_state(
 
 
 @nb.njit(**_JIT)
+def _write_marks(
+    row, b, r0, c0, side, mark_drone, pos, local_target, out_ego
+):  # pragma: no cover - jitted
+    """Mark T_L, then the drone on top of it, in row ``row`` of out_ego (window corner r0, c0)."""
+    ti = local_target[b, 0] - r0
+    tj = local_target[b, 1] - c0
+    if 0 <= ti < side and 0 <= tj < side:
+        out_ego[row, ti, tj] = _TARGET
+    di = pos[b, 0] - r0
+    dj = pos[b, 1] - c0
+    if mark_drone and 0 <= di < side and 0 <= dj < side:
+        out_ego[row, di, dj] = _DRONE
+
+
+@nb.njit(**_JIT)
 def _ego_full(
     row, b, m, ego_half, with_zones, mark_drone, pos, ego_center, local_target, nofly, known,
     out_ego,
@@ -90,15 +105,7 @@ def _ego_full(
                 out_ego[row, i, j] = _NOFLY
             else:
                 out_ego[row, i, j] = known[b, rr, cc]
-    ti = local_target[b, 0] - r0
-    tj = local_target[b, 1] - c0
-    if 0 <= ti < side and 0 <= tj < side:
-        out_ego[row, ti, tj] = _TARGET
-    if mark_drone:
-        di = pos[b, 0] - r0
-        dj = pos[b, 1] - c0
-        if 0 <= di < side and 0 <= dj < side:
-            out_ego[row, di, dj] = _DRONE
+    _write_marks(row, b, r0, c0, side, mark_drone, pos, local_target, out_ego)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -150,8 +157,6 @@ def _ego_update(
     side = 2 * ego_half + 1
     r0 = ego_center[b, 0] - ego_half
     c0 = ego_center[b, 1] - ego_half
-    tr = local_target[b, 0]
-    tc = local_target[b, 1]
     pr = pos[b, 0]
     pc = pos[b, 1]
     # what changed inside the window: the footprint (M; on the map), the old marks' cells, then
@@ -176,14 +181,7 @@ def _ego_update(
                 out_ego[b, i, j] = _NOFLY
             else:
                 out_ego[b, i, j] = known[b, rr, cc]
-    i = tr - r0
-    j = tc - c0
-    if 0 <= i < side and 0 <= j < side:
-        out_ego[b, i, j] = _TARGET
-    i = pr - r0
-    j = pc - c0
-    if mark_drone and 0 <= i < side and 0 <= j < side:
-        out_ego[b, i, j] = _DRONE
+    _write_marks(b, b, r0, c0, side, mark_drone, pos, local_target, out_ego)
 
 
 @nb.njit(parallel=True, **_JIT)
