@@ -2,7 +2,8 @@
 
 Runs ``aoisearch train belief`` (in-process, the shipped weights' config: see
 ``weights/belief.json``) into a fresh folder: flying the truth-blind methods for the training and
-validation states, then the epochs. Prints the data and training seconds and the validation
+validation states, then the epochs. Prints the wall and CPU seconds (the machine may be shared:
+CPU time does not grow with the load), the data and training seconds and the validation
 log-loss / AUROC beside greedy's local mean; writes ``benchmarks/results/belief_train_time.json``
 stamped with the git revision and the load average (the machine may be shared).
 
@@ -37,12 +38,13 @@ def main() -> None:
         config["epochs"] = args.epochs
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     record = train_belief(BeliefTrainConfig(**config), out, overwrite=True, progress=True)
-    seconds = time.perf_counter() - start
+    seconds, cpu_s = time.perf_counter() - start, time.process_time() - cpu_start
     result = {
         "revision": revision(),
         "seconds": seconds,
+        "cpu_s": cpu_s,
         "data_s": record["data_s"],
         "train_s": record["train_s"],
         "epochs": record["epoch"],
@@ -52,7 +54,10 @@ def main() -> None:
     }
     write_json(Path(__file__).parent / "results" / "belief_train_time.json", result)
     print(json.dumps(result, indent=2))
-    print(f"belief trained from scratch in {seconds / 60:.1f} min (target 30 min)")
+    print(
+        f"belief trained from scratch in {seconds / 60:.1f} min (target 30 min; "
+        f"{cpu_s / 60:.1f} min of CPU time, load average {os.getloadavg()[0]:.1f})"
+    )
 
 
 if __name__ == "__main__":

@@ -8,15 +8,29 @@ import numpy as np
 import pytest
 import torch
 
-from aoisearch.agents.belief import BeliefNet, BeliefNetConfig, load_belief, save_belief
+from aoisearch.agents.belief import (
+    NUM_CUE_FEATURES,
+    NUM_FEATURES,
+    BeliefNet,
+    BeliefNetConfig,
+    UNet,
+    belief_features,
+    load_belief,
+    mining_gate,
+    net_features,
+    save_belief,
+)
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.sim import World, WorldConfig
 from aoisearch.testing import random_map, replace_truth
+from aoisearch.training.belief_data import FAMILIES, BeliefSamples
 from aoisearch.training.belief_train import (
     MINING_VAL_ROUNDS,
     BeliefTrainConfig,
     auroc,
+    evaluate_belief,
+    masked_bce,
     mining_split,
     train_belief,
 )
@@ -31,10 +45,11 @@ def _world(maps) -> World:
     return world
 
 
-def test_belief_is_the_same_when_only_the_truth_changes() -> None:
+@pytest.mark.parametrize("family_cue", [False, True])
+def test_belief_is_the_same_when_only_the_truth_changes(family_cue: bool) -> None:
     """Scramble test: the logits depend on what the drone knows, never on the ground truth."""
     torch.manual_seed(0)
-    model = CnnBelief(BeliefNet(BeliefNetConfig(widths=(4, 8))))
+    model = CnnBelief(BeliefNet(BeliefNetConfig(widths=(4, 8), family_cue=family_cue)))
     maps = [random_map(40, 40, seed=i) for i in range(2)]
     rng = np.random.default_rng(1)
     scrambled = [replace_truth(m, rng.permutation(np.asarray(m.truth).ravel())) for m in maps]
@@ -44,6 +59,70 @@ def test_belief_is_the_same_when_only_the_truth_changes() -> None:
     model.logits(a, np.arange(2), out_a)
     model.logits(b, np.arange(2), out_b)
     assert np.array_equal(out_a, out_b) and np.isfinite(out_a).all()
+
+
+def test_the_family_cue_counts_zero_readings_of_imaged_cells() -> None:
+    seen = np.zeros((1, 4, 4), bool)
+    seen[0, :2, :2] = True  # block (0, 0): all four imaged
+    seen[0, 2, 2] = True  # block (1, 1): one imaged
+    known = np.full((1, 4, 4), 0.0, np.float32)  # unimaged zeros are never read
+    known[0, 0, 0], known[0, 0, 1] = 0.001, 0.5  # 0.001 rounds to 0 in the uint8 training data
+    known[0, 2, 2] = 0.02
+    x = belief_features(seen, known, 2, family_cue=True)
+    assert x.shape == (1, NUM_FEATURES + NUM_CUE_FEATURES, 2, 2)
+    assert torch.equal(x[:, :NUM_FEATURES], belief_features(seen, known, 2))
+    zeros, zero_frac = x[0, NUM_FEATURES].numpy(), x[0, NUM_FEATURES + 1].numpy()
+    np.testing.assert_allclose(zeros, [[0.75, 0.0], [0.0, 0.0]])
+    np.testing.assert_allclose(zero_frac, np.full((2, 2), 3 / 5))
+    quantised = np.round(known * 255).astype(np.uint8).astype(np.float32) / 255
+    cue_q = belief_features(seen, quantised, 2, family_cue=True)[:, NUM_FEATURES:]
+    assert torch.equal(x[:, NUM_FEATURES:], cue_q)  # act time (float) = training (uint8)
+
+
+def test_the_mining_expert_predicts_exactly_the_gated_states() -> None:
+    torch.manual_seed(0)
+    net = BeliefNet(BeliefNetConfig(widths=(4, 8), mining_expert=True))
+    seen = np.zeros((3, 16, 16), bool)
+    seen[:, :8, :8] = True
+    known = np.full((3, 16, 16), 0.3, np.float32)
+    known[1, :8, :4] = 0.0  # half the imaged cells read 0: the mining family
+    known[2, 0, 0] = 0.0  # 1 of 64: below MINING_GATE
+    x = net_features(net, seen, known)
+    assert mining_gate(x).tolist() == [False, True, False]
+    with torch.no_grad():
+        out = net(x)
+        trunk = x[:, :NUM_FEATURES]
+        assert torch.equal(out[[0, 2]], UNet.forward(net, trunk[[0, 2]]))
+        assert net.expert is not None and torch.equal(out[[1]], net.expert(trunk[[1]]))
+
+
+def test_evaluation_per_family_equals_each_family_alone_and_weights_count_cells() -> None:
+    rng = np.random.default_rng(0)
+    n = 6
+    seen = np.zeros((n, 40, 40), bool)
+    for i in range(n):
+        r, c = rng.integers(0, 30, size=2)
+        seen[i, r : r + 10, c : c + 10] = True
+    truth = (rng.random((n, 40, 40)) < 0.3).astype(np.uint8) * 255
+    known = np.where(seen, truth, 0).astype(np.uint8)
+    family = np.array([0, 1, 0, 1, 1, 0])
+    samples = BeliefSamples(
+        seen=seen, known=known, truth=truth, step=np.zeros(n, np.int64),
+        method=np.zeros(n, np.int64), family=family,
+    )  # fmt: skip
+    torch.manual_seed(0)
+    net = BeliefNet(BeliefNetConfig(widths=(4, 8), family_cue=True))
+    both = evaluate_belief(net, samples, chunk=4)
+    for f, name in enumerate(FAMILIES):
+        alone = evaluate_belief(net, samples.subset(np.flatnonzero(family == f)), chunk=4)
+        assert "mining_belief_auroc" not in alone
+        for key, value in alone.items():
+            assert both[f"{name}_{key}"] == pytest.approx(value, rel=1e-6), key
+    logits, label = torch.randn(3, 5, 5), torch.rand(3, 5, 5)
+    mask = (torch.rand(3, 5, 5) < 0.5).float()
+    twice = masked_bce(logits, label, mask, torch.tensor([1.0, 2.0, 1.0]))
+    idx = [0, 1, 1, 2]  # the weight-2 sample counted twice
+    assert twice == pytest.approx(float(masked_bce(logits[idx], label[idx], mask[idx])))
 
 
 def test_weights_round_trip_and_bad_files_are_refused(tmp_path) -> None:
@@ -71,6 +150,10 @@ def test_training_maps_are_never_the_test_maps() -> None:
         BeliefTrainConfig(presets=("paper", "mining"))
     with pytest.raises(ConfigError, match="mining_windows"):
         BeliefTrainConfig(mining_windows=33)  # 20 of the 52 training windows validate
+    with pytest.raises(ConfigError, match="needs expert_epochs >= 1"):
+        BeliefTrainConfig(mining_windows=2, network=BeliefNetConfig(mining_expert=True))
+    with pytest.raises(ConfigError, match="set mining_windows >= 1"):
+        BeliefTrainConfig(expert_epochs=2, network=BeliefNetConfig(mining_expert=True))
     with pytest.raises(ConfigError, match="split must be 'train' or 'val'"):
         mining_split("test")
     from aoisearch.scenario import load_maps
@@ -87,21 +170,34 @@ def test_training_maps_are_never_the_test_maps() -> None:
 
 TINY = BeliefTrainConfig(
     presets=("clean",), maps_per_preset=1, val_maps_per_preset=1, methods=("lawnmower",),
-    snapshots=3, max_steps=60, epochs=3, batch_size=2, mining_windows=1,
-    network=BeliefNetConfig(pool=6, widths=(4, 4)),
+    snapshots=3, max_steps=60, epochs=3, batch_size=2, mining_windows=1, mining_val_windows=1,
+    mining_weight=2.0, network=BeliefNetConfig(pool=6, widths=(4, 4), family_cue=True),
+)  # fmt: skip
+
+
+TINY_EXPERT = replace(
+    TINY, epochs=2, expert_epochs=2,
+    network=BeliefNetConfig(pool=6, widths=(4, 4), mining_expert=True),
 )  # fmt: skip
 
 
 @pytest.mark.slow
-def test_resume_after_a_kill_gives_the_same_weights(tmp_path) -> None:
-    whole = train_belief(TINY, tmp_path / "whole", progress=False)
-    train_belief(TINY, tmp_path / "cut", progress=False, stop_after_epochs=1)  # killed here
+@pytest.mark.parametrize(("config", "cut"), [(TINY, 1), (TINY_EXPERT, 2), (TINY_EXPERT, 3)])
+def test_resume_after_a_kill_gives_the_same_weights(tmp_path, config, cut) -> None:
+    """Killed after ``cut`` epochs (for the expert run: at the switch to the expert, and
+    inside its epochs), the resumed run ends with the uninterrupted run's weights and logs."""
+    whole = train_belief(config, tmp_path / "whole", progress=False)
+    train_belief(config, tmp_path / "cut", progress=False, stop_after_epochs=cut)  # killed here
     with pytest.raises(ConfigError, match="already holds a training run"):
-        train_belief(TINY, tmp_path / "cut", progress=False)
+        train_belief(config, tmp_path / "cut", progress=False)
     with pytest.raises(ConfigError, match="other settings"):
-        train_belief(replace(TINY, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
-    resumed = train_belief(TINY, tmp_path / "cut", progress=False, resume=True)
-    assert whole["epoch"] == resumed["epoch"] == 3
+        train_belief(replace(config, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
+    resumed = train_belief(config, tmp_path / "cut", progress=False, resume=True)
+    assert whole["epoch"] == resumed["epoch"] == config.total_epochs
+    if config.expert_epochs:  # the expert learned from its own (gated) states
+        a, _ = load_belief(tmp_path / "whole" / "belief")
+        assert a.expert is not None
+        assert not torch.equal(a.expert.head.weight, a.head.weight)
     a, _ = load_belief(tmp_path / "whole" / "belief")
     b, _ = load_belief(tmp_path / "cut" / "belief")
     for k, v in a.state_dict().items():

@@ -78,8 +78,9 @@ def test_training_windows_avoid_every_test_window() -> None:
     train = load_mining_maps(selection="train")
     tests = load_mining_maps() + load_mining_maps(selection="dense")
     outlines = [_outline(m) for m in train]
+    test_outlines = [_outline(t) for t in tests]
     for i, a in enumerate(outlines):
-        assert all(a.intersection(_outline(t)).area == 0.0 for t in tests)
+        assert all(a.intersection(t).area == 0.0 for t in test_outlines)
         assert all(a.intersection(b).area == 0.0 for b in outlines[i + 1 :])
     rounds = np.array([m.meta["round"] for m in train])
     assert rounds.tolist() == sorted(rounds.tolist()) and rounds.max() == TRAIN_ROUNDS

@@ -7,7 +7,12 @@ truth), pooled to blocks of ``BeliefNetConfig.pool`` x ``pool`` cells:
 - the imaged fraction of each block;
 - the block's distance to the map edge (over the shorter side);
 - two constants per mission: the imaged fraction of the whole map and the mean imaged detector
-  value (what the map holds so far).
+  value (what the map holds so far);
+- with ``BeliefNetConfig.family_cue``, the family cue: the fraction of the imaged cells that read
+  exactly 0 (below half a quantum of ``ZERO_READING``), per block and over the whole map. The
+  generated maps' detector has a noise floor (every reading >= 0.018) while the real mining
+  rasters read exact zeros off the mines (73-96 % of the cells of the training and validation
+  windows), so the network can tell the families apart from what the drone has seen.
 
 Output: logits of P(AoI) per block, upsampled bilinearly to cells. Trained with the cells' ground
 truth in [0, 1] as soft labels, on the unimaged cells only (:mod:`aoisearch.agents.belief_train`).
@@ -36,6 +41,15 @@ from aoisearch.errors import CheckpointError
 from aoisearch.fileio import atomic_write_text, atomic_write_via
 
 NUM_FEATURES = 5
+"""Inputs without the family cue (:func:`belief_features`)."""
+NUM_CUE_FEATURES = 2
+"""The family cue's inputs (per block and per map zero-reading fractions)."""
+ZERO_READING = 0.5 / 255.0
+"""Detector readings below this count as exact zeros (half the training data's quantum)."""
+MINING_GATE = 0.1
+"""With ``BeliefNetConfig.mining_expert``: the mining expert predicts a map once at least this
+fraction of its imaged cells read exact zeros (never on the generated maps, whose detector has a
+noise floor; 94 % of the mining validation states)."""
 WEIGHTS_STEM = "belief"
 FORMAT = "aoisearch-belief"
 
@@ -48,27 +62,42 @@ class BeliefNetConfig:
     """Cells per block side of the network's input and output grid."""
     widths: tuple[int, ...] = (16, 32, 32, 32)
     """Channels of each level of the U-Net, finest first (each level halves the grid)."""
+    family_cue: bool = False
+    """Add the family cue inputs (the zero-reading fractions; False: the first shipped net)."""
+    mining_expert: bool = False
+    """A second U-Net of the same shape (``BeliefNet.expert``) predicts the maps the family cue
+    gates to mining (``MINING_GATE``); the first one all others (trained on generated maps)."""
+
+    @property
+    def num_inputs(self) -> int:
+        """Input channels of each U-Net."""
+        return NUM_FEATURES + (NUM_CUE_FEATURES if self.family_cue else 0)
+
+    @property
+    def cue_features(self) -> bool:
+        """:func:`belief_features` computes the cue (an input, or the expert's gate)."""
+        return self.family_cue or self.mining_expert
 
     def __post_init__(self) -> None:
         check_int("BeliefNetConfig", "pool", self.pool, 1, 64)
         if not self.widths or any(int(w) < 1 for w in self.widths):
             raise CheckpointError(f"BeliefNetConfig.widths must be positive; got {self.widths}")
         object.__setattr__(self, "widths", tuple(int(w) for w in self.widths))
+        object.__setattr__(self, "family_cue", bool(self.family_cue))
+        object.__setattr__(self, "mining_expert", bool(self.mining_expert))
 
 
 def _conv(c_in: int, c_out: int, stride: int = 1) -> nn.Module:
     return nn.Sequential(nn.Conv2d(c_in, c_out, 3, stride=stride, padding=1), nn.ReLU())
 
 
-class BeliefNet(nn.Module):
+class UNet(nn.Module):
     """U-Net over the pooled grid: strided 3 x 3 convolutions down, 1 x 1 + 3 x 3 up."""
 
-    def __init__(self, config: BeliefNetConfig | None = None) -> None:
+    def __init__(self, widths: tuple[int, ...], c_in: int) -> None:
         super().__init__()
-        self.config = config if config is not None else BeliefNetConfig()
-        w = self.config.widths
+        w = widths
         self.down = nn.ModuleList()
-        c_in = NUM_FEATURES
         for level, width in enumerate(w):
             stride = 1 if level == 0 else 2
             self.down.append(nn.Sequential(_conv(c_in, width, stride), _conv(width, width)))
@@ -84,7 +113,7 @@ class BeliefNet(nn.Module):
         self.head = nn.Conv2d(c_in, 1, 1)
 
     def forward(self, x: Tensor) -> Tensor:
-        """(N, NUM_FEATURES, h, w) pooled features -> (N, 1, h, w) logits."""
+        """(N, c_in, h, w) pooled features -> (N, 1, h, w) logits."""
         skips = []
         for block in self.down:
             x = block(x)
@@ -97,6 +126,37 @@ class BeliefNet(nn.Module):
         return self.head(x)
 
 
+class BeliefNet(UNet):
+    """The belief: a U-Net, and with ``mining_expert`` a second one (``expert``) for the maps
+    the family cue gates to mining (:func:`mining_gate`)."""
+
+    def __init__(self, config: BeliefNetConfig | None = None) -> None:
+        config = config if config is not None else BeliefNetConfig()
+        super().__init__(config.widths, config.num_inputs)
+        self.config = config
+        self.expert = UNet(config.widths, config.num_inputs) if config.mining_expert else None
+
+    def forward(self, x: Tensor) -> Tensor:
+        """(N, C, h, w) :func:`net_features` -> (N, 1, h, w) logits."""
+        trunk = x[:, : self.config.num_inputs]
+        if self.expert is None:
+            return super().forward(trunk)
+        gate = mining_gate(x)
+        if bool(gate.all()):
+            return self.expert(trunk)
+        if not bool(gate.any()):
+            return super().forward(trunk)
+        out = x.new_empty((x.shape[0], 1, *x.shape[2:]))
+        out[~gate] = super().forward(trunk[~gate])
+        out[gate] = self.expert(trunk[gate])
+        return out
+
+
+def mining_gate(x: Tensor) -> Tensor:
+    """(N,) bool: the states whose zero-reading fraction (a cue feature) is >= MINING_GATE."""
+    return x[:, NUM_FEATURES + 1, 0, 0] >= MINING_GATE
+
+
 def edge_distance(height: int, width: int) -> np.ndarray:
     """(H, W) each cell's distance to the nearest map edge over half the shorter side."""
     rows = np.minimum(np.arange(height), np.arange(height)[::-1])
@@ -105,27 +165,45 @@ def edge_distance(height: int, width: int) -> np.ndarray:
     return dist / max(min(height, width) / 2.0, 1.0)
 
 
-def belief_features(seen: np.ndarray, known: np.ndarray, pool: int) -> Tensor:
-    """(N, NUM_FEATURES, ceil(H/pool), ceil(W/pool)) network input from (N, H, W) knowledge.
+def belief_features(
+    seen: np.ndarray, known: np.ndarray, pool: int, family_cue: bool = False
+) -> Tensor:
+    """(N, C, ceil(H/pool), ceil(W/pool)) network input from (N, H, W) knowledge.
 
     Args:
         seen: (N, H, W) imaged cells.
         known: (N, H, W) latest detector values (only imaged cells are read).
         pool: block side.
+        family_cue: add the zero-reading fractions (C = NUM_FEATURES + NUM_CUE_FEATURES, else
+            NUM_FEATURES).
     """
     n, height, width = seen.shape
     s = torch.from_numpy(np.ascontiguousarray(seen, dtype=np.float32))
-    k = torch.from_numpy(np.ascontiguousarray(known, dtype=np.float32)) * s
+    known_t = torch.from_numpy(np.ascontiguousarray(known, dtype=np.float32))
+    k = known_t * s
     edge = torch.from_numpy(edge_distance(height, width)).expand(n, height, width)
-    stack = torch.stack([k, s, edge], dim=1)
-    pooled = F.avg_pool2d(stack, pool, ceil_mode=True)
+    layers = [k, s, edge]
+    if family_cue:
+        layers.append((known_t < ZERO_READING).float() * s)
+    pooled = F.avg_pool2d(torch.stack(layers, dim=1), pool, ceil_mode=True)
     seen_frac = pooled[:, 1:2]
     value = pooled[:, 0:1] / seen_frac.clamp_min(1e-6)
+    imaged_count = s.sum(dim=(1, 2))
     imaged = s.mean(dim=(1, 2))
-    mean_value = k.sum(dim=(1, 2)) / s.sum(dim=(1, 2)).clamp_min(1.0)
+    mean_value = k.sum(dim=(1, 2)) / imaged_count.clamp_min(1.0)
     h, w = pooled.shape[-2:]
     glob = torch.stack([imaged, mean_value], dim=1)[:, :, None, None].expand(n, 2, h, w)
-    return torch.cat([value, seen_frac, pooled[:, 2:3], glob], dim=1).contiguous()
+    parts = [value, seen_frac, pooled[:, 2:3], glob]
+    if family_cue:
+        zeros = pooled[:, 3:4] / seen_frac.clamp_min(1e-6)
+        zero_frac = layers[3].sum(dim=(1, 2)) / imaged_count.clamp_min(1.0)
+        parts += [zeros, zero_frac[:, None, None, None].expand(n, 1, h, w)]
+    return torch.cat(parts, dim=1).contiguous()
+
+
+def net_features(net: BeliefNet, seen: np.ndarray, known: np.ndarray) -> Tensor:
+    """:func:`belief_features` with the network's own pool and inputs."""
+    return belief_features(seen, known, net.config.pool, net.config.cue_features)
 
 
 def cell_logits(net: BeliefNet, features: Tensor, height: int, width: int) -> Tensor:

@@ -23,6 +23,14 @@ def belief(
             "--mining-windows", help="Real mining training windows (never a test window; 0-32)."
         ),
     ] = 0,
+    expert_epochs: Annotated[
+        int,
+        typer.Option(
+            "--expert-epochs",
+            help="Epochs of a mining expert (0: none; needs --mining-windows): a second U-Net, "
+            "fine-tuned from the first, for the maps whose imaged cells read exact zeros.",
+        ),
+    ] = 0,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,
@@ -41,12 +49,14 @@ def belief(
     OUT/belief.json (copy both to weights/ to ship them), the checkpoints OUT/checkpoints/,
     OUT/scalars.csv and TensorBoard logs in OUT/tb.
     """
+    from aoisearch.agents.belief import BeliefNetConfig
     from aoisearch.training.belief_train import BeliefTrainConfig, train_belief
 
     config = BeliefTrainConfig(
         epochs=epochs, maps_per_preset=maps_per_preset, mining_windows=mining_windows,
-        snapshots=snapshots,
-        max_steps=max_steps, seed=seed, threads=threads,
+        snapshots=snapshots, max_steps=max_steps, seed=seed, threads=threads,
+        expert_epochs=expert_epochs,
+        network=BeliefNetConfig(mining_expert=expert_epochs > 0),
     )  # fmt: skip
     record = train_belief(config, out, resume=resume, overwrite=overwrite, progress=progress)
     typer.echo(json.dumps({"out": str(out), **{k: record[k] for k in ("epoch", "val")}}, indent=2))

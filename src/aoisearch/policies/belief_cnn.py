@@ -11,9 +11,9 @@ import torch
 from aoisearch.agents.belief import (
     WEIGHTS_STEM,
     BeliefNet,
-    belief_features,
     cell_logits,
     load_belief,
+    net_features,
 )
 from aoisearch.policies.learned import weights_dir
 from aoisearch.types import IntArray
@@ -35,17 +35,16 @@ class CnnBelief:
 
     def logits(self, world: Any, missions: IntArray, out: np.ndarray) -> None:
         """Write the (H, W) logits of each listed mission into ``out[missions]``."""
-        pool = self.net.config.pool
         previous = torch.get_num_threads()
         torch.set_num_threads(self.threads)
         try:
-            self._logits(world, missions, out, pool)
+            self._logits(world, missions, out)
         finally:
             torch.set_num_threads(previous)
 
-    def _logits(self, world: Any, missions: IntArray, out: np.ndarray, pool: int) -> None:
+    def _logits(self, world: Any, missions: IntArray, out: np.ndarray) -> None:
         with torch.inference_mode():
             for lo in range(0, missions.size, self.chunk):
                 idx = missions[lo : lo + self.chunk]
-                x = belief_features(world.seen[idx], world.known[idx], pool)
+                x = net_features(self.net, world.seen[idx], world.known[idx])
                 out[idx] = cell_logits(self.net, x, world.height, world.width).numpy()

@@ -20,6 +20,8 @@ from aoisearch.sim import World, WorldConfig
 
 QUANT = 255.0
 """Detector values and labels are stored as uint8 (value * 255, rounded)."""
+FAMILIES = ("generated", "mining")
+"""Map families of the samples (``BeliefSamples.family`` indexes this)."""
 
 
 @dataclass
@@ -31,13 +33,19 @@ class BeliefSamples:
     truth: np.ndarray  # (N, H, W) uint8 ground truth * 255 (the label)
     step: np.ndarray  # (N,) int64 mission step of the snapshot
     method: np.ndarray  # (N,) int64 index into the methods flown
+    family: np.ndarray  # (N,) int64 index into FAMILIES
 
     def __len__(self) -> int:
         return int(self.seen.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The fields as a dict (for ``np.savez``)."""
-        return {k: getattr(self, k) for k in ("seen", "known", "truth", "step", "method")}
+        fields = ("seen", "known", "truth", "step", "method", "family")
+        return {k: getattr(self, k) for k in fields}
+
+    def subset(self, idx: np.ndarray) -> BeliefSamples:
+        """The listed samples."""
+        return BeliefSamples(**{k: v[idx] for k, v in self.arrays().items()})
 
     @classmethod
     def concat(cls, parts: Sequence[BeliefSamples]) -> BeliefSamples:
@@ -65,6 +73,7 @@ def collect(
     min_step: int = 20,
     seed: int = 0,
     world_config: WorldConfig | None = None,
+    family: int = 0,
 ) -> BeliefSamples:
     """Fly every method over maps x seeds and photograph each mission ``snapshots`` times.
 
@@ -77,6 +86,7 @@ def collect(
         min_step: the earliest snapshot.
         seed: base of the mission seeds and snapshot times.
         world_config: the world (its budget is replaced by ``max_steps``).
+        family: the maps' family (index into FAMILIES), recorded with every sample.
     """
     base = world_config if world_config is not None else WorldConfig()
     config = WorldConfig(**{**base.__dict__, "budget_steps": max_steps, "record_history": False})
@@ -111,6 +121,7 @@ def collect(
                 truth=np.stack(truth),
                 step=np.asarray(step, dtype=np.int64),
                 method=np.full(len(step), m, dtype=np.int64),
+                family=np.full(len(step), family, dtype=np.int64),
             )
         )
     return BeliefSamples.concat(parts)

@@ -13,8 +13,11 @@ Splits (never the test maps of the reports):
 
 The data are states of missions flown by truth-blind methods
 (:mod:`aoisearch.training.belief_data`); the loss is the binary cross-entropy of the cell logits
-against the truth in [0, 1], over the unimaged cells. A run is resumable: after every epoch a
-checkpoint (weights, Adam's moments, the record) is committed atomically with
+against the truth in [0, 1], over the unimaged cells, each mining state's cells weighted by
+``mining_weight``. Validation reports log-loss and AUROC per family (generated / mining) beside
+greedy's local mean; the scored cells and the local mean are computed once per run
+(:class:`EvalSet`), so an epoch's validation is one forward pass. A run is resumable: after
+every epoch a checkpoint (weights, Adam's moments, the record) is committed atomically with
 :func:`aoisearch.agents.checkpoint.save_resumable`, the data are cached in ``OUT/data.npz``, and
 the batch order of epoch e is a pure function of (seed, e), so a killed run resumed with
 ``resume=True`` ends with the same weights as an uninterrupted one.
@@ -22,6 +25,7 @@ the batch order of epoch e is a pure function of (seed, e), so a killed run resu
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -33,11 +37,11 @@ from torch.nn import functional as F  # noqa: N812
 from tqdm.auto import tqdm
 
 from aoisearch.agents.belief import (
-    NUM_FEATURES,
     BeliefNet,
     BeliefNetConfig,
-    belief_features,
     cell_logits,
+    mining_gate,
+    net_features,
     save_belief,
 )
 from aoisearch.agents.checkpoint import (
@@ -53,7 +57,7 @@ from aoisearch.config import check_int, check_range
 from aoisearch.errors import ConfigError
 from aoisearch.policies import viewplan_kernels
 from aoisearch.scenario.io import atomic_savez
-from aoisearch.training.belief_data import QUANT, BeliefSamples, collect
+from aoisearch.training.belief_data import FAMILIES, QUANT, BeliefSamples, collect
 from aoisearch.training.logger import RunLogger
 
 GENERATOR_PRESETS = ("paper", "uniform", "clustered", "sparse", "clean")
@@ -83,6 +87,11 @@ class BeliefTrainConfig:
     """Real mining training windows (the first of :func:`mining_split` ``("train")``; 0: none)."""
     mining_seeds: int = 1
     """Missions per mining window and method."""
+    mining_val_windows: int = 20
+    """Mining validation windows (the first of :func:`mining_split` ``("val")``) flown for the
+    validation states when ``mining_windows`` > 0."""
+    mining_weight: float = 1.0
+    """Loss weight of a mining state's cells relative to a generated state's."""
     methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
     """Truth-blind methods whose missions give the states."""
     num_seeds: int = 1
@@ -96,7 +105,13 @@ class BeliefTrainConfig:
     network: BeliefNetConfig = field(default_factory=BeliefNetConfig)
     """The network's shape."""
     epochs: int = 10
-    """Passes over the training states."""
+    """Passes over the training states (with a mining expert: over those it does not predict)."""
+    expert_epochs: int = 0
+    """With ``network.mining_expert``: passes of the expert, initialised from the first U-Net
+    after ``epochs``, over the training states the family cue gates to it (the first U-Net is
+    then frozen); 0 without an expert."""
+    expert_lr: float = 1e-3
+    """Adam's learning rate for the mining expert."""
     batch_size: int = 16
     """States per gradient step."""
     lr: float = 2e-3
@@ -118,16 +133,36 @@ class BeliefTrainConfig:
         if self.mining_windows:
             check_int(owner, "mining_windows", self.mining_windows, 0, len(mining_split("train")))
         check_int(owner, "mining_seeds", self.mining_seeds, 1)
+        check_int(owner, "mining_val_windows", self.mining_val_windows, 1, 20)
+        check_range(owner, "mining_weight", self.mining_weight, 0.0, 100.0, low_open=True)
         check_int(owner, "snapshots", self.snapshots, 1)
         check_int(owner, "min_step", self.min_step, 1)
         check_int(owner, "max_steps", self.max_steps, self.min_step + 1)
         check_int(owner, "epochs", self.epochs, 1)
+        check_int(owner, "expert_epochs", self.expert_epochs, 0)
+        check_range(owner, "expert_lr", self.expert_lr, 0.0, 1.0, low_open=True)
         check_int(owner, "batch_size", self.batch_size, 1)
         check_range(owner, "lr", self.lr, 0.0, 1.0, low_open=True)
         check_int(owner, "seed", self.seed, 0)
         check_int(owner, "threads", self.threads, 1, 256)
         if isinstance(self.network, dict):
             object.__setattr__(self, "network", BeliefNetConfig(**self.network))
+        if self.network.mining_expert != (self.expert_epochs > 0):
+            raise ConfigError(
+                f"{owner}: a mining expert (network.mining_expert="
+                f"{self.network.mining_expert}) needs expert_epochs >= 1 and expert_epochs "
+                f"needs one; got expert_epochs={self.expert_epochs}"
+            )
+        if self.expert_epochs and not self.mining_windows:
+            raise ConfigError(
+                f"{owner}: the mining expert learns from mining windows; set mining_windows >= 1 "
+                f"(got 0) or expert_epochs=0"
+            )
+
+    @property
+    def total_epochs(self) -> int:
+        """Epochs of the whole run (the first U-Net's, then the expert's)."""
+        return self.epochs + self.expert_epochs
 
 
 def mining_split(split: str, count: int | None = None) -> list[Any]:
@@ -183,11 +218,13 @@ def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
         )
     ]  # fmt: skip
     if config.mining_windows:
+        count = config.mining_windows if split == "train" else config.mining_val_windows
         parts.append(
             collect(
-                mining_split(split, config.mining_windows), config.methods,
+                mining_split(split, count), config.methods,
                 num_seeds=config.mining_seeds, snapshots=config.snapshots,
                 max_steps=config.max_steps, min_step=config.min_step, seed=seed + 7919,
+                family=FAMILIES.index("mining"),
             )
         )  # fmt: skip
     return BeliefSamples.concat(parts)
@@ -195,7 +232,9 @@ def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
 
 def _load_samples(path: Path) -> BeliefSamples:
     with np.load(path, allow_pickle=False) as data:
-        return BeliefSamples(**{k: data[k] for k in data.files})
+        arrays = {k: data[k] for k in data.files}
+    arrays.setdefault("family", np.zeros(len(arrays["seen"]), dtype=np.int64))  # older caches
+    return BeliefSamples(**arrays)
 
 
 def _batch(samples: BeliefSamples, idx: np.ndarray, flips: np.ndarray) -> tuple:
@@ -212,10 +251,22 @@ def _batch(samples: BeliefSamples, idx: np.ndarray, flips: np.ndarray) -> tuple:
     return np.ascontiguousarray(seen), known_f, label, mask
 
 
-def masked_bce(logits: torch.Tensor, label: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """Mean binary cross-entropy over the masked (unimaged) cells."""
+def masked_bce(
+    logits: torch.Tensor,
+    label: torch.Tensor,
+    mask: torch.Tensor,
+    weight: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Weighted mean binary cross-entropy over the masked (unimaged) cells.
+
+    Args:
+        logits, label, mask: (N, H, W).
+        weight: (N,) weight of each sample's cells (default: all 1).
+    """
     loss = F.binary_cross_entropy_with_logits(logits, label, reduction="none")
-    return (loss * mask).sum() / mask.sum().clamp_min(1.0)
+    if weight is not None:
+        mask = mask * weight[:, None, None]
+    return (loss * mask).sum() / mask.sum().clamp_min(1e-6)
 
 
 def auroc(scores: np.ndarray, labels: np.ndarray) -> float:
@@ -252,41 +303,95 @@ def local_estimate(
     return out
 
 
-def evaluate_belief(net: BeliefNet, samples: BeliefSamples, *, chunk: int = 16) -> dict[str, float]:
-    """Log-loss and AUROC (label: truth > 0.5) of the belief and of greedy's local mean, on the
-    unimaged cells within NEAR_CELLS of the imaged area."""
-    net.eval()
-    scores_b, scores_l, labels, soft = [], [], [], []
-    with torch.inference_mode():
+def gated_states(samples: BeliefSamples, net: BeliefNet, chunk: int = 64) -> np.ndarray:
+    """(N,) bool: the samples the family cue sends to the mining expert (:func:`mining_gate`)."""
+    out = np.zeros(len(samples), dtype=bool)
+    for lo in range(0, len(samples), chunk):
+        idx = np.arange(lo, min(lo + chunk, len(samples)))
+        known = samples.known[idx].astype(np.float32) / QUANT
+        out[idx] = mining_gate(net_features(net, samples.seen[idx], known)).numpy()
+    return out
+
+
+def near_mask(seen: np.ndarray) -> np.ndarray:
+    """(N, H, W) the unimaged cells within NEAR_CELLS (Chebyshev) of an imaged cell."""
+    s = torch.from_numpy(np.ascontiguousarray(seen, dtype=np.float32))[:, None]
+    k = 2 * NEAR_CELLS + 1  # a box maximum is separable: rows, then columns
+    rows = F.max_pool2d(s, (k, 1), stride=1, padding=(NEAR_CELLS, 0))
+    near = F.max_pool2d(rows, (1, k), stride=1, padding=(0, NEAR_CELLS))[:, 0].numpy()
+    return (near > 0) & ~seen
+
+
+@dataclass
+class EvalSet:
+    """Validation states with what does not depend on the network computed once."""
+
+    samples: BeliefSamples
+    masks: list[np.ndarray]  # per chunk: (n, H, W) bool scored cells
+    local: np.ndarray  # (cells,) float32 greedy's local mean on the scored cells
+    soft: np.ndarray  # (cells,) float32 truth in [0, 1]
+    family: np.ndarray  # (cells,) int64 family of each scored cell's sample
+    chunk: int
+
+    @classmethod
+    def prepare(cls, samples: BeliefSamples, chunk: int = 16) -> EvalSet:
+        """Score mask, labels and local mean of every chunk of ``samples``."""
+        masks, local, soft, family = [], [], [], []
         for lo in range(0, len(samples), chunk):
             idx = np.arange(lo, min(lo + chunk, len(samples)))
-            seen = samples.seen[idx]
-            known = samples.known[idx].astype(np.float32) / QUANT
-            x = belief_features(seen, known, net.config.pool)
-            prob = torch.sigmoid(cell_logits(net, x, seen.shape[1], seen.shape[2])).numpy()
-            local = local_estimate(samples, idx)
-            s = torch.from_numpy(seen.astype(np.float32))[:, None]
-            near = F.max_pool2d(s, 2 * NEAR_CELLS + 1, stride=1, padding=NEAR_CELLS)[:, 0].numpy()
-            mask = (near > 0) & ~seen
-            truth = samples.truth[idx].astype(np.float32) / QUANT
-            scores_b.append(prob[mask])
-            scores_l.append(local[mask])
-            soft.append(truth[mask])
-            labels.append(truth[mask] > 0.5)
-    y, t = np.concatenate(labels), np.concatenate(soft)
+            mask = near_mask(samples.seen[idx])
+            masks.append(mask)
+            local.append(local_estimate(samples, idx)[mask])
+            soft.append((samples.truth[idx].astype(np.float32) / QUANT)[mask])
+            family.append(np.broadcast_to(samples.family[idx, None, None], mask.shape)[mask])
+        return cls(
+            samples, masks, np.concatenate(local), np.concatenate(soft),
+            np.concatenate(family).astype(np.int64), chunk,
+        )  # fmt: skip
 
-    def logloss(p: np.ndarray) -> float:
-        p = np.clip(p.astype(np.float64), 1e-4, 1 - 1e-4)
-        return float(-np.mean(t * np.log(p) + (1 - t) * np.log(1 - p)))
 
-    pb, pl = np.concatenate(scores_b), np.concatenate(scores_l)
+def _logloss(p: np.ndarray, t: np.ndarray) -> float:
+    p = np.clip(p.astype(np.float64), 1e-4, 1 - 1e-4)
+    return float(-np.mean(t * np.log(p) + (1 - t) * np.log(1 - p)))
+
+
+def _scores(prefix: str, pb: np.ndarray, pl: np.ndarray, t: np.ndarray) -> dict[str, float]:
+    y = t > 0.5
     return {
-        "cells": float(y.size),
-        "belief_logloss": logloss(pb),
-        "local_logloss": logloss(pl),
-        "belief_auroc": auroc(pb, y),
-        "local_auroc": auroc(pl, y),
+        f"{prefix}cells": float(y.size),
+        f"{prefix}belief_logloss": _logloss(pb, t),
+        f"{prefix}local_logloss": _logloss(pl, t),
+        f"{prefix}belief_auroc": auroc(pb, y),
+        f"{prefix}local_auroc": auroc(pl, y),
     }
+
+
+def evaluate_belief(
+    net: BeliefNet, samples: BeliefSamples | EvalSet, *, chunk: int = 16
+) -> dict[str, float]:
+    """Log-loss and AUROC (label: truth > 0.5) of the belief and of greedy's local mean, on the
+    unimaged cells within NEAR_CELLS of the imaged area: over all states, and per family
+    (``generated_*``, ``mining_*``) when the states hold both."""
+    prepared = samples if isinstance(samples, EvalSet) else EvalSet.prepare(samples, chunk)
+    states = prepared.samples
+    net.eval()
+    scores = []
+    with torch.inference_mode():
+        for k, lo in enumerate(range(0, len(states), prepared.chunk)):
+            idx = np.arange(lo, min(lo + prepared.chunk, len(states)))
+            seen = states.seen[idx]
+            known = states.known[idx].astype(np.float32) / QUANT
+            x = net_features(net, seen, known)
+            prob = torch.sigmoid(cell_logits(net, x, seen.shape[1], seen.shape[2])).numpy()
+            scores.append(prob[prepared.masks[k]])
+    pb = np.concatenate(scores)
+    out = _scores("", pb, prepared.local, prepared.soft)
+    present = np.unique(prepared.family)
+    if present.size > 1:
+        for f in present:
+            sel = prepared.family == f
+            out.update(_scores(f"{FAMILIES[f]}_", pb[sel], prepared.local[sel], prepared.soft[sel]))
+    return out
 
 
 TASK = "belief"
@@ -333,9 +438,26 @@ def train_belief(
         atomic_savez(out / "val.npz", **val.arrays())
         atomic_savez(data_path, **train.arrays())
     data_s = time.perf_counter() - t0
+    val_set = EvalSet.prepare(val)
+    weights = np.where(train.family == FAMILIES.index("mining"), config.mining_weight, 1.0)
     torch.manual_seed(config.seed)
     net = BeliefNet(config.network)
-    opt = torch.optim.Adam(net.parameters(), lr=config.lr)
+    trunk = [p for name, p in net.named_parameters() if not name.startswith("expert.")]
+    opt = torch.optim.Adam(trunk, lr=config.lr)
+    opt_expert = (
+        torch.optim.Adam(net.expert.parameters(), lr=config.expert_lr)
+        if net.expert is not None
+        else None
+    )
+    # each U-Net learns from the states it will predict
+    gated = gated_states(train, net) if net.expert is not None else np.zeros(len(train), bool)
+    stages = (np.flatnonzero(~gated), np.flatnonzero(gated))
+    steps = [-(-len(s) // config.batch_size) for s in stages]
+
+    def step_after(epochs_done: int) -> int:
+        first = min(epochs_done, config.epochs)
+        return first * steps[0] + (epochs_done - first) * steps[1]
+
     start = 0
     elapsed = 0.0
     checkpoint = load_resumable(out, task=TASK) if exists else None
@@ -343,52 +465,69 @@ def train_belief(
         check_resume_settings(out, checkpoint.meta["config"], asdict(config))
         net.load_state_dict(checkpoint.weights)
         load_optimizer_tensors(opt, checkpoint.state or {}, "opt")
+        if opt_expert is not None:
+            load_optimizer_tensors(opt_expert, checkpoint.state or {}, "opt_expert")
         start = int(checkpoint.meta["epoch"])
         elapsed = float(checkpoint.meta["train_s"])
     n = len(train)
-    steps_per_epoch = -(-n // config.batch_size)
-    logger = RunLogger(out, resume_step=start * steps_per_epoch if resume else None)
+    logger = RunLogger(out, resume_step=step_after(start) if resume else None)
     # killed after its last checkpoint: the record (and so the final weights) come from it
     record = {k: checkpoint.meta[k] for k in RECORD_KEYS} if checkpoint is not None else {}
-    epochs = range(start, config.epochs)
+    total_epochs = config.total_epochs
+    epochs = range(start, total_epochs)
     if stop_after_epochs is not None:
-        epochs = range(start, min(config.epochs, start + stop_after_epochs))
+        epochs = range(start, min(total_epochs, start + stop_after_epochs))
     for epoch in tqdm(epochs, desc="belief", unit="epoch", disable=not progress):
         t_epoch = time.perf_counter()
+        stage = 0 if epoch < config.epochs else 1
+        if stage == 1 and epoch == config.epochs and net.expert is not None:
+            net.expert.load_state_dict(
+                {k: v for k, v in net.state_dict().items() if not k.startswith("expert.")}
+            )
+        optimizer = opt if stage == 0 else opt_expert
+        assert optimizer is not None
+        states = stages[stage]
         rng = np.random.default_rng([config.seed, epoch])
-        order = rng.permutation(n)
+        order = states[rng.permutation(len(states))]
         net.train()
         total = 0.0
+        steps_per_epoch = steps[stage]
         for k in range(steps_per_epoch):
             idx = np.sort(order[k * config.batch_size : (k + 1) * config.batch_size])
             seen, known, label, mask = _batch(train, idx, rng.integers(0, 2, size=3))
-            logits = cell_logits(
-                net, belief_features(seen, known, config.network.pool), *seen.shape[1:]
-            )
-            loss = masked_bce(logits, label, mask)
-            opt.zero_grad()
+            logits = cell_logits(net, net_features(net, seen, known), *seen.shape[1:])
+            loss = masked_bce(logits, label, mask, torch.from_numpy(weights[idx]).float())
+            optimizer.zero_grad()
             loss.backward()
-            opt.step()
+            optimizer.step()
             total += float(loss.detach())
-        metrics = evaluate_belief(net, val)
+        metrics = evaluate_belief(net, val_set)
         elapsed += time.perf_counter() - t_epoch
-        step = (epoch + 1) * steps_per_epoch
+        step = step_after(epoch + 1)
         logger.log(
             step,
-            {"train/loss": total / steps_per_epoch, **{f"val/{k}": v for k, v in metrics.items()}},
+            {
+                "train/loss": total / max(steps_per_epoch, 1),
+                **{f"val/{k}": v for k, v in metrics.items()},
+            },
         )
+        finite = {k: v if math.isfinite(v) else None for k, v in metrics.items()}
         record = {
             "config": jsonable(asdict(config)), "epoch": epoch + 1,
-            "train_s": round(elapsed, 1), "data_s": round(data_s, 1), "val": metrics,
+            "train_s": round(elapsed, 1), "data_s": round(data_s, 1), "val": finite,
             "train_states": n, "val_states": len(val),
         }  # fmt: skip
         meta = {
             "task": TASK, "step": step, "network": asdict(config.network),
-            "state_size": NUM_FEATURES, "map_side": config.network.pool, "num_actions": 1,
+            "state_size": config.network.num_inputs, "map_side": config.network.pool,
+            "num_actions": 1,
             **record,
         }  # fmt: skip
-        save_resumable(out, net.state_dict(), meta, optimizer_tensors(opt, "opt"))
+        state = optimizer_tensors(opt, "opt")
+        if opt_expert is not None:
+            state.update(optimizer_tensors(opt_expert, "opt_expert"))
+        save_resumable(out, net.state_dict(), meta, state)
     logger.close()
-    if record and record["epoch"] == config.epochs:
+    if record and record["epoch"] == total_epochs:
         save_belief(out / "belief", net, record)
     return record
