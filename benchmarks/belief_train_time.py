@@ -1,7 +1,8 @@
 """Wall time to train the ``viewplan`` belief network from scratch (issue target: 30 minutes).
 
 Runs ``aoisearch train belief`` (in-process, the shipped weights' config: see
-``weights/belief.json``) into a fresh folder: flying the truth-blind methods for the training and
+``weights/belief.json``; where the shipped weights kept an earlier U-Net (``init_trunk``), that
+U-Net is trained here too) into a fresh folder: flying the truth-blind methods for the training and
 validation states, then the epochs. Prints the wall and CPU seconds (the machine may be shared:
 CPU time does not grow with the load), the data and training seconds and the validation
 log-loss / AUROC beside greedy's local mean; writes ``benchmarks/results/belief_train_time.json``
@@ -26,14 +27,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/belief_bench", help="run folder (replaced)")
     parser.add_argument("--epochs", type=int, default=None, help="default: the shipped run's")
+    parser.add_argument(
+        "--config", default=None, help="a belief JSON whose config to time (default: the shipped)"
+    )
     args = parser.parse_args()
     from aoisearch.agents.belief import WEIGHTS_STEM, load_belief
     from aoisearch.policies.learned import weights_dir
     from aoisearch.training.belief_train import BeliefTrainConfig, train_belief
 
-    _, doc = load_belief(weights_dir() / WEIGHTS_STEM)
+    if args.config is not None:
+        doc = json.loads(Path(args.config).read_text())
+    else:
+        _, doc = load_belief(weights_dir() / WEIGHTS_STEM)
     config = dict(doc["config"])
     config["network"] = dict(config["network"])
+    # from scratch: a run that kept given weights' U-Net (init_trunk) trains it here too
+    config["init_trunk"] = None
     if args.epochs is not None:
         config["epochs"] = args.epochs
     out = Path(args.out)

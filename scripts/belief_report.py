@@ -29,7 +29,7 @@ def main() -> None:
     import matplotlib.pyplot as plt
     import torch
 
-    from aoisearch.agents.belief import WEIGHTS_STEM, belief_features, cell_logits, load_belief
+    from aoisearch.agents.belief import WEIGHTS_STEM, cell_logits, load_belief, net_features
     from aoisearch.policies.learned import weights_dir
     from aoisearch.scenario import load_maps
     from aoisearch.training.belief_data import QUANT, collect
@@ -55,7 +55,7 @@ def main() -> None:
         seen = samples.seen[k : k + 1]
         known = samples.known[k : k + 1].astype(np.float32) / QUANT
         with torch.inference_mode():
-            prob = torch.sigmoid(cell_logits(net, belief_features(seen, known, 4), *seen.shape[1:]))
+            prob = torch.sigmoid(cell_logits(net, net_features(net, seen, known), *seen.shape[1:]))
         local = local_estimate(samples, np.array([k]))[0]
         panels = [
             (samples.truth[k] / QUANT, "truth (label only)"),

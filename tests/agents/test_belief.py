@@ -220,3 +220,22 @@ def test_a_run_killed_after_its_last_checkpoint_writes_the_weights_on_resume(tmp
     b, _ = load_belief(tmp_path / "run" / "belief")
     for k, v in a.state_dict().items():
         assert torch.equal(v, b.state_dict()[k]), k
+
+
+@pytest.mark.slow
+def test_an_expert_on_given_weights_equals_the_expert_of_the_whole_run(tmp_path) -> None:
+    """``init_trunk`` takes a trained first U-Net and trains only the expert: on the first U-Net
+    of a whole run it ends with that run's weights."""
+    train_belief(TINY_EXPERT, tmp_path / "whole", progress=False)
+    given = replace(TINY_EXPERT, init_trunk=str(tmp_path / "whole" / "belief"))
+    record = train_belief(given, tmp_path / "expert", progress=False)
+    assert record["epoch"] == TINY_EXPERT.total_epochs
+    a, _ = load_belief(tmp_path / "whole" / "belief")
+    b, doc = load_belief(tmp_path / "expert" / "belief")
+    assert doc["config"]["init_trunk"] == given.init_trunk
+    assert doc["trunk"]["config"]["init_trunk"] is None  # the given weights' own record
+    assert doc["trunk"]["val"] == load_belief(tmp_path / "whole" / "belief")[1]["val"]
+    for k, v in a.state_dict().items():
+        assert torch.equal(v, b.state_dict()[k]), k
+    with pytest.raises(ConfigError, match="init_trunk only starts a mining expert"):
+        replace(TINY, init_trunk="weights/belief")

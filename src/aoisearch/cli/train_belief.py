@@ -31,6 +31,13 @@ def belief(
             "fine-tuned from the first, for the maps whose imaged cells read exact zeros.",
         ),
     ] = 0,
+    init_trunk: Annotated[
+        str | None,
+        typer.Option(
+            "--init-trunk",
+            help="Belief weights (stem) whose U-Net to keep: train only the mining expert on it.",
+        ),
+    ] = None,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,
@@ -55,7 +62,7 @@ def belief(
     config = BeliefTrainConfig(
         epochs=epochs, maps_per_preset=maps_per_preset, mining_windows=mining_windows,
         snapshots=snapshots, max_steps=max_steps, seed=seed, threads=threads,
-        expert_epochs=expert_epochs,
+        expert_epochs=expert_epochs, init_trunk=init_trunk,
         network=BeliefNetConfig(mining_expert=expert_epochs > 0),
     )  # fmt: skip
     record = train_belief(config, out, resume=resume, overwrite=overwrite, progress=progress)

@@ -40,6 +40,7 @@ from aoisearch.agents.belief import (
     BeliefNet,
     BeliefNetConfig,
     cell_logits,
+    load_belief,
     mining_gate,
     net_features,
     save_belief,
@@ -54,7 +55,7 @@ from aoisearch.agents.checkpoint import (
     save_resumable,
 )
 from aoisearch.config import check_int, check_range
-from aoisearch.errors import ConfigError
+from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies import viewplan_kernels
 from aoisearch.scenario.io import atomic_savez
 from aoisearch.training.belief_data import FAMILIES, QUANT, BeliefSamples, collect
@@ -112,6 +113,9 @@ class BeliefTrainConfig:
     then frozen); 0 without an expert."""
     expert_lr: float = 1e-3
     """Adam's learning rate for the mining expert."""
+    init_trunk: str | None = None
+    """Stem of saved belief weights whose (first) U-Net this run takes instead of training it:
+    the run starts at the mining expert's epochs (e.g. an expert for the shipped weights)."""
     batch_size: int = 16
     """States per gradient step."""
     lr: float = 2e-3
@@ -153,6 +157,8 @@ class BeliefTrainConfig:
                 f"{self.network.mining_expert}) needs expert_epochs >= 1 and expert_epochs "
                 f"needs one; got expert_epochs={self.expert_epochs}"
             )
+        if self.init_trunk is not None and not self.expert_epochs:
+            raise ConfigError(f"{owner}: init_trunk only starts a mining expert; set expert_epochs")
         if self.expert_epochs and not self.mining_windows:
             raise ConfigError(
                 f"{owner}: the mining expert learns from mining windows; set mining_windows >= 1 "
@@ -400,6 +406,8 @@ OUTPUTS = ("belief", "data.npz", "val.npz", "scalars.csv", "tb")
 
 
 RECORD_KEYS = ("config", "epoch", "train_s", "data_s", "val", "train_states", "val_states")
+TRUNK_KEYS = ("config", "epoch", "train_s", "data_s", "val", "train_states", "val_states")
+"""What a run on given weights (``init_trunk``) keeps of their record, as ``record["trunk"]``."""
 """What :func:`train_belief` returns; every checkpoint's meta carries them too."""
 
 
@@ -459,6 +467,18 @@ def train_belief(
         return first * steps[0] + (epochs_done - first) * steps[1]
 
     start = 0
+    trunk_record: dict[str, Any] = {}
+    if config.init_trunk is not None:  # the first U-Net comes trained
+        given, given_doc = load_belief(config.init_trunk)
+        trunk_record = {"trunk": {k: given_doc[k] for k in TRUNK_KEYS if k in given_doc}}
+        trunk_state = {k: v for k, v in given.state_dict().items() if not k.startswith("expert.")}
+        try:
+            net.load_state_dict({**net.state_dict(), **trunk_state})
+        except RuntimeError as exc:
+            raise CheckpointError(
+                f"init_trunk {config.init_trunk!r} does not fit the network {config.network}: {exc}"
+            ) from exc
+        start = config.epochs
     elapsed = 0.0
     checkpoint = load_resumable(out, task=TASK) if exists else None
     if checkpoint is not None:
@@ -472,7 +492,8 @@ def train_belief(
     n = len(train)
     logger = RunLogger(out, resume_step=step_after(start) if resume else None)
     # killed after its last checkpoint: the record (and so the final weights) come from it
-    record = {k: checkpoint.meta[k] for k in RECORD_KEYS} if checkpoint is not None else {}
+    keys = (*RECORD_KEYS, *trunk_record)
+    record = {k: checkpoint.meta[k] for k in keys} if checkpoint is not None else {}
     total_epochs = config.total_epochs
     epochs = range(start, total_epochs)
     if stop_after_epochs is not None:
@@ -515,7 +536,7 @@ def train_belief(
         record = {
             "config": jsonable(asdict(config)), "epoch": epoch + 1,
             "train_s": round(elapsed, 1), "data_s": round(data_s, 1), "val": finite,
-            "train_states": n, "val_states": len(val),
+            "train_states": n, "val_states": len(val), **trunk_record,
         }  # fmt: skip
         meta = {
             "task": TASK, "step": step, "network": asdict(config.network),
