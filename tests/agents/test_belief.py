@@ -151,9 +151,9 @@ def test_training_maps_are_never_the_test_maps() -> None:
     with pytest.raises(ConfigError, match="mining_windows"):
         BeliefTrainConfig(mining_windows=33)  # 20 of the 52 training windows validate
     with pytest.raises(ConfigError, match="needs expert_epochs >= 1"):
-        BeliefTrainConfig(mining_windows=2, network=BeliefNetConfig(mining_expert=True))
+        BeliefTrainConfig(expert_epochs=0)  # the default network has an expert
     with pytest.raises(ConfigError, match="set mining_windows >= 1"):
-        BeliefTrainConfig(expert_epochs=2, network=BeliefNetConfig(mining_expert=True))
+        BeliefTrainConfig(mining_windows=0)
     with pytest.raises(ConfigError, match="split must be 'train' or 'val'"):
         mining_split("test")
     from aoisearch.scenario import load_maps
@@ -171,6 +171,7 @@ def test_training_maps_are_never_the_test_maps() -> None:
 TINY = BeliefTrainConfig(
     presets=("clean",), maps_per_preset=1, val_maps_per_preset=1, methods=("lawnmower",),
     snapshots=3, max_steps=60, epochs=3, batch_size=2, mining_windows=1, mining_val_windows=1,
+    expert_epochs=0,
     mining_weight=2.0, network=BeliefNetConfig(pool=6, widths=(4, 4), family_cue=True),
 )  # fmt: skip
 

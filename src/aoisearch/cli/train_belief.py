@@ -22,7 +22,7 @@ def belief(
         typer.Option(
             "--mining-windows", help="Real mining training windows (never a test window; 0-32)."
         ),
-    ] = 0,
+    ] = 32,
     expert_epochs: Annotated[
         int,
         typer.Option(
@@ -30,7 +30,7 @@ def belief(
             help="Epochs of a mining expert (0: none; needs --mining-windows): a second U-Net, "
             "fine-tuned from the first, for the maps whose imaged cells read exact zeros.",
         ),
-    ] = 0,
+    ] = 5,
     init_trunk: Annotated[
         str | None,
         typer.Option(

@@ -84,7 +84,7 @@ class BeliefTrainConfig:
     """Base seed of the training maps (the test maps are seed 0)."""
     val_map_seed: int = 2000
     """Base seed of the validation maps."""
-    mining_windows: int = 0
+    mining_windows: int = 32
     """Real mining training windows (the first of :func:`mining_split` ``("train")``; 0: none)."""
     mining_seeds: int = 1
     """Missions per mining window and method."""
@@ -103,14 +103,15 @@ class BeliefTrainConfig:
     """The latest snapshot step."""
     min_step: int = 20
     """The earliest snapshot step."""
-    network: BeliefNetConfig = field(default_factory=BeliefNetConfig)
+    network: BeliefNetConfig = field(default_factory=lambda: BeliefNetConfig(mining_expert=True))
     """The network's shape."""
     epochs: int = 10
     """Passes over the training states (with a mining expert: over those it does not predict)."""
-    expert_epochs: int = 0
+    expert_epochs: int = 5
     """With ``network.mining_expert``: passes of the expert, initialised from the first U-Net
     after ``epochs``, over the training states the family cue gates to it (the first U-Net is
-    then frozen); 0 without an expert."""
+    then frozen); 0 without an expert. 5 was chosen on the validation missions (10 and 15 gave
+    the planner less on the mining validation windows)."""
     expert_lr: float = 1e-3
     """Adam's learning rate for the mining expert."""
     init_trunk: str | None = None
