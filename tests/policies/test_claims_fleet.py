@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aoisearch.policies import kernels, make_policy, viewplan_kernels
+from aoisearch.policies import kernels, make_policy, policy_names, viewplan_kernels
 from aoisearch.policies.claims import claimed_cells, claims_of, held_regions, is_claimed
 from aoisearch.policies.framework import RegionController
 from aoisearch.sim import Action, SelectorConfig, World, WorldConfig
@@ -215,18 +215,37 @@ def test_viewplan_keeps_one_belief_per_mission_equal_to_a_recount() -> None:
 
 
 # ---------------------------------------------------------------- K = 1: the same bits
-def test_adaptive_with_one_drone_per_mission_flies_as_the_single_drone_world() -> None:
-    maps = [random_map(60, 60, seed=i) for i in range(2)]
-    paths = []
-    for world in (World(maps, 2, WorldConfig(budget_steps=150)),
-                  FleetWorld(maps, 2, WorldConfig(budget_steps=150), drones=1)):  # fmt: skip
+SCRIPTED = ("sweep", "lawnmower", "random", "frontier", "frontier-nearest", "greedy", "oracle",
+            "viewplan", "rde")  # fmt: skip  # tests/sim/test_fleet.py compares these
+LEARNED = tuple(name for name in policy_names() if name not in SCRIPTED)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Learned methods on one torch thread, as the evaluation runs them (small batches)."""
+    torch = pytest.importorskip("torch")
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.mark.parametrize("method", LEARNED)
+def test_every_other_method_with_one_drone_per_mission_flies_as_the_single_drone_world(
+    method: str, one_torch_thread: None
+) -> None:
+    side = 180 if method == "curiosity" else 48  # curiosity's networks are for 180 x 180 maps
+    maps = [random_map(side, side, seed=i) for i in range(2)]
+    config = WorldConfig(budget_steps=80)
+    flown = []
+    for world in (World(maps, 2, config), FleetWorld(maps, 2, config, drones=1)):
         world.reset([3, 4])
-        policy = make_policy("adaptive")
+        policy = make_policy(method)
         policy.reset(world)
         path = []
         while not world.done.all():
             world.step(policy.act(world))
             path.append(world.pos.copy())
-        paths.append((np.stack(path), world.target_region.copy(), world.seen.copy()))
-    for a, b in zip(*paths, strict=True):
+        flown.append((np.stack(path), world.target_region.copy(), world.seen.copy()))
+    for a, b in zip(*flown, strict=True):
         np.testing.assert_array_equal(a, b)
