@@ -207,6 +207,11 @@ def test_the_start_option_places_every_drone() -> None:
         env.reset(seed=0, options={"start": [5, 6]})
     with pytest.raises(ConfigError, match="map_index must be an int in"):
         env.reset(seed=0, options={"map_index": 9})
+    env = make("navigate", 3)
+    env.reset(seed=0, options={"target_region": [1, 5, 8]})
+    np.testing.assert_array_equal(env.world.target_region, [1, 5, 8])
+    with pytest.raises(ConfigError, match=r"target_region must be an int \(or one per listed"):
+        env.reset(seed=0, options={"target_region": [1, 5]})
 
 
 def test_render_draws_every_drone() -> None:
@@ -256,3 +261,47 @@ def test_bad_input_is_refused_with_clear_messages() -> None:
         env.observation_space("drone_2")
     with pytest.raises(ConfigError, match="share_cells=False needs several drones"):
         build_world(blob_maps(), 1, WorldConfig(), None, False)
+
+
+@pytest.mark.slow
+def test_the_shipped_single_drone_navigator_flies_every_drone() -> None:
+    """pi_n (weights/navigate.*) acts per drone row on the shared map, as it acts alone."""
+    from aoisearch.policies.learned import load_default_navigator
+    from aoisearch.scenario import load_maps
+
+    env = parallel_env("navigate", drones=3, maps=list(load_maps("paper", count=3, seed=0)))
+    navigator = load_default_navigator()
+    reached = legs = 0
+    for episode in range(3):
+        env.reset(seed=1000 + episode)
+        while env.agents:
+            acts = navigator(env.world, np.isin(env.possible_agents, env.agents))
+            row = env.possible_agents.index
+            _, _, terms, truncs, _ = env.step({a: int(acts[row(a)]) for a in env.agents})
+            legs += sum(terms[a] or truncs[a] for a in terms)
+            reached += sum(terms.values())
+    assert legs == 9 and reached >= 7  # measured 72 of 80 legs on 20 test maps x 4 drones
+
+
+def test_the_state_is_the_missions_global_view_and_the_drones(task: str) -> None:
+    from pettingzoo.test.state_test import test_parallel_env as state_in_its_space
+
+    env = make(task, 3)
+    state_in_its_space(env, seed=1)
+    rng = np.random.default_rng(3)
+    obs, _ = env.reset(seed=2)
+    for _ in range(30):
+        if not env.agents:
+            break
+        obs, *_ = env.step({a: int(rng.integers(5)) for a in env.agents})
+    state, w = env.state(), env.world
+    assert state.shape == env.state_space.shape == (8, 4, 4) and env.state_space.contains(state)
+    assert state[1].mean() == pytest.approx(w.imaged_area[0], abs=1e-5)
+    for k in range(3):
+        assert state[2 + k].mean() == pytest.approx(w.flown_coverage[k], abs=1e-5)
+        block = tuple(w.pos[k] // 10)
+        assert state[5 + k].sum() == 1.0 and state[5 + k][block] == 1.0
+    if task == "mission":  # the same channels as each agent's incrementally kept global view
+        for k, a in enumerate(obs):
+            np.testing.assert_allclose(obs[a]["global"][:2], state[:2], atol=1e-5)
+            np.testing.assert_allclose(obs[a]["global"][2], state[2 + k], atol=1e-5)

@@ -13,15 +13,19 @@ Agents are ``drone_0`` .. ``drone_{K-1}``. All live drones act at once, one acti
 step; an agent whose episode ends (terminated or truncated by its task's rules) is removed from
 :attr:`~TaskParallelEnv.agents` and its drone holds still (it spends no budget; the others fly
 on and may still image around it). The episode ends when no agent is left. ``infos[agent]``
-holds the single environment's info, ``action_mask`` included.
+holds the single environment's info, ``action_mask`` included; :meth:`TaskParallelEnv.state`
+is a global state for a centralised critic (the mission's coarse view and every drone).
 
 What K drones change, task by task:
 
 - Navigate: at reset every drone gets its own target region from the selector (paper Eq. 5) as
-  it stands; a drone that reaches its region (or runs out of kappa_1 steps) is done while the
-  others fly on. With carried knowledge the next reset gives every drone its next leg over the
-  same mission.
-- Exploit: every drone exploits the region it starts in (a distinct AoI cell each).
+  it stands, in drone order, skipping the regions the drones before it chose (distinct regions
+  while there are enough); a drone that reaches its region (or runs out of kappa_1 steps) is
+  done while the others fly on. With carried knowledge the next reset gives every drone its
+  next leg over the same mission. R_n's new-cell and revisit terms read the drone's own visit
+  counts (its V, as observed).
+- Exploit: every drone exploits the region it starts in (a distinct AoI cell each); R_e as
+  R_n reads the drone's own visits, its end bonus the mission's imaged share of the region.
 - Mission: a drone's reward is the AoI coverage it imaged first (a cell two drones image in one
   step counts for the lower-numbered one), so the drones' rewards sum to the mission's gain; the
   global view's known and imaged channels are the mission's, its flown channel the drone's.
@@ -42,6 +46,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from aoisearch.config import check_choice
+from aoisearch.envs import kernels
 from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEnvConfig
 from aoisearch.envs.exploit import ExploitTask
 from aoisearch.envs.mission import MissionTask
@@ -55,6 +60,10 @@ from aoisearch.sim import NUM_ACTIONS, Action
 from aoisearch.sim.fleet import FleetWorld, check_drones
 
 AgentObs = dict[str, np.ndarray]
+
+STATE_BLOCK = 10
+"""Side, in cells, of the blocks of :meth:`TaskParallelEnv.state` for Navigate and Exploit
+(Mission's is its ``global_block``, whose default this is)."""
 
 
 def agent_names(drones: int) -> list[str]:
@@ -80,7 +89,11 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
     }
 
     def __init__(
-        self, task: Task, options: tuple[str, ...], render_mode: str | None = None
+        self,
+        task: Task,
+        options: tuple[str, ...],
+        render_mode: str | None = None,
+        state_block: int = STATE_BLOCK,
     ) -> None:
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ConfigError(f"render_mode must be None or 'rgb_array'; got {render_mode!r}")
@@ -101,6 +114,12 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
         self._alive = np.zeros(K, dtype=np.bool_)  # (K,) the drone's agent is in self.agents
         self._actions = np.full(K, int(Action.HOVER), dtype=np.int64)
         self._rng: np.random.Generator | None = None
+        self._block = state_block
+        self._inv_cells = kernels.block_inverse_cells(world.height, world.width, state_block)
+        rows, cols = self._inv_cells.shape
+        self._view = np.zeros((K, kernels.NUM_VIEW_CHANNELS, rows, cols), dtype=np.float32)
+        self.state_space = spaces.Box(0.0, 1.0, (2 + 2 * K, rows, cols), dtype=np.float32)
+        """Box of :meth:`state`."""
 
     @property
     def world(self) -> FleetWorld:
@@ -178,6 +197,25 @@ class TaskParallelEnv(ParallelEnv[str, AgentObs, int]):
         self.agents = [a for a in live if self._alive[self._row[a]]]
         return obs, rewards, terms, truncs, info
 
+    def state(self) -> np.ndarray:
+        """The mission's global state for a centralised critic: float32 (2 + 2K, rows, cols).
+
+        Per block of ``k x k`` cells (``k`` = Mission-v1's ``global_block``, else
+        :data:`STATE_BLOCK`): the known AoI mass and the imaged fraction of the mission (the
+        channels of Mission-v1's global view), then each drone's flown fraction, then a one-hot
+        of the block each drone stands in (drone order).
+        """
+        w, K = self.world, self._rows.size
+        kernels.full_view(
+            self._rows, self._block, w.seen, w.visits, w.known, self._inv_cells, self._view
+        )
+        out = np.zeros(self.state_space.shape, dtype=np.float32)
+        out[0] = self._view[0, kernels.KNOWN]
+        out[1] = self._view[0, kernels.IMAGED]
+        out[2 : 2 + K] = self._view[:, kernels.FLOWN]
+        out[2 + K + self._rows, w.pos[:, 0] // self._block, w.pos[:, 1] // self._block] = 1.0
+        return np.clip(out, 0.0, 1.0, out=out)  # float32 sums of 1/cells may pass 1 by an ulp
+
     def action_masks(self) -> dict[str, np.ndarray]:
         """(5,) int8 per live agent: 1 for the moves onto a flyable cell (hover always); also
         in ``infos[agent]["action_mask"]`` (int8, as PettingZoo's tools sample with it)."""
@@ -238,10 +276,11 @@ _ARGS = """
 
 _NAVIGATE_DOC = """
 
-    One Navigate-v1 leg per drone: the selector gives each drone its target region at reset; a
-    drone is terminated in its region, truncated after kappa_1 steps or when its budget is spent.
-    Observation, action, reward, info and configuration: :class:`aoisearch.envs.NavigateEnv`
-    (per agent). Reset options: map_index, start ((K, 2) cells), new_mission, target_region.
+    One Navigate-v1 leg per drone: the selector gives each drone its target region at reset (in
+    drone order, a region no earlier drone chose); a drone is terminated in its region,
+    truncated after kappa_1 steps or when its budget is spent. Observation, action, reward,
+    info and configuration: :class:`aoisearch.envs.NavigateEnv` (per agent). Reset options:
+    map_index, start ((K, 2) cells), new_mission, target_region (one, or one per drone).
 """
 
 
@@ -325,7 +364,7 @@ class MissionParallelEnv(TaskParallelEnv):
         config = as_config(MissionEnvConfig, config)
         K = check_drones(drones)
         task = MissionTask(config, maps, 1, drones=K, share_cells=share_cells)
-        super().__init__(task, START_OPTIONS, render_mode)
+        super().__init__(task, START_OPTIONS, render_mode, config.global_block)
 
 
 PARALLEL_ENVS: dict[str, type[TaskParallelEnv]] = {
