@@ -87,7 +87,7 @@ def plot_drones(out: str | Path, fleet: Sequence[int], methods: Sequence[str]) -
     curves = [load_curves(drones_dir(out, k)) for k in fleet]
     cols = min(3, len(methods))
     rows = -(-len(methods) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), dpi=80, squeeze=False)
     for ax, name in zip(axes.flat, methods, strict=False):
         for k, data in zip(fleet, curves, strict=True):
             key = f"aoi_coverage__{name}"
