@@ -603,9 +603,10 @@ class World:
                 A controller whose sub-policies act on a few missions each observes only those.
 
         The world's own buffers (no ``out``, no ``missions``) are read-only views, overwritten by
-        the next call: each call brings the last observation up to date (the footprint, the marks
-        and the strips a moved window uncovers) instead of writing every window cell again
-        (:mod:`aoisearch.sim.observe_kernels`); copy them to keep them.
+        the next call: while a mission's m_t stays put, each call brings its last observation up
+        to date (the footprint and the mark cells) instead of writing every window cell again; a
+        moved window is written again (:mod:`aoisearch.sim.observe_kernels`). Copy them to keep
+        them.
         """
         c = self.config
         if out is None and missions is None:
