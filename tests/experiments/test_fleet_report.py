@@ -30,6 +30,8 @@ def test_one_evaluation_per_fleet_size_and_the_table(tmp_path) -> None:
     summaries = [json.loads((out / f"K{k}" / "summary.json").read_text()) for k in (1, 2)]
     assert "drones" not in summaries[0]["methods"]["greedy"]
     assert summaries[1]["methods"]["greedy"]["drones"] == 2
+    assert "Several drones" not in (out / "K1" / "report.md").read_text()
+    assert "## Several drones per mission (K = 2)" in (out / "K2" / "report.md").read_text()
     table = (out / "drones.md").read_text()
     assert (out / "drones_aoi.png").stat().st_size > 1000
     for name in ("lawnmower", "greedy"):

@@ -145,6 +145,36 @@ def return_home_table(summary: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def fleet_table(summary: dict[str, Any]) -> str:
+    """Drone-steps and overlap of each method flown by K > 1 drones per mission; "" for K = 1."""
+    rows = [(n, i) for n, i in summary["methods"].items() if "drones" in i]
+    if not rows:
+        return ""
+    lines = [
+        f"## Several drones per mission (K = {rows[0][1]['drones']})",
+        "",
+        "| Method | Steps to 90 % AoI | Drone-steps to 90 % AoI | Overlap at 90 % AoI | "
+        "Overlap at the budget |",
+        "|---|---|---|---|---|",
+    ]
+    for name, info in rows:
+        missed = info["steps_to_aoi_not_reached"]["90"]
+        lines.append(
+            f"| {_label(name, info)} | {_steps(info['steps_to_aoi']['90'], missed)} | "
+            f"{_steps(info['drone_steps_to_aoi']['90'], missed)} | "
+            f"{_pm(info['overlap_at_90'])} | {_pm(info['overlap'])} |"
+        )
+    lines += [
+        "",
+        "The K drones of a mission share its map and move at once: steps are wall-clock, every "
+        "curve of this report is the mission's (all its drones), drone-steps are K × steps, and "
+        "the overlap is the share of the imaged cells that more than one drone imaged.",
+        "",
+        "",
+    ]
+    return "\n".join(lines)
+
+
 def _no_aoi_note(summary: dict[str, Any]) -> str:
     empty = summary.get("maps_without_aoi", [])
     if not empty:
@@ -186,7 +216,7 @@ Maps: `{summary.get("source", "?")}` ({len(summary["maps"])} maps × {len(summar
 Values are mean ± standard deviation over missions. "(oracle)" marks a method that knows the
 ground truth: an upper reference, not a competitor.{_no_aoi_note(summary)}
 
-{return_home_table(summary)}## Coverage at the budget (Table I)
+{return_home_table(summary)}{fleet_table(summary)}## Coverage at the budget (Table I)
 
 {table_one(summary)}
 
