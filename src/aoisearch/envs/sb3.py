@@ -24,6 +24,7 @@ Importing this module imports ``stable_baselines3`` (the ``rl`` extra).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,19 @@ from gymnasium.vector import VectorEnv
 from stable_baselines3.common.vec_env import VecEnv
 
 from aoisearch.errors import ConfigError
+
+
+def end_info(values: Mapping[str, Any], last_obs: Any, truncated: bool) -> dict[str, Any]:
+    """SB3's info of an ended episode: the task's info values (scalars as Python values, arrays
+    such as the (5,) action mask as copies), ``terminal_observation`` and
+    ``TimeLimit.truncated`` (True when a limit cut the episode short, so PPO bootstraps)."""
+    info: dict[str, Any] = {
+        key: np.asarray(value).item() if np.ndim(value) == 0 else np.array(value, copy=True)
+        for key, value in values.items()
+    }
+    info["terminal_observation"] = last_obs
+    info["TimeLimit.truncated"] = truncated
+    return info
 
 
 class Sb3VecEnv(VecEnv):
@@ -76,13 +90,8 @@ class Sb3VecEnv(VecEnv):
         keys = [k for k in info if not k.startswith("_")]
         for i in np.flatnonzero(dones):
             last = {k: v[i].copy() for k, v in obs.items()} if isinstance(obs, dict) else obs[i]
-            # scalars as Python values; arrays (the (5,) action mask) as copies
-            infos[i] = {
-                key: info[key][i].item() if info[key][i].ndim == 0 else info[key][i].copy()
-                for key in keys
-            }
-            infos[i]["terminal_observation"] = last
-            infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            row = {key: info[key][i] for key in keys}
+            infos[i] = end_info(row, last, bool(truncated[i] and not terminated[i]))
         obs, _ = self.env.reset(options={"reset_mask": dones})
         return obs, reward.astype(np.float32), dones, infos
 
