@@ -42,6 +42,12 @@ def ego_space(world: World) -> spaces.Box:
     return spaces.Box(OFF_MAP_VALUE, high, shape=(e, e), dtype=np.float32)
 
 
+_WRITE_FRESH_FROM = 64
+"""With ``window_moves``, batches from this size on have the world write fresh arrays: copying
+its buffers would cost more than updating them saves. Smaller batches still copy (the copy is
+cheaper than the Python of handing the world fresh arrays)."""
+
+
 def observe_fresh(
     world: World,
     ablation: AblationConfig,
@@ -49,10 +55,13 @@ def observe_fresh(
     with_offset: bool,
     show_target: bool,
     missions: IntArray | None = None,
+    window_moves: bool = False,
 ) -> tuple[FloatArray, FloatArray]:
     """(state, ego) of every mission (or of ``missions``, one row each) in new arrays.
 
-    The world writes into the new arrays: no copy.
+    Of every mission: a copy of the world's own buffers, which it updates in place
+    (:meth:`World.observe`; a few cells per mission while m_t stays put); of listed missions,
+    or with ``window_moves`` at large batches: the world writes into the new arrays.
 
     Args:
         world: the batched world.
@@ -63,23 +72,35 @@ def observe_fresh(
         show_target: keep the T_L mark in m_t (else the map's value under it is restored).
         missions: (n,) indices of the missions to observe (row i is mission ``missions[i]``);
             default all, in order.
+        window_moves: m_t moves with the drone every step (a task that never sets a target:
+            its missions keep :attr:`EgoMode.FOLLOW`); large batches then have the world write
+            the new arrays directly, as bringing its own buffers up to date would rewrite every
+            window anyway.
     """
     c = world.config
-    idx = (
-        np.arange(world.num_missions, dtype=np.int64)
-        if missions is None
-        else np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
-    )
-    n = idx.size
-    out = Observation(
-        state=np.empty((n, c.state_size), dtype=np.float32),
-        ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
-    )
-    world.observe(out=out, missions=idx)
-    state, ego = out.state, out.ego
     layout = c.state_layout(with_offset=with_offset)
-    if not with_offset:
-        state = np.ascontiguousarray(state[:, : layout.size])
+    idx: IntArray | None
+    if missions is None and not (window_moves and world.num_missions >= _WRITE_FRESH_FROM):
+        # the world brings its own buffers up to date (a few cells per mission); one copy each
+        idx = None
+        own = world.observe()
+        state = own.state[:, : layout.size].copy()
+        ego = own.ego.copy()
+    else:
+        idx = (
+            np.arange(world.num_missions, dtype=np.int64)
+            if missions is None
+            else np.ascontiguousarray(missions, dtype=np.int64).reshape(-1)
+        )
+        n = idx.size
+        out = Observation(
+            state=np.empty((n, c.state_size), dtype=np.float32),
+            ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
+        )
+        world.observe(out=out, missions=idx)
+        state, ego = out.state, out.ego
+        if not with_offset:
+            state = np.ascontiguousarray(state[:, : layout.size])
     if ablation.no_visits:
         state[:, layout.visits] = 0.0
     elif ablation.binary_visits and c.visit_encoding != "binary":
@@ -89,7 +110,8 @@ def observe_fresh(
         ego[...] = 0.0
     elif not show_target:
         unmark_target(
-            idx, c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
+            np.arange(world.num_missions, dtype=np.int64) if idx is None else idx,
+            c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
             world.known, ego,
         )  # fmt: skip
     return state, ego
