@@ -40,9 +40,11 @@ def _overlap(b, r, c, y, x, belief, seen, s, bonus):  # pragma: no cover - jitte
 
 
 @nb.njit(cache=True, nogil=True)
-def tour_worth(b, r, c, d, budget, values, belief, seen, s, bonus, e, radius, discount):
+def tour_worth(
+    b, r, c, d, budget, values, belief, seen, s, bonus, e, radius, discount
+):  # pragma: no cover - jitted
     """The best worth per step of x = (r, c) alone or followed by one view within ``radius``
-    (``d``: travel to x; the pair must fit in ``budget``)."""  # pragma: no cover - jitted
+    (``d``: travel to x; the pair must fit in ``budget``)."""
     height = values.shape[1]
     width = values.shape[2]
     g = values[b, r, c]
