@@ -32,7 +32,7 @@ from aoisearch.scenario import load_maps
 from aoisearch.sim import World, WorldConfig
 
 BATCHES = (1, 64, 1024)
-TARGET = 0.8  # the vector env should keep at least 80 % of the raw world's rate at B = 1024
+TARGET = 0.9  # the vector env should keep at least 90 % of the raw world's rate at B = 1024
 
 
 def _chunk_rate(step: Callable[[np.ndarray], object], actions: np.ndarray) -> float:
