@@ -180,3 +180,29 @@ def test_bad_options_are_refused() -> None:
         make_policy("viewplan-local", belief="oracle")
     with pytest.raises(ConfigError, match="belief_every"):
         make_policy("viewplan-local", belief_every=0)
+
+
+@pytest.mark.parametrize("which", ["cnn", "shipped"])
+def test_a_mission_flies_the_same_alone_or_in_a_batch(which) -> None:
+    # a mission's refreshes and its belief's bits must not depend on the other missions of the
+    # batch (they did: every mission refreshed half way whenever one was due, and a batched
+    # convolution rounds with the batch's size), else results change with --batch / --workers
+    maps = _maps(3, 48)
+
+    def fly(missions: list[int]) -> np.ndarray:
+        world = World(maps, len(missions), WorldConfig(budget_steps=400))
+        world.reset(np.array(missions) + 5, np.array(missions))
+        if which == "shipped":
+            policy = make_policy("viewplan", belief_every=23, belief_new_cells=90)
+        else:
+            policy = _cnn_policy(belief_every=23, belief_new_cells=90)
+        policy.reset(world)
+        path = [world.pos.copy()]
+        while not world.done.all():
+            world.step(policy.act(world))
+            path.append(world.pos.copy())
+        return np.stack(path)
+
+    together = fly([0, 1, 2])
+    for b in range(3):
+        np.testing.assert_array_equal(fly([b])[:, 0], together[:, b])

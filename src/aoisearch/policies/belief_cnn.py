@@ -22,8 +22,11 @@ from aoisearch.types import IntArray
 class CnnBelief:
     """The learned belief for :class:`aoisearch.policies.viewplan.ViewPlanPolicy`."""
 
-    def __init__(self, net: BeliefNet, chunk: int = 64, threads: int = 1) -> None:
+    def __init__(self, net: BeliefNet, chunk: int = 1, threads: int = 1) -> None:
         self.net = net.eval()
+        # one mission per forward: a batched convolution rounds the last bits differently with
+        # the batch's size, which would make a mission's flight depend on its batch (measured:
+        # the same CPU time for 100 missions x 6,000 steps)
         self.chunk = chunk
         self.threads = threads  # small convolutions: more threads cost more than they give
 

@@ -146,9 +146,9 @@ class MissionViewPlan:
         live_slot = np.any(live.reshape(-1, K), axis=1)
         age = world.steps[::K] - self.belief_step
         new = world.imaged_count[::K] - self.belief_imaged
-        stale = live_slot & ((age >= c.belief_every) | (new >= c.belief_new_cells))
-        if stale.any():  # refresh the missions half-way there too: fewer, larger network calls
-            stale = live_slot & ((2 * age >= c.belief_every) | (2 * new >= c.belief_new_cells))
+        stale = viewplan_kernels.belief_stale(
+            live_slot, age, new, c.belief_every, c.belief_new_cells
+        )
         self._observe(world)
         if stale.any():
             self._refresh(world, np.flatnonzero(stale))

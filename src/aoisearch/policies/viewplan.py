@@ -52,10 +52,14 @@ class ViewPlanConfig:
     """'cnn' (the learned belief) or 'local' (greedy's local-mean estimate)."""
     weights: str | None = None
     """Stem of the belief network's weights (None: the shipped ``weights/belief``)."""
-    belief_every: int = 300
-    """Re-run the belief at least every this many steps (100, 200 and 400 gave the same AoI
-    within noise on the validation maps; 400 is 5 x faster than 100)."""
-    belief_new_cells: int = 1200
+    belief_every: int = 200
+    """Re-run the belief at least every this many steps. Until round 2 session 3 this was 300
+    with every mission refreshed at half way whenever any mission of the batch was due, which
+    made a mission's flight depend on the others in its batch; judged per mission alone,
+    200 / 800 was level with or better than that on the validation missions of both families
+    (150 / 600 a little better still on mining, but 100 missions x 18,000 steps took 61 s
+    against the 60 s target; 200 / 800: 51 s; README)."""
+    belief_new_cells: int = 800
     """... or as soon as a mission imaged this many new cells since its last belief."""
     replan_every: int = 10
     """Plan again after this many steps even before arriving."""
@@ -251,9 +255,7 @@ class ViewPlanPolicy:
         # the mission's K drones image K times as fast: each row refreshes after as many new
         # cells per drone as one drone would (else the network would run K^2 times as often)
         new = (world.imaged_count - self.belief_imaged) / drones_of(world)
-        stale = live & ((age >= c.belief_every) | (new >= c.belief_new_cells))
-        if stale.any():  # refresh the missions half-way there too: fewer, larger network calls
-            stale = live & ((2 * age >= c.belief_every) | (2 * new >= c.belief_new_cells))
+        stale = viewplan_kernels.belief_stale(live, age, new, c.belief_every, c.belief_new_cells)
         self._observe(world)
         if stale.any():
             self._refresh(world, np.flatnonzero(stale))

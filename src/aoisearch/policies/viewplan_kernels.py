@@ -371,3 +371,15 @@ def detection_floor(
                 floor = weight * m_near[b, r, c] / (n_near[b, r, c] + prior_count)
                 if belief[b, r, c] < floor:
                     belief[b, r, c] = floor
+
+
+def belief_stale(
+    live: np.ndarray, age: np.ndarray, new: np.ndarray, every: int, new_cells: int
+) -> np.ndarray:
+    """Which missions' beliefs are due: live, and ``every`` steps old or ``new_cells`` new
+    imaged cells since their last refresh.
+
+    Each mission is judged alone, so a mission flies the same whatever else is in its batch
+    (until round 2 session 3 every mission was refreshed half way whenever one was due).
+    """
+    return live & ((age >= every) | (new >= new_cells))
