@@ -138,30 +138,20 @@ class FleetStarter(MissionStarter):
                 f"a fleet mission starts with all its {K} drones: list every row of each "
                 f"mission; got rows {rows.tolist()}"
             )
-        forced = bool(options.get("new_mission", False)) or any(
-            key in options for key in ("map_index", "start")
-        )
         every = w.rows_of(fleet).reshape(fleet.size, K)
-        new = seeded[first] | ~self.started[every].all(axis=1) | w.done[every].any(axis=1)
-        if forced or not self.config.carry_knowledge:
-            new[:] = True
-        picked = np.flatnonzero(new)
+        ran = np.asarray(self.started[every].all(axis=1))  # every drone of the mission ran
+        spent = np.asarray(w.done[every].any(axis=1))  # a drone of it is spent
+        picked = self._new_ones(seeded[first], ran, spent, options)
         if picked.size == 0:
             return picked
         fresh = fleet[picked]
-        maps = np.empty(picked.size, dtype=np.int64)
-        seeds = np.empty(picked.size, dtype=np.int64)
-        starts = np.empty((picked.size, K, 2), dtype=np.int64)
-        for j, i in enumerate(picked):
-            rng = rngs[int(first[i])]
-            maps[j] = self._map_index(options, rng)
-            seeds[j] = rng.integers(2**62)
-            starts[j] = self._fleet_starts(options, rng, int(maps[j]), int(seeds[j]))
+        first_rngs = [rngs[int(first[i])] for i in picked]
+        maps, seeds, starts = self._draw(first_rngs, options, self._fleet_starts)
         w.reset(seeds, maps, missions=fresh, starts=starts)
         started = w.rows_of(fresh)
         self.started[started] = True
         if self.config.warmup_max_steps > 0:
-            self._warm_up(started, [rngs[int(first[i])] for i in picked for _ in range(K)])
+            self._warm_up(started, [rng for rng in first_rngs for _ in range(K)])
         return started
 
     def _fleet_starts(

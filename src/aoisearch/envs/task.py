@@ -8,7 +8,7 @@ copy of every rule.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -166,31 +166,46 @@ class MissionStarter:
         ``map_index``, ``start``), knowledge is not carried, it never ran or its budget is spent.
         """
         w = self.world
-        forced = (
-            bool(options.get("new_mission", False))
-            or "map_index" in options
-            or ("start" in options)
-        )
-        new = seeded | ~self.started[missions] | w.done[missions]
-        if forced or not self.config.carry_knowledge:
-            new[:] = True
-        picked = np.flatnonzero(new)
+        picked = self._new_ones(seeded, self.started[missions], w.done[missions], options)
         if picked.size == 0:
             return picked
         fresh = missions[picked]
-        maps = np.empty(picked.size, dtype=np.int64)
-        seeds = np.empty(picked.size, dtype=np.int64)
-        starts = np.empty((picked.size, 2), dtype=np.int64)
-        for j, i in enumerate(picked):
-            rng = rngs[int(i)]
-            maps[j] = self._map_index(options, rng)
-            seeds[j] = rng.integers(2**62)
-            starts[j] = self._start_cell(options, rng, int(maps[j]), int(seeds[j]))
+        maps, seeds, starts = self._draw([rngs[int(i)] for i in picked], options, self._start_cell)
         w.reset(seeds, maps, missions=fresh, starts=starts)
         self.started[fresh] = True
         if self.config.warmup_max_steps > 0:
             self._warm_up(fresh, [rngs[int(i)] for i in picked])
         return fresh
+
+    def _new_ones(
+        self, seeded: BoolArray, started: np.ndarray, done: np.ndarray, options: Mapping[str, Any]
+    ) -> IntArray:
+        """Indices of the listed missions that start anew (the rule of :meth:`begin`)."""
+        forced = bool(options.get("new_mission", False)) or any(
+            key in options for key in ("map_index", "start")
+        )
+        new = seeded | ~started | done
+        if forced or not self.config.carry_knowledge:
+            new[:] = True
+        return np.flatnonzero(new)
+
+    def _draw(
+        self,
+        rngs: Sequence[np.random.Generator],
+        options: Mapping[str, Any],
+        start_cells: Callable[[Mapping[str, Any], np.random.Generator, int, int], IntArray],
+    ) -> tuple[IntArray, IntArray, IntArray]:
+        """Map index, seed and start cell(s) of each new mission, drawn from its generator in
+        that order."""
+        n = len(rngs)
+        maps = np.empty(n, dtype=np.int64)
+        seeds = np.empty(n, dtype=np.int64)
+        starts: list[IntArray] = []
+        for j, rng in enumerate(rngs):
+            maps[j] = self._map_index(options, rng)
+            seeds[j] = rng.integers(2**62)
+            starts.append(np.asarray(start_cells(options, rng, int(maps[j]), int(seeds[j]))))
+        return maps, seeds, np.stack(starts).astype(np.int64)
 
     def _map_index(self, options: Mapping[str, Any], rng: np.random.Generator) -> int:
         num = self.world.num_maps
