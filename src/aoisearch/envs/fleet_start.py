@@ -23,12 +23,14 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from aoisearch.envs.config import StartConfig
+from aoisearch.envs.config import ExploitEnvConfig, NavigateEnvConfig, StartConfig
 from aoisearch.envs.kernels import FLOWN, IMAGED, KNOWN
-from aoisearch.envs.task import MissionStarter
+from aoisearch.envs.rewards import LegReward, Shaping
+from aoisearch.envs.task import MapsArg, MissionStarter, resolve_maps
 from aoisearch.errors import ConfigError
 from aoisearch.sim import SelectorConfig, World, WorldConfig
 from aoisearch.sim.fleet import FleetWorld
+from aoisearch.sim.handover import LegTracker
 from aoisearch.sim.selector import best_regions
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, IntArray
@@ -54,6 +56,24 @@ def build_starter(world: World, config: StartConfig) -> MissionStarter:
     if isinstance(world, FleetWorld):
         return FleetStarter(world, config)
     return MissionStarter(world, config)
+
+
+def build_leg_task(
+    config: NavigateEnvConfig | ExploitEnvConfig,
+    maps: MapsArg,
+    num_missions: int,
+    shaping: Shaping | None,
+    drones: int | None,
+    share_cells: bool,
+) -> tuple[LegReward, World, MissionStarter, LegTracker]:
+    """What a leg task (Navigate, Exploit) is built of: its reward, world, starter and legs
+    (one leg an episode, one per drone row)."""
+    reward = LegReward(config.reward, config.reward_source, shaping=shaping)
+    maps_ = resolve_maps(maps, config.maps)
+    world = build_world(maps_, num_missions, config.resolved_world, drones, share_cells)
+    starter = build_starter(world, config.start)
+    legs = LegTracker(world.num_missions, config.handover, config.selector)
+    return reward, world, starter, legs
 
 
 def fleet_rows(world: World) -> IntArray | None:

@@ -9,21 +9,20 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs.config import NavigateEnvConfig
-from aoisearch.envs.fleet_start import build_starter, build_world, select_regions
+from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
-from aoisearch.envs.rewards import LegReward, Shaping
+from aoisearch.envs.rewards import Shaping
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
     as_config,
     check_options,
     metrics_info,
-    resolve_maps,
     step_world,
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
 from aoisearch.errors import ConfigError
-from aoisearch.sim.handover import LegTracker, Phase
+from aoisearch.sim.handover import Phase
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 OPTIONS = (*START_OPTIONS, "target_region")
@@ -54,17 +53,9 @@ class NavigateTask:
         share_cells: bool = True,
     ) -> None:
         self.config = config
-        self.reward = LegReward(config.reward, config.reward_source, shaping=shaping)
-        self.world = build_world(
-            resolve_maps(maps, config.maps),
-            num_missions,
-            config.resolved_world,
-            drones,
-            share_cells,
+        self.reward, self.world, self.starter, self.legs = build_leg_task(
+            config, maps, num_missions, shaping, drones, share_cells
         )
-        self.starter = build_starter(self.world, config.start)
-        # one leg an episode, one per drone row
-        self.legs = LegTracker(self.world.num_missions, config.handover, config.selector)
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
