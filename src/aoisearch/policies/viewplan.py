@@ -35,7 +35,7 @@ import numpy as np
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.policies import greedy_kernels, viewplan_kernels, viewplan_lookahead
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
+from aoisearch.policies.claims import claim_reach, claims_of, drones_of
 from aoisearch.policies.fleet_viewplan import MissionViewPlan
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
@@ -203,46 +203,43 @@ class ViewPlanPolicy:
         c = self.config
         missions = np.flatnonzero(world.imaged_count != self._imaged_last)
         self._imaged_last[:] = world.imaged_count
-        # every drone of a mission images into its map: fold in each one's footprint
-        K, B = drones_of(world), world.num_missions
-        for q in range(K) if missions.size else ():
-            rows = np.arange(B)
-            pos = world.pos[rows - rows % K + (rows + q) % K]  # (B, 2): drone q ahead's cell
-            viewplan_kernels.observe_new(
-                missions, pos, world.config.camera_half_size, world.seen, world.known,
-                c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
-                self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
+        if not missions.size:
+            return
+        pos = world.pos  # one drone a mission (fleets are MissionViewPlan's)
+        viewplan_kernels.observe_new(
+            missions, pos, world.config.camera_half_size, world.seen, world.known,
+            c.smoothing_radius, c.prior_count, self.prior, self.logits, c.local_weight,
+            self.model is not None, self.mine, self.n_near, self.m_near, self.l0, self.belief,
+        )  # fmt: skip
+        if c.detection_floor > 0.0:
+            viewplan_kernels.detection_floor(
+                missions, pos, world.config.camera_half_size + c.smoothing_radius,
+                self.n_near, self.m_near, c.prior_count, c.detection_floor, self.belief,
             )  # fmt: skip
-            if c.detection_floor > 0.0:
-                viewplan_kernels.detection_floor(
-                    missions, pos, world.config.camera_half_size + c.smoothing_radius,
-                    self.n_near, self.m_near, c.prior_count, c.detection_floor, self.belief,
-                )  # fmt: skip
-            # the belief moved within s + radius of the drone, the imaged cells within s: the
-            # views whose footprint holds such a cell lie within 2 s + radius
-            s = world.config.camera_half_size
-            viewplan_kernels.update_view_values(
-                missions, pos, 2 * s + c.smoothing_radius, self.belief, world.seen, s,
-                c.unseen_bonus, world.flyable, world.map_index, self.values, self.row_max,
-            )  # fmt: skip
+        # the belief moved within s + radius of the drone, the imaged cells within s: the
+        # views whose footprint holds such a cell lie within 2 s + radius
+        s = world.config.camera_half_size
+        viewplan_kernels.update_view_values(
+            missions, pos, 2 * s + c.smoothing_radius, self.belief, world.seen, s,
+            c.unseen_bonus, world.flyable, world.map_index, self.values, self.row_max,
+        )  # fmt: skip
 
     def _plan(self, world: World, missions: IntArray) -> None:
         c = self.config
         remaining = world.config.budget_steps - world.steps
-        for group in drone_order(world, missions):  # drone 0's first: later ones see its claim
-            slot, fields = world.travel_fields(group)
-            viewplan_kernels.plan_on_values(
-                group, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
-                fields, claims_of(world, group, self.targets), claim_reach(world), self.targets,
-                self.gains,
+        slot, fields = world.travel_fields(missions)
+        viewplan_kernels.plan_on_values(
+            missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
+            fields, claims_of(world, missions, self.targets), claim_reach(world), self.targets,
+            self.gains,
+        )  # fmt: skip
+        if c.lookahead_candidates:
+            viewplan_lookahead.plan_lookahead(
+                missions, world.pos, self.values, self.row_max, self.belief, world.seen,
+                world.config.camera_half_size, c.unseen_bonus, remaining, c.travel_exponent,
+                slot, fields, c.lookahead_candidates, c.lookahead_ratio, c.lookahead_radius,
+                c.lookahead_discount, self.targets, self.gains,
             )  # fmt: skip
-            if c.lookahead_candidates and drones_of(world) == 1:
-                viewplan_lookahead.plan_lookahead(
-                    group, world.pos, self.values, self.row_max, self.belief, world.seen,
-                    world.config.camera_half_size, c.unseen_bonus, remaining, c.travel_exponent,
-                    slot, fields, c.lookahead_candidates, c.lookahead_ratio, c.lookahead_radius,
-                    c.lookahead_discount, self.targets, self.gains,
-                )  # fmt: skip
         self.since_plan[missions] = 0
 
     def act(self, world: World) -> IntArray:
@@ -252,9 +249,7 @@ class ViewPlanPolicy:
         c = self.config
         live = ~world.done
         age = world.steps - self.belief_step
-        # the mission's K drones image K times as fast: each row refreshes after as many new
-        # cells per drone as one drone would (else the network would run K^2 times as often)
-        new = (world.imaged_count - self.belief_imaged) / drones_of(world)
+        new = world.imaged_count - self.belief_imaged
         stale = viewplan_kernels.belief_stale(live, age, new, c.belief_every, c.belief_new_cells)
         self._observe(world)
         if stale.any():
