@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import gc
+import warnings
+
 import numpy as np
 import pytest
 
@@ -147,7 +150,11 @@ def test_train_curiosity_writes_weights_the_policy_flies(tmp_path, one_thread) -
         ppo=PpoConfig(num_envs=4, n_steps=64, batch_size=128, n_epochs=1),
         rnd=RndConfig(hidden_size=16),
     )  # fmt: skip
-    stem = train_curiosity(config, tmp_path / "out")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        stem = train_curiosity(config, tmp_path / "out")
+        gc.collect()  # an unclosed progress.csv would warn here, when its logger is collected
+    assert not [str(w.message) for w in caught if issubclass(w.category, ResourceWarning)]
     assert (tmp_path / "out" / "curiosity.safetensors").is_file()
     assert (tmp_path / "out" / "progress.csv").is_file()
     policy = CuriosityPolicy(CuriosityConfig(weights=str(stem)))

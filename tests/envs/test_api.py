@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import pickle
 import warnings
 
@@ -39,6 +40,7 @@ def test_every_registered_id_is_tested() -> None:
 
 def test_check_env_passes(env_id: str) -> None:
     env = make(env_id)
+    gc.collect()  # objects left by earlier tests in this worker warn when collected, not here
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)

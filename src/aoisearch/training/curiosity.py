@@ -159,9 +159,13 @@ def train_curiosity(config: CuriosityTrainConfig, out: str | Path) -> Path:
         policy_kwargs={"net_arch": {"pi": list(p.net_arch), "vf": list(p.net_arch)}},
         seed=config.seed, device="cpu", verbose=0,
     )  # fmt: skip
-    model.set_logger(configure(str(out), ["csv"]))
+    logger = configure(str(out), ["csv"])
+    model.set_logger(logger)
     t0 = time.perf_counter()
-    model.learn(total_timesteps=config.steps, callback=RndCallback(wrapper))
+    try:
+        model.learn(total_timesteps=config.steps, callback=RndCallback(wrapper))
+    finally:
+        logger.close()  # SB3 leaves progress.csv open otherwise (a ResourceWarning later)
     wall_s = time.perf_counter() - t0
     world = mission_env.world
     weights, network = export_policy(model)
