@@ -221,3 +221,31 @@ def test_bad_options_and_weights_are_refused(tmp_path) -> None:
     save_file({"w1": np.zeros(1, np.float32)}, str(tmp_path / "x.safetensors"))
     with pytest.raises(CheckpointError, match="not a viewpoint scorer"):
         load_scorer(tmp_path / "x")
+
+
+def test_a_fleet_is_refused_with_the_methods_that_fly_fleets() -> None:
+    from aoisearch.sim.fleet import FleetWorld
+
+    world = FleetWorld(_maps(), 2, WorldConfig(budget_steps=50), drones=2)
+    world.reset([1, 2])
+    policy = ViewPolicy(ViewPolicyConfig(plan=ViewPlanConfig(belief="local")), params=_params())
+    with pytest.raises(ConfigError, match=r"one drone per mission.*2 drones.*viewplan, "):
+        policy.reset(world)
+    single = FleetWorld(_maps(), 2, WorldConfig(budget_steps=50), drones=1)
+    single.reset([1, 2])
+    policy.reset(single)  # one drone per mission: flies
+
+
+def test_the_methods_the_refusal_names_fly_a_fleet() -> None:
+    from aoisearch.policies import policy_names
+    from aoisearch.policies.viewpolicy import FLEET_METHODS
+    from aoisearch.sim.fleet import FleetWorld
+
+    assert set(FLEET_METHODS) <= set(policy_names())
+    for method in ("viewplan-local", "greedy", "frontier", "lawnmower"):  # the quick ones
+        world = FleetWorld(_maps(1), 1, WorldConfig(budget_steps=30), drones=2)
+        world.reset([3])
+        policy = make_policy(method)
+        policy.reset(world)
+        while not world.done.all():
+            world.step(policy.act(world))

@@ -34,6 +34,7 @@ from aoisearch.config import check_int, check_range, from_mapping
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies import viewpolicy_kernels
 from aoisearch.policies.base import Policy
+from aoisearch.policies.claims import drones_of
 from aoisearch.policies.learned import weights_dir
 from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
 from aoisearch.sim import World, flight
@@ -51,6 +52,11 @@ NUM_FEATURES = len(FEATURES)
 WORTH_SCALE = 4.0
 """Feature 0 is log(worth / best worth) / WORTH_SCALE: a skip weight of WORTH_SCALE gives back
 the planner's log worth (the critic's score, :mod:`aoisearch.training.viewpolicy_train`)."""
+FLEET_METHODS = (
+    "viewplan", "viewplan-local", "greedy", "rde", "frontier", "oracle", "lawnmower", "sweep",
+    "random", "curiosity", "adaptive",
+)  # fmt: skip
+"""The methods that fly K > 1 drones per mission (README, "Several drones per mission")."""
 PARAMS = ("w1", "b1", "w2", "b2", "w3", "b3", "skip")
 """The scorer's tensors (:func:`scores`; torch twin: :mod:`aoisearch.training.viewpolicy_net`)."""
 
@@ -295,7 +301,19 @@ class ViewPolicy(ViewPlanPolicy):
         self.since_plan[missions] = 0
 
     def reset(self, world: World) -> None:
-        """Compute every mission's belief and choose the first views."""
+        """Compute every mission's belief and choose the first views.
+
+        Raises:
+            ConfigError: a world with several drones per mission (the scorer chooses one
+                drone's views; it has no fleet form).
+        """
+        drones = drones_of(world)
+        if drones > 1:
+            raise ConfigError(
+                f"{self.name} flies one drone per mission; this world has {drones} drones per "
+                f"mission. Methods with a fleet form: {', '.join(FLEET_METHODS)} "
+                "(viewplan is the planner on the same belief)"
+            )
         self.previous = world.pos.copy()  # (B, 2) last chosen view of each mission
         super().reset(world)
 
