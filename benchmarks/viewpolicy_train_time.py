@@ -2,7 +2,7 @@
 
 Runs ``aoisearch train viewpolicy`` (in-process, the shipped weights' config: see
 ``weights/viewpolicy.json``) into a fresh folder: the DAgger rollouts on the training maps and
-the fits. Prints the seconds and the last iteration's scalars; writes
+the fits. Prints the wall and CPU seconds and the last iteration's scalars; writes
 ``benchmarks/results/viewpolicy_train_time.json`` stamped with the git revision and the load
 average before and after (the machine may be shared).
 
@@ -32,17 +32,22 @@ def main() -> None:
     out = Path(args.out)
     shutil.rmtree(out, ignore_errors=True)
     load_before = os.getloadavg()[0]
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     config = ViewPolicyTrainConfig(**doc["config"])
     record = train_viewpolicy(config, out, overwrite=True, progress=True)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     result = {
-        **machine_stamp(load_before), "seconds": seconds, "train_s": record["train_s"],
+        **machine_stamp(load_before), "seconds": seconds, "cpu_seconds": cpu,
+        "train_s": record["train_s"],
         "iterations": record["iteration"], "last": record["last"],
     }  # fmt: skip
     write_json(Path(__file__).parent / "results" / "viewpolicy_train_time.json", result)
     print(json.dumps(result, indent=2))
-    print(f"viewpolicy scorer trained from scratch in {seconds / 60:.1f} min (target 30 min)")
+    print(
+        f"viewpolicy scorer trained from scratch in {seconds / 60:.1f} min wall, "
+        f"{cpu / 60:.1f} min of CPU time (target 30 min; load average {load_before:.1f} at the "
+        "start: on a shared machine the CPU time is the comparable figure)"
+    )
 
 
 if __name__ == "__main__":

@@ -9,13 +9,15 @@ import pytest
 
 from aoisearch.errors import CheckpointError, ConfigError
 from aoisearch.policies import make_policy, viewplan_kernels, viewpolicy_kernels
-from aoisearch.policies.viewplan import ViewPlanConfig
+from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
 from aoisearch.policies.viewpolicy import (
     NUM_FEATURES,
+    PLANNER,
     ScorerConfig,
     ViewPolicy,
     ViewPolicyConfig,
     load_scorer,
+    put_first,
     scores,
 )
 from aoisearch.sim import World, WorldConfig
@@ -188,24 +190,71 @@ def test_numpy_scores_equal_the_torch_scorer() -> None:
     np.testing.assert_allclose(got[valid.numpy()], expect[valid.numpy()], rtol=1e-5, atol=1e-5)
 
 
-def test_an_untrained_scorer_flies_the_planners_choice() -> None:
-    """With the scorer's MLP at zero, the policy chooses candidate 0: the planner's best view."""
+@pytest.mark.parametrize(("belief", "net", "margin"), [
+    ("local", "zero", 1e-3), ("cnn", "zero", 1e-3), ("local", "random", 1e6),
+])  # fmt: skip
+def test_with_its_margin_the_scorer_flies_the_planner_step_for_step(belief, net, margin) -> None:
+    """The warm start: with the network's output constant (or any network and a margin beyond
+    its scores), the planner's candidate (the view planner's own choice, look-ahead included)
+    wins, so the flights are the view planner's exactly; the recorder sees the planner's choice
+    as candidate 0 every time."""
     params = _params()
-    params["w3"][:] = 0.0
-    world = World(_maps(), 3, WorldConfig(budget_steps=120))
-    world.reset(np.arange(3))
+    if net == "zero":
+        params["w3"][:] = 0.0
+        params["skip"][...] = 0.0
     picked = []
 
     def recorder(world, cand, score):
+        assert cand.features[:, 0, PLANNER].all() and not cand.features[:, 1:, PLANNER].any()
         picked.append(np.argmax(score, axis=1))
         return None
 
-    config = ViewPolicyConfig(plan=ViewPlanConfig(belief="local"))
-    policy = ViewPolicy(config, params=params, recorder=recorder)
-    policy.reset(world)
-    while not world.done.all():
-        world.step(policy.act(world))
+    flown = []
+    for policy in (
+        ViewPolicy(ViewPolicyConfig(plan=ViewPlanConfig(belief=belief), margin=margin),
+                   params=params, recorder=recorder),
+        ViewPlanPolicy(ViewPlanConfig(belief=belief)),
+    ):  # fmt: skip
+        world = World(_maps(), 3, WorldConfig(budget_steps=150))
+        world.reset(np.arange(3))
+        policy.reset(world)
+        path = []
+        while not world.done.all():
+            world.step(policy.act(world))
+            path.append(world.pos.copy())
+        flown.append(np.stack(path))
+    np.testing.assert_array_equal(flown[0], flown[1])
     assert len(picked) > 10 and all((p == 0).all() for p in picked)
+
+
+def test_put_first_moves_or_inserts_the_planners_choice() -> None:
+    rng = np.random.default_rng(4)
+    B, C = 5, 6
+    for _ in range(20):
+        cells = rng.integers(0, 4, (B, C, 2))
+        count = rng.integers(0, C + 1, B)
+        kind = np.where(np.arange(C)[None] < count[:, None], rng.integers(0, 2, (B, C)), -1)
+        cells[kind < 0] = -1
+        planner = rng.integers(0, 4, (B, 2))
+        has = rng.random(B) < 0.8
+        missions = np.array([0, 2, 3, 4])
+        expect_c, expect_k, expect_n = cells.copy(), kind.copy(), count.copy()
+        for b in missions[has[missions]]:
+            items = [(tuple(cells[b, k]), kind[b, k]) for k in range(count[b])]
+            hit = [k for k, (c, _) in enumerate(items) if c == tuple(planner[b])]
+            first = items.pop(hit[0]) if hit else (tuple(planner[b]), 0)
+            items = [first, *items][:C]
+            rest = [((-1, -1), -1)] * (C - len(items))
+            expect_c[b] = [c for c, _ in items + rest]
+            expect_k[b] = [k for _, k in items + rest]
+            expect_n[b] = len(items)
+        flag = np.zeros((B, C), bool)
+        put_first(missions, cells, kind, count, flag, planner, has)
+        np.testing.assert_array_equal(cells, expect_c)
+        np.testing.assert_array_equal(kind, expect_k)
+        np.testing.assert_array_equal(count, expect_n)
+        assert (flag[:, 0] == np.isin(np.arange(B), missions[has[missions]])).all()
+        assert not flag[:, 1:].any()
 
 
 def test_bad_options_and_weights_are_refused(tmp_path) -> None:

@@ -17,9 +17,10 @@ from aoisearch.training.viewpolicy_train import (
 )
 
 TINY = ViewPolicyTrainConfig(
-    presets=("paper",), maps_per_preset=1, budgets=(120, 80), belief="local", iterations=2,
-    rl_iterations=1, epochs=1, batch_size=32,
+    presets=("paper",), maps_per_preset=1, budgets=(120, 80), belief="local", iterations=3,
+    epochs=1, batch_size=32, explore=0.3,
 )  # fmt: skip
+TINY_RL = replace(TINY, objective="critic", iterations=2, rl_iterations=1)
 
 
 def test_soft_labels_prefer_the_teachers_best_and_ignore_unused_slots() -> None:
@@ -44,15 +45,45 @@ def test_returns_sum_each_missions_discounted_gains() -> None:
     np.testing.assert_allclose(out, [r0, 0.4 - 0.001 * 40, r2, r3])
 
 
+def test_auc_weighted_returns_count_each_gain_by_the_time_left() -> None:
+    data = {"mission": np.array([0, 0]), "step": np.array([0, 10]), "mass": np.array([0.0, 0.2])}
+    out = returns(data, np.array([0.6]), gamma=1.0, time_cost=0.0, budget=40, auc_weight=True)
+    r1 = 0.4 * (40 - 25) / 40  # gained between step 10 and the end (40): counted at step 25
+    np.testing.assert_allclose(out, [0.2 * (40 - 5) / 40 + r1, r1])
+
+
+def test_the_q_objective_starts_as_the_planner(tmp_path) -> None:
+    """Warm start: the first rollout without exploration flies the view planner exactly (its
+    network's Q is constant, the margin picks the planner's view)."""
+    from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
+    from aoisearch.sim import World, WorldConfig
+    from aoisearch.training.viewpolicy_train import training_maps
+
+    config = replace(TINY, iterations=1, explore=0.0, budgets=(150,))
+    record = train_viewpolicy(config, tmp_path / "run", progress=False)
+    maps = training_maps(config)
+    B = len(maps) * config.num_seeds
+    world = World(maps, B, WorldConfig(budget_steps=150))
+    world.reset(10_000 * (config.seed + 1) + np.arange(B), np.arange(B) % len(maps))
+    planner = ViewPlanPolicy(ViewPlanConfig(belief="local"))
+    planner.reset(world)
+    while not world.done.all():
+        world.step(planner.act(world))
+    assert record["last"]["rollout/aoi"] == float(world.aoi_coverage.mean())
+    with pytest.raises(ConfigError, match="objective 'q' is reinforcement learning"):
+        replace(TINY, rl_iterations=1)
+
+
 @pytest.mark.slow
-def test_resume_after_a_kill_gives_the_same_weights(tmp_path) -> None:
-    whole = train_viewpolicy(TINY, tmp_path / "whole", progress=False)
-    train_viewpolicy(TINY, tmp_path / "cut", progress=False, stop_after_iterations=1)  # killed
+@pytest.mark.parametrize("config", [TINY, TINY_RL], ids=["q", "critic+reinforce"])
+def test_resume_after_a_kill_gives_the_same_weights(tmp_path, config) -> None:
+    whole = train_viewpolicy(config, tmp_path / "whole", progress=False)
+    train_viewpolicy(config, tmp_path / "cut", progress=False, stop_after_iterations=1)  # killed
     with pytest.raises(ConfigError, match="already holds a training run"):
-        train_viewpolicy(TINY, tmp_path / "cut", progress=False)
+        train_viewpolicy(config, tmp_path / "cut", progress=False)
     with pytest.raises(ConfigError, match="other settings"):
-        train_viewpolicy(replace(TINY, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
-    resumed = train_viewpolicy(TINY, tmp_path / "cut", progress=False, resume=True)
+        train_viewpolicy(replace(config, lr=1e-3), tmp_path / "cut", progress=False, resume=True)
+    resumed = train_viewpolicy(config, tmp_path / "cut", progress=False, resume=True)
     assert whole["iteration"] == resumed["iteration"] == 3
     a, doc = load_scorer(tmp_path / "whole" / "viewpolicy")
     b, _ = load_scorer(tmp_path / "cut" / "viewpolicy")
@@ -120,7 +151,7 @@ def test_sigkill_at_checkpoint_boundaries_then_resume(tmp_path) -> None:
     import os
     import signal
 
-    config = replace(TINY, rl_iterations=0)
+    config = replace(TINY, iterations=2)
     train_viewpolicy(config, tmp_path / "whole", progress=False)
     want, _ = load_scorer(tmp_path / "whole" / "viewpolicy")
     for k in (1, 3, 4, 5, 9):  # 5 boundaries per checkpoint: state, weights, json, commit, prune

@@ -17,8 +17,18 @@ def viewpolicy(
         int, typer.Option("--iterations", help="DAgger iterations (the first flies the planner).")
     ] = 5,
     rl_iterations: Annotated[
-        int, typer.Option("--rl-iterations", help="REINFORCE iterations after DAgger.")
+        int,
+        typer.Option("--rl-iterations", help="REINFORCE after DAgger ('critic', 'imitate')."),
     ] = 0,
+    objective: Annotated[
+        str,
+        typer.Option(
+            "--objective",
+            help="'q': each view's return (RL on macro-actions, from the planner); 'critic': "
+            "the true footprint mass; 'imitate': the privileged teacher's choice.",
+        ),
+    ] = "q",
+    num_seeds: Annotated[int, typer.Option("--num-seeds", help="Missions per map.")] = 2,
     maps_per_preset: Annotated[
         int, typer.Option("--maps-per-preset", help="Training maps of every generator preset.")
     ] = 4,
@@ -36,8 +46,11 @@ def viewpolicy(
 ) -> None:
     """Train the viewpoint scorer of `viewpolicy` on generated training maps of every preset.
 
-    DAgger: the first iteration flies the view planner, later ones the learner; a teacher that
-    sees the truth (training only) labels every decision, and the scorer is refit on all of them.
+    Objective 'q' (the default): the first iteration flies the view planner with some
+    exploration, later ones the learner; each decision's return (the AoI AUC gained to the end,
+    read from the truth: training only) is fitted as the value of the view chosen, and the
+    policy flies to the best value (the planner's view unless another beats it by the margin).
+    'critic'/'imitate': DAgger on a privileged teacher's per-view labels.
     Writes OUT/viewpolicy.safetensors and OUT/viewpolicy.json (copy both to weights/ to ship
     them), the checkpoints OUT/checkpoints/, OUT/scalars.csv and TensorBoard logs in OUT/tb.
     """
@@ -50,7 +63,8 @@ def viewpolicy(
     except ConfigError as exc:  # the same rule as `evaluate --steps`, named for this option
         raise ConfigError(f"--budgets: {exc}".replace("--steps ", "")) from exc
     config = ViewPolicyTrainConfig(
-        iterations=iterations, rl_iterations=rl_iterations, maps_per_preset=maps_per_preset,
+        iterations=iterations, rl_iterations=rl_iterations, objective=objective,
+        num_seeds=num_seeds, maps_per_preset=maps_per_preset,
         budgets=rollout_budgets, belief=belief, seed=seed, threads=threads,
     )  # fmt: skip
     record = train_viewpolicy(config, out, resume=resume, overwrite=overwrite, progress=progress)

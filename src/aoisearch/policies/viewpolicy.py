@@ -1,22 +1,25 @@
 """A learned policy over viewpoints: a small scorer chooses the next view among candidates.
 
-The macro-action is "fly to one of the candidate views"
-(:mod:`aoisearch.policies.viewpolicy_kernels`: the best views of the map's footprint tiles by
-the view planner's worth, plus far, rich ones). Each candidate is described by truth-blind
-features (:func:`candidate_features`: its belief mass and unimaged cells, the belief and
-detections around it, its travel by the world's shortest paths, the remaining budget, ...); a
-small network scores every candidate (an MLP per candidate plus the mean of the candidates'
-embeddings as context, so each score sees the others) and the drone flies to the best one,
-deciding again on arrival or every
+The macro-action is "fly to one of the candidate views": the view planner's own choice (its
+two-view look-ahead included, :class:`~aoisearch.policies.viewplan.ViewPlanPolicy`), always
+candidate 0, and the best views of the map's footprint tiles by the planner's worth plus far,
+rich ones (:mod:`aoisearch.policies.viewpolicy_kernels`). Each candidate is described by
+truth-blind features (:func:`candidate_features`: its belief mass and unimaged cells, the belief
+and detections around it, its travel by the world's shortest paths, the remaining budget,
+whether it is the planner's choice, ...); a small network scores every candidate (an MLP per
+candidate plus the mean of the candidates' embeddings as context, so each score sees the others)
+and the drone flies to the best score, the planner's candidate getting ``margin`` on top (the
+learned choice must beat the planner's by that much), deciding again on arrival or every
 :attr:`~aoisearch.policies.viewplan.ViewPlanConfig.replan_every` steps.
 
-The belief, its refreshes, the travel and the flight are the view planner's
-(:class:`~aoisearch.policies.viewplan.ViewPlanPolicy`); only the choice of the view differs. The
-network is trained as a privileged critic (the truth, at training time only: it corrects the
-belief's mass of each candidate to the expected true mass) on the policy's own states (DAgger,
-:mod:`aoisearch.training.viewpolicy_train`); at act time it runs as a fused NumPy forward on the
-shipped ``weights/viewpolicy.*`` and reads ``world.seen``, ``world.known``, ``world.pos`` and
-``world.steps`` only.
+The belief, its refreshes, the travel and the flight are the view planner's; only the choice of
+the view differs. The shipped network is a value Q(state, view) trained by reinforcement
+learning on these macro-actions, warm-started from the planner (its first rollouts fly the
+planner, with some exploration; the reward is the AoI AUC gained, read from the truth at
+training time only: :mod:`aoisearch.training.viewpolicy_train`); at act time it runs as a fused
+NumPy forward on the shipped ``weights/viewpolicy.*`` and reads ``world.seen``, ``world.known``,
+``world.pos`` and ``world.steps`` only. One drone per mission: a fleet is refused (the view
+planner has the fleet form).
 """
 
 from __future__ import annotations
@@ -41,14 +44,16 @@ from aoisearch.sim import World, flight
 from aoisearch.types import IntArray
 
 WEIGHTS_STEM = "viewpolicy"
-FORMAT = "aoisearch-viewpolicy-1"
+FORMAT = "aoisearch-viewpolicy-2"
 FEATURES = (
     "log_worth_ratio", "gain", "unimaged", "log_travel", "travel_of_remaining",
     "remaining", "ring_belief", "ring_unimaged", "ring_detections", "imaged_area",
-    "at_previous_target", "rank", "far_group",
+    "at_previous_target", "rank", "far_group", "planner",
 )  # fmt: skip
 """The per-candidate features, in order (:func:`candidate_features`)."""
 NUM_FEATURES = len(FEATURES)
+PLANNER = FEATURES.index("planner")
+"""Feature 1 at the view planner's own choice (look-ahead included; always candidate 0)."""
 WORTH_SCALE = 4.0
 """Feature 0 is log(worth / best worth) / WORTH_SCALE: a skip weight of WORTH_SCALE gives back
 the planner's log worth (the critic's score, :mod:`aoisearch.training.viewpolicy_train`)."""
@@ -92,6 +97,9 @@ class ViewPolicyConfig:
     """Travel exponent of the far group."""
     ring_half: int = 9
     """Half side of the window around a candidate whose belief and detections are features."""
+    margin: float | None = None
+    """Added to the planner's candidate's score: the learned choice must beat the planner's by
+    this much (None: the margin the scorer was trained with, in its JSON; large: the planner)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPolicyConfig"
@@ -101,6 +109,8 @@ class ViewPolicyConfig:
         check_int(owner, "num_far", self.num_far, 0, 256)
         check_range(owner, "far_exponent", self.far_exponent, 0.0, 4.0)
         check_int(owner, "ring_half", self.ring_half, 0, 1000)
+        if self.margin is not None:
+            check_range(owner, "margin", self.margin, -1e9, 1e9)
 
     @property
     def num_candidates(self) -> int:
@@ -126,8 +136,13 @@ Recorder = Callable[[World, Candidates, np.ndarray], IntArray | None]
 def candidate_features(
     world: World, missions: IntArray, belief: np.ndarray, values: np.ndarray,
     row_max: np.ndarray, previous: IntArray, config: ViewPolicyConfig,
+    planner: IntArray | None = None, planner_gain: np.ndarray | None = None,
 ) -> Candidates:  # fmt: skip
     """The candidate views of the listed missions and their truth-blind features.
+
+    Where given, the planner's choice (``planner``, for the missions whose ``planner_gain`` > 0)
+    is candidate 0: moved there when it is a candidate already, else put in front of the others
+    (the last one dropped when all slots are used).
 
     Args:
         world: the world (``seen``, ``known``, ``pos``, ``steps``, the flyable cells and paths).
@@ -137,6 +152,7 @@ def candidate_features(
             planner keeps them (:func:`~aoisearch.policies.viewplan_kernels.view_values`).
         previous: (B, 2) each mission's previous target view.
         config: the candidate counts and windows.
+        planner, planner_gain: (B, 2) the view planner's choice and (B,) its worth.
     """
     plan = config.plan
     s = world.config.camera_half_size
@@ -154,6 +170,9 @@ def candidate_features(
         config.far_exponent, world.map_index, slot, fields, config.num_score, config.num_far,
         cells, kind, count,
     )  # fmt: skip
+    is_planner = np.zeros((B, C), dtype=bool)
+    if planner is not None and planner_gain is not None:
+        put_first(missions, cells, kind, count, is_planner, planner, planner_gain > 0)
     own = np.arange(B)
     foot = np.zeros((B, C, 4))
     ring = np.zeros((B, C, 4))
@@ -163,6 +182,7 @@ def candidate_features(
             plan.unseen_bonus, out,
         )  # fmt: skip
     cells, kind, foot, ring = cells[missions], kind[missions], foot[missions], ring[missions]
+    is_planner = is_planner[missions]
     valid = kind >= 0
     pos = world.pos[missions]
     travel = flight.lookup_travel(
@@ -190,8 +210,31 @@ def candidate_features(
     f[..., 10] = near_prev
     f[..., 11] = np.arange(C)[None] / C
     f[..., 12] = kind == 1
+    f[..., PLANNER] = is_planner
     f[~valid] = 0.0
     return Candidates(missions, cells, valid, travel, f)
+
+
+def put_first(
+    missions: IntArray, cells: np.ndarray, kind: np.ndarray, count: np.ndarray,
+    is_planner: np.ndarray, planner: IntArray, has: np.ndarray,
+) -> None:  # fmt: skip
+    """Make ``planner[b]`` candidate 0 of each listed mission b with ``has[b]`` (in place)."""
+    rows = missions[has[missions]]
+    if not rows.size:
+        return
+    C = cells.shape[1]
+    p = planner[rows]
+    same = (cells[rows] == p[:, None]).all(axis=-1) & (kind[rows] >= 0)
+    j = np.where(same.any(axis=1), same.argmax(axis=1), C)  # slot of the planner's (C: none)
+    k = np.arange(C)[None]
+    order = np.where(k == 0, j[:, None], np.where(k - 1 < j[:, None], k - 1, k))  # (R, C)
+    ext_cells = np.concatenate([cells[rows], p[:, None]], axis=1)
+    ext_kind = np.concatenate([kind[rows], np.zeros((len(rows), 1), kind.dtype)], axis=1)
+    cells[rows] = np.take_along_axis(ext_cells, order[..., None], axis=1)
+    kind[rows] = np.take_along_axis(ext_kind, order, axis=1)
+    count[rows] = np.minimum(count[rows] + (j == C), C)
+    is_planner[rows, 0] = True
 
 
 def scores(params: dict[str, np.ndarray], features: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -242,9 +285,11 @@ def load_scorer(stem: str | Path | None = None) -> tuple[dict[str, np.ndarray], 
 
 def scorer_record(config: ScorerConfig, candidates: ViewPolicyConfig) -> dict[str, Any]:
     """What the scorer's JSON must hold besides the training record."""
+    own = ("plan", "weights", "margin")
     return {
         "format": FORMAT, "features": list(FEATURES), "scorer": asdict(config),
-        "candidates": {k: v for k, v in asdict(candidates).items() if k not in ("plan", "weights")},
+        "candidates": {k: v for k, v in asdict(candidates).items() if k not in own},
+        "margin": candidates.margin if candidates.margin is not None else 0.0,
     }  # fmt: skip
 
 
@@ -279,14 +324,21 @@ class ViewPolicy(ViewPlanPolicy):
                     f"this policy makes {trained}: its scores may not mean what they did",
                     stacklevel=2,
                 )
+            margin = self.vconfig.margin
+            self.margin = float(doc.get("margin", 0.0)) if margin is None else margin
+        else:
+            self.margin = self.vconfig.margin if self.vconfig.margin is not None else 0.0
         self.params = params
         self.recorder = recorder
 
     def _plan(self, world: World, missions: IntArray) -> None:
+        super()._plan(world, missions)  # the planner's choice (look-ahead included): candidate 0
         cand = candidate_features(
-            world, missions, self.belief, self.values, self.row_max, self.previous, self.vconfig
-        )
+            world, missions, self.belief, self.values, self.row_max, self.previous, self.vconfig,
+            self.targets, self.gains,
+        )  # fmt: skip
         score = scores(self.params, cand.features, cand.valid)
+        score = score + self.margin * cand.features[..., PLANNER]
         choice = np.argmax(score, axis=1)
         if self.recorder is not None:
             override = self.recorder(world, cand, score)

@@ -9,6 +9,16 @@ Splits (never the test maps of the reports):
   (``scripts/viewpolicy_val.py``);
 - test maps (reports only): the ``paper`` maps of seed 0 and the ``mining`` windows.
 
+Objective ``q`` (the default; reinforcement learning on macro-actions): every iteration flies
+the current policy on the training maps (the first: the planner, the network's output being
+constant at first and the planner's candidate winning by ``margin``), taking a uniformly drawn
+candidate at a share ``explore`` of the decisions; a decision's return is the AoI AUC gained
+from it to the end of the mission (each gain times the share of the budget left, discounted by
+``gamma`` per step; the reward reads the truth: training only), and the network is fitted to
+the returns of the chosen views over all iterations' decisions (Monte-Carlo evaluation, then
+the greedy improvement: the policy flies to the best value). The other objectives use a
+privileged teacher's per-candidate labels:
+
 The teacher sees the truth (training only): a candidate's true worth is the unimaged true AoI
 mass (+ the planner's bonus per cell) of its footprint per step of travel, the oracle's own
 greedy rule. Two objectives (``objective``):
@@ -82,7 +92,10 @@ from aoisearch.training.logger import RunLogger
 from aoisearch.training.viewpolicy_net import ViewScorer, save_scorer
 
 TASK = "viewpolicy"
-OBJECTIVES = ("critic", "imitate")
+RETURN_SCALE = 10.0
+"""q: the scores fit the returns (shares of the map's AoI AUC) times this (the margin is in
+score units too)."""
+OBJECTIVES = ("q", "critic", "imitate")
 OUTPUTS = ("viewpolicy", "scalars.csv", "tb")
 """What a run writes besides its checkpoints and data files (``prepare_run`` clears them)."""
 
@@ -97,14 +110,22 @@ class ViewPolicyTrainConfig:
     """Training maps per preset."""
     train_map_seed: int = 1000
     """Base seed of the training maps (the test maps are seed 0, validation 500)."""
-    num_seeds: int = 1
+    num_seeds: int = 2
     """Missions per map in every rollout."""
     budgets: tuple[int, ...] = (2000, 6000)
     """Mission budgets of the rollouts, one per iteration in turn (the policy knows T)."""
     belief: str = "cnn"
     """The planner's belief during the rollouts ('cnn': the shipped one; 'local')."""
-    objective: str = "critic"
-    """'critic' (fit the true footprint mass) or 'imitate' (the teacher's soft choice)."""
+    objective: str = "q"
+    """'q' (fit each macro-action's return: RL), 'critic' (fit the true footprint mass) or
+    'imitate' (the teacher's soft choice)."""
+    explore: float = 0.1
+    """q: share of the decisions that take a uniformly drawn candidate instead of the best."""
+    margin: float = 0.02
+    """q: the planner's candidate's score bonus (score units: RETURN_SCALE x the return), in the
+    rollouts and in the shipped JSON."""
+    auc_weight: bool = True
+    """q: a gain at step t counts (T - t) / T (the mission's AoI AUC to go; else 1)."""
     iterations: int = 5
     """DAgger iterations (the first flies the planner)."""
     rl_iterations: int = 0
@@ -122,7 +143,7 @@ class ViewPolicyTrainConfig:
     rl_temperature: float = 0.3
     """RL: the learner samples from softmax(scores / rl_temperature)."""
     gamma: float = 0.999
-    """RL: discount per step."""
+    """RL and q: discount per step."""
     rl_imitation: float = 0.5
     """RL: weight of the imitation loss beside REINFORCE."""
     scorer: ScorerConfig = field(default_factory=ScorerConfig)
@@ -157,6 +178,14 @@ class ViewPolicyTrainConfig:
         check_range(owner, "rl_temperature", self.rl_temperature, 0.0, 100.0, low_open=True)
         check_range(owner, "gamma", self.gamma, 0.0, 1.0)
         check_range(owner, "rl_imitation", self.rl_imitation, 0.0, 100.0)
+        check_range(owner, "explore", self.explore, 0.0, 1.0)
+        check_range(owner, "margin", self.margin, 0.0, 1e9)
+        if self.objective == "q" and self.rl_iterations:
+            raise ConfigError(
+                f"{owner}.rl_iterations (REINFORCE after DAgger) is for the objectives 'critic' "
+                f"and 'imitate'; objective 'q' is reinforcement learning already; got "
+                f"rl_iterations={self.rl_iterations}"
+            )
         check_int(owner, "seed", self.seed, 0)
         check_int(owner, "threads", self.threads, 1, 256)
         if isinstance(self.scorer, dict):
@@ -168,7 +197,8 @@ class ViewPolicyTrainConfig:
     def policy_config(self) -> ViewPolicyConfig:
         """The candidates' options with the rollouts' belief."""
         plan = ViewPlanConfig(**{**asdict(self.candidates.plan), "belief": self.belief})
-        return ViewPolicyConfig(**{**asdict(self.candidates), "plan": plan})
+        margin = self.margin if self.objective == "q" else 0.0
+        return ViewPolicyConfig(**{**asdict(self.candidates), "plan": plan, "margin": margin})
 
 
 def teacher_worth(
@@ -204,7 +234,7 @@ class _Recorder:
 
     def __init__(self, config: ViewPolicyTrainConfig, mode: str, rng: np.random.Generator):
         self.config = config
-        self.mode = mode  # "planner", "learner" or "sample"
+        self.mode = mode  # "planner", "learner", "sample" or "explore"
         self.rng = rng
         self.plan = config.policy_config.plan
         self.rows: list[dict[str, np.ndarray]] = []
@@ -218,6 +248,8 @@ class _Recorder:
             choice = np.zeros(len(score), dtype=np.int64)
         elif self.mode == "sample":
             choice = self._sample(cand, score)
+        elif self.mode == "explore":
+            choice = self._explore(cand, score)
         else:
             choice = np.argmax(score, axis=1)
         self.rows.append({
@@ -237,6 +269,13 @@ class _Recorder:
         p /= np.maximum(p.sum(axis=1, keepdims=True), 1e-30)
         u = self.rng.random((len(p), 1))
         return np.minimum((np.cumsum(p, axis=1) < u).sum(axis=1), cand.valid.sum(1) - 1).clip(0)
+
+    def _explore(self, cand: Candidates, score: np.ndarray) -> np.ndarray:
+        """The best candidate, or with probability ``explore`` a uniformly drawn one."""
+        n = cand.valid.sum(axis=1)
+        draw = np.minimum((self.rng.random(len(n)) * n).astype(np.int64), np.maximum(n - 1, 0))
+        roll = self.rng.random(len(n)) < self.config.explore
+        return np.where(roll, draw, np.argmax(score, axis=1))
 
     def data(self) -> dict[str, np.ndarray]:
         C = self.config.candidates.num_candidates
@@ -271,23 +310,36 @@ def rollout(
     while not world.done.all():
         world.step(policy.act(world))
     data = recorder.data()
-    if mode == "sample":
-        data["ret"] = returns(data, world.aoi_coverage, config.gamma, config.time_cost, budget)
+    if mode in ("sample", "explore"):
+        data["ret"] = returns(
+            data, world.aoi_coverage, config.gamma, config.time_cost, budget,
+            auc_weight=config.auc_weight and mode == "explore",
+        )  # fmt: skip
     return data, float(world.aoi_coverage.mean())
 
 
 def returns(
-    data: dict[str, np.ndarray], final: np.ndarray, gamma: float, time_cost: float, budget: int
+    data: dict[str, np.ndarray],
+    final: np.ndarray,
+    gamma: float,
+    time_cost: float,
+    budget: int,
+    auc_weight: bool = False,
 ) -> np.ndarray:
-    """Each decision's return: the coverage gained until the next decision of its mission, minus
-    ``time_cost`` per step, discounted by ``gamma`` per step, summed to the end of the mission."""
+    """Each decision's return: the coverage gained until the next decision of its mission
+    (times (T - t) / T at the middle step t of the two decisions where ``auc_weight``: the
+    mission's AoI AUC to go), minus ``time_cost`` per step, discounted by ``gamma`` per step,
+    summed to the end of the mission."""
     mission, step, mass = data["mission"], data["step"], data["mass"]
     out = np.zeros(len(mission))
     for b in np.unique(mission):
         idx = np.flatnonzero(mission == b)  # in decision order
         nxt_mass = np.append(mass[idx][1:], final[b])
         nxt_step = np.append(step[idx][1:], budget)
-        reward = nxt_mass - mass[idx] - time_cost * (nxt_step - step[idx])
+        reward = nxt_mass - mass[idx]
+        if auc_weight:
+            reward = reward * (budget - 0.5 * (nxt_step + step[idx])) / budget
+        reward = reward - time_cost * (nxt_step - step[idx])
         g = 0.0
         for j in range(len(idx) - 1, -1, -1):
             g = reward[j] + gamma ** float(nxt_step[j] - step[idx][j]) * g
@@ -316,8 +368,23 @@ def _critic_loss(net: ViewScorer, d: dict[str, torch.Tensor], idx: np.ndarray) -
     return (loss * valid).sum() / valid.sum().clamp_min(1)
 
 
+def _q_loss(net: ViewScorer, d: dict[str, torch.Tensor], idx: np.ndarray) -> torch.Tensor:
+    """Squared error of the chosen view's value Q(s, view) against the decision's return (in
+    units of RETURN_SCALE): Monte-Carlo evaluation of the behaviour (planner, then learner)."""
+    q = net.residual(d["features"][idx], d["valid"][idx])
+    got = q.gather(1, d["choice"][idx, None])[:, 0]
+    return F.mse_loss(got, d["ret"][idx] * RETURN_SCALE)
+
+
 def _tensors(data: dict[str, np.ndarray], temperature: float) -> dict[str, torch.Tensor]:
+    extra = {}
+    if "ret" in data:
+        extra = {
+            "choice": torch.from_numpy(data["choice"].astype(np.int64)),
+            "ret": torch.from_numpy(data["ret"].astype(np.float32)),
+        }
     return {
+        **extra,
         "features": torch.from_numpy(data["features"].astype(np.float32)),
         "valid": torch.from_numpy(data["valid"].astype(bool)),
         "label": torch.from_numpy(soft_labels(data["worth"], data["valid"], temperature)),
@@ -380,6 +447,11 @@ def train_viewpolicy(
         with torch.no_grad():
             net.skip.fill_(WORTH_SCALE)
         net.skip.requires_grad_(False)
+    elif config.objective == "q":  # score = Q(s, view): constant at first, so the margin
+        with torch.no_grad():  # picks the planner's view (the warm start from the planner)
+            net.skip.fill_(0.0)
+            net.w3.fill_(0.0)
+        net.skip.requires_grad_(False)
     opt = torch.optim.Adam([p for p in net.parameters() if p.requires_grad], lr=config.lr)
     start, elapsed = 0, 0.0
     checkpoint = load_resumable(out, task=TASK) if exists else None
@@ -404,12 +476,16 @@ def train_viewpolicy(
         t0 = time.perf_counter()
         rl = it >= config.iterations
         mode = "sample" if rl else ("planner" if it == 0 else "learner")
+        if config.objective == "q":
+            mode, rl = "explore", False
         new, coverage = rollout(config, maps, _params(net), it, mode, model)
         atomic_savez(out / f"data-{it}.npz", **new)
         saved = [_load_data(out / f"data-{j}.npz") for j in range(it + 1)]
         imitation = [d for j, d in enumerate(saved) if j < config.iterations]
         agree_new, regret_new = agreement(net, new)
-        keys = ("features", "valid", "worth", "truth_gain")
+        keys: tuple[str, ...] = ("features", "valid", "worth", "truth_gain")
+        if config.objective == "q":
+            keys = (*keys, "choice", "ret")
         merged = {k: np.concatenate([d[k] for d in imitation]) for k in keys}
         loss = _fit(net, opt, config, merged, new if rl else None, it)
         agree_after, regret_after = agreement(net, new)
@@ -448,7 +524,8 @@ def _fit(
     rng = np.random.default_rng([config.seed, it])
     net.train()
     losses: list[float] = []
-    supervised = _critic_loss if config.objective == "critic" else _imitation_loss
+    losses_of = {"critic": _critic_loss, "imitate": _imitation_loss, "q": _q_loss}
+    supervised = losses_of[config.objective]
     if rl_data is None:
         for _ in range(config.epochs):
             order = rng.permutation(n)
