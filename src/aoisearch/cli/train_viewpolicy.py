@@ -14,8 +14,8 @@ from aoisearch.cli.train_options import OVERWRITE, PROGRESS, RESUME
 def viewpolicy(
     out: Annotated[Path, typer.Option("--out", help="Run folder: data, checkpoints, weights.")],
     iterations: Annotated[
-        int, typer.Option("--iterations", help="DAgger iterations (the first flies the planner).")
-    ] = 5,
+        int, typer.Option("--iterations", help="Iterations (the first flies the planner).")
+    ] = 6,
     rl_iterations: Annotated[
         int,
         typer.Option("--rl-iterations", help="REINFORCE after DAgger ('critic', 'imitate')."),

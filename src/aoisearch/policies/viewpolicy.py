@@ -62,6 +62,8 @@ FLEET_METHODS = (
     "random", "curiosity", "adaptive",
 )  # fmt: skip
 """The methods that fly K > 1 drones per mission (README, "Several drones per mission")."""
+DEFAULT_MARGIN = 0.3
+"""The margin of the shipped scorer, chosen on validation (the README's viewpolicy section)."""
 PARAMS = ("w1", "b1", "w2", "b2", "w3", "b3", "skip")
 """The scorer's tensors (:func:`scores`; torch twin: :mod:`aoisearch.training.viewpolicy_net`)."""
 
@@ -97,9 +99,9 @@ class ViewPolicyConfig:
     """Travel exponent of the far group."""
     ring_half: int = 9
     """Half side of the window around a candidate whose belief and detections are features."""
-    margin: float | None = None
+    margin: float = DEFAULT_MARGIN
     """Added to the planner's candidate's score: the learned choice must beat the planner's by
-    this much (None: the margin the scorer was trained with, in its JSON; large: the planner)."""
+    this much (in the scorer's units; large: the planner's choice always)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPolicyConfig"
@@ -109,8 +111,7 @@ class ViewPolicyConfig:
         check_int(owner, "num_far", self.num_far, 0, 256)
         check_range(owner, "far_exponent", self.far_exponent, 0.0, 4.0)
         check_int(owner, "ring_half", self.ring_half, 0, 1000)
-        if self.margin is not None:
-            check_range(owner, "margin", self.margin, -1e9, 1e9)
+        check_range(owner, "margin", self.margin, 0.0, 1e9)
 
     @property
     def num_candidates(self) -> int:
@@ -289,7 +290,7 @@ def scorer_record(config: ScorerConfig, candidates: ViewPolicyConfig) -> dict[st
     return {
         "format": FORMAT, "features": list(FEATURES), "scorer": asdict(config),
         "candidates": {k: v for k, v in asdict(candidates).items() if k not in own},
-        "margin": candidates.margin if candidates.margin is not None else 0.0,
+        "rollout_margin": candidates.margin,
     }  # fmt: skip
 
 
@@ -324,10 +325,7 @@ class ViewPolicy(ViewPlanPolicy):
                     f"this policy makes {trained}: its scores may not mean what they did",
                     stacklevel=2,
                 )
-            margin = self.vconfig.margin
-            self.margin = float(doc.get("margin", 0.0)) if margin is None else margin
-        else:
-            self.margin = self.vconfig.margin if self.vconfig.margin is not None else 0.0
+        self.margin = self.vconfig.margin
         self.params = params
         self.recorder = recorder
 

@@ -121,13 +121,13 @@ class ViewPolicyTrainConfig:
     'imitate' (the teacher's soft choice)."""
     explore: float = 0.1
     """q: share of the decisions that take a uniformly drawn candidate instead of the best."""
-    margin: float = 0.02
+    margin: float = 0.1
     """q: the planner's candidate's score bonus (score units: RETURN_SCALE x the return), in the
     rollouts and in the shipped JSON."""
     auc_weight: bool = True
     """q: a gain at step t counts (T - t) / T (the mission's AoI AUC to go; else 1)."""
-    iterations: int = 5
-    """DAgger iterations (the first flies the planner)."""
+    iterations: int = 6
+    """Iterations of rollouts and fits (the first flies the planner)."""
     rl_iterations: int = 0
     """REINFORCE iterations after DAgger."""
     epochs: int = 4
@@ -142,7 +142,7 @@ class ViewPolicyTrainConfig:
     """RL: coverage charged per step of a decision's return."""
     rl_temperature: float = 0.3
     """RL: the learner samples from softmax(scores / rl_temperature)."""
-    gamma: float = 0.999
+    gamma: float = 0.99
     """RL and q: discount per step."""
     rl_imitation: float = 0.5
     """RL: weight of the imitation loss beside REINFORCE."""
@@ -190,8 +190,9 @@ class ViewPolicyTrainConfig:
         check_int(owner, "threads", self.threads, 1, 256)
         if isinstance(self.scorer, dict):
             object.__setattr__(self, "scorer", ScorerConfig(**self.scorer))
-        if isinstance(self.candidates, dict):
-            object.__setattr__(self, "candidates", ViewPolicyConfig(**self.candidates))
+        if isinstance(self.candidates, dict):  # (margin: act time only; the rollouts' is margin)
+            cand = {k: v for k, v in self.candidates.items() if k != "margin" or v is not None}
+            object.__setattr__(self, "candidates", ViewPolicyConfig(**cand))
 
     @property
     def policy_config(self) -> ViewPolicyConfig:
