@@ -86,10 +86,14 @@ class TorchActor:
 
     def __init__(self, model: torch.nn.Module) -> None:
         self.model = model
-        self.initial_state = FusedActor(model).initial_state
+        fused = FusedActor(model)
+        self.initial_state, self.model_state_size = fused.initial_state, fused.state_size
 
-    def __call__(self, state, ego, idx, starts, hidden):
+    def __call__(self, state, ego, idx, starts, hidden, rows=None):
         h, c = hidden
+        if rows is not None:  # rows of the whole batch's observations
+            state, ego = state[rows], ego[rows]
+        state = np.ascontiguousarray(state[:, : self.model_state_size])
         with torch.inference_mode():
             out = self.model(
                 torch.from_numpy(state)[:, None], torch.from_numpy(ego)[:, None],

@@ -16,6 +16,8 @@ bit-identical to it (oneDNN sums the LSTM in its own order).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numba as nb
 import numpy as np
 import torch
@@ -31,30 +33,35 @@ _UNSEEN = np.float32(UNSEEN_VALUE)
 
 @nb.njit(cache=True, nogil=True)
 def gather_inputs(
-    state, ego, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c
+    state, ego, rows, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c
 ):  # pragma: no cover - jitted
-    """Copy the observations of the missions ``idx`` (row r of ``state``/``ego`` is mission
-    ``idx[r]``) and their recurrent state into the network's input buffers (n rows each).
+    """Copy the observations of the missions ``idx`` (row ``rows[r]`` of ``state``/``ego`` is
+    mission ``idx[r]``) and their recurrent state into the network's input buffers (n rows each).
 
-    The state is scaled by ``scale``; m_t is re-centred on its drone mark when ``center`` (cells
-    shifted in from beyond the window read UNSEEN_VALUE, as networks.center_on_drone); the
-    recurrent state is zeroed where ``starts``.
+    The first ``len(scale)`` state entries are taken, scaled by ``scale``; m_t is re-centred on
+    its drone mark when ``center`` (cells shifted in from beyond the window read UNSEEN_VALUE, as
+    networks.center_on_drone); the recurrent state is zeroed where ``starts``. Returns False
+    (and copies nothing) when a row lies outside ``state`` or ``ego``.
     """
+    for r in range(rows.shape[0]):
+        if not (0 <= rows[r] < state.shape[0] and rows[r] < ego.shape[0]):
+            return False
     side = ego.shape[1]
     half = side // 2
     for r in range(idx.shape[0]):
         b = idx[r]
-        for k in range(state.shape[1]):
-            out_state[r, k] = state[r, k] * scale[k]
+        q = rows[r]
+        for k in range(scale.shape[0]):
+            out_state[r, k] = state[q, k] * scale[k]
         d_row, d_col = 0, 0
         if center:  # the first drone mark in row-major order
             for i in range(side):
                 marks = 0
                 for j in range(side):  # a count, not a search: it vectorises
-                    marks += ego[r, i, j] == _DRONE
+                    marks += ego[q, i, j] == _DRONE
                 if marks:
                     for j in range(side):
-                        if ego[r, i, j] == _DRONE:
+                        if ego[q, i, j] == _DRONE:
                             d_row, d_col = i - half, j - half
                             break
                     break
@@ -63,10 +70,11 @@ def gather_inputs(
             for j in range(side):
                 jj = j + d_col
                 inside = 0 <= ii < side and 0 <= jj < side
-                out_ego[r, i * side + j] = ego[r, ii, jj] if inside else _UNSEEN
+                out_ego[r, i * side + j] = ego[q, ii, jj] if inside else _UNSEEN
         for k in range(h.shape[1]):
             out_h[r, k] = 0.0 if starts[r] else h[b, k]
             out_c[r, k] = 0.0 if starts[r] else c[b, k]
+    return True
 
 
 def _linears(stream: nn.Sequential) -> list[nn.Linear]:
@@ -94,6 +102,7 @@ class FusedActor:
         self.num_actions = head.out_features
         self.state_size = trunk.config.state_size
         self.map_size = trunk.config.map_size
+        self.side = trunk.config.map_side
         self.feature_size = trunk.config.feature_size
         self.scale = _np(trunk.state_scale)
         self.state_layers = [_weights(lin) for lin in _linears(trunk.state_stream)]
@@ -133,7 +142,29 @@ class FusedActor:
         self._np = {k: np.zeros((rows, w), np.float32) for k, w in widths.items()}
         self._t = {k: torch.from_numpy(v) for k, v in self._np.items()}
         self._capacity = rows
-        self._views: dict[int, dict[str, Tensor]] = {}  # row count -> the buffers' first rows
+        self._rows = np.arange(rows, dtype=np.int64)  # row r of compact inputs
+        self._plans: dict[int, _Plan] = {}  # row count -> the calls on the buffers' first rows
+
+    def _plan(self, n: int) -> _Plan:
+        """The torch calls of one forward over ``n`` rows, with every view made once."""
+        t = {k: v[:n] for k, v in self._t.items()}
+        # each stream's last layer writes straight into its columns of the features
+        width = self.state_layers[-1][0].shape[1]
+        ends = {"state": t["features"][:, :width], "ego": t["features"][:, width:]}
+        calls: list[tuple[Tensor, Tensor, Tensor, Tensor]] = []
+        for name, layers in (("state", self.state_layers), ("ego", self.map_layers)):
+            x = t[name]
+            for i, (w, b) in enumerate(layers):
+                out = ends[name] if i == len(layers) - 1 else t[f"{name}{i}"]
+                calls.append((b, x, w, out))
+                x = out
+        H = self.hidden_size
+        g = t["gates"]  # gate order i, f, g, o (torch.nn.LSTM)
+        return _Plan(
+            streams=calls, features=t["features"], h=t["h"], c=t["c"], gates=g,
+            sig_if=g[:, : 2 * H], sig_o=g[:, 3 * H :], tanh_g=g[:, 2 * H : 3 * H],
+            gate_i=g[:, :H], gate_f=g[:, H : 2 * H], hidden=t["hidden"], logits=t["logits"],
+        )  # fmt: skip
 
     def __call__(
         self,
@@ -142,66 +173,103 @@ class FusedActor:
         idx: IntArray,
         starts: BoolArray,
         hidden: tuple[FloatArray, FloatArray],
+        rows: IntArray | None = None,
     ) -> FloatArray:
         """(n, num_actions) logits of the missions ``idx``; ``hidden`` advances in place.
 
         Args:
-            state: (n, state_size) float32 states of the missions ``idx``, one row each.
-            ego: (n, E, E) float32 egocentric maps of the missions ``idx``.
+            state: (n, S) float32 states of the missions ``idx``, one row each (S >= state_size:
+                the first state_size entries are read), or any rows with ``rows``.
+            ego: (n, E, E) float32 egocentric maps of the missions ``idx``, or any rows with
+                ``rows``.
             idx: (n,) int64 missions to run (rows of ``hidden``).
             starts: (n,) bool, True where a mission starts a new leg.
             hidden: (h, c) of the whole batch, each (B, hidden_size) float32; advanced in place.
+            rows: (n,) int64 the row of ``state`` and ``ego`` of each mission of ``idx`` (e.g.
+                ``idx`` itself for the world's own buffers of the whole batch); None: row r.
 
         Returns:
             A view into a buffer that the next call overwrites.
         """
         n = len(idx)
-        if state.shape[0] != n or ego.shape[0] != n:
+        if rows is None and (state.shape[0] != n or ego.shape[0] != n):
             raise ValueError(
                 f"FusedActor needs one state and ego row per mission of idx ({n}); got "
                 f"{state.shape[0]} and {ego.shape[0]}"
             )
+        if state.shape[1] < self.state_size or ego.shape[1:] != (self.side, self.side):
+            raise ValueError(
+                f"FusedActor needs states of at least {self.state_size} entries and "
+                f"{self.side} x {self.side} maps; got {state.shape[1:]} and {ego.shape[1:]}"
+            )
         if n > self._capacity:
             self._allocate(max(n, hidden[0].shape[0]))
-        t = self._views.get(n)
-        if t is None:  # at most one set per row count (views: no memory of their own)
-            t = self._views[n] = {k: v[:n] for k, v in self._t.items()}
+        plan = self._plans.get(n)
+        if plan is None:  # at most one plan per row count (views: no memory of their own)
+            plan = self._plans[n] = self._plan(n)
         a = self._np
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         h, c = hidden
-        gather_inputs(
-            state, ego, idx, np.ascontiguousarray(starts, dtype=np.bool_), h, c, self.scale,
-            self.center, a["state"], a["ego"], a["h"], a["c"],
+        if rows is None:
+            rows = self._rows[:n]
+        elif len(rows) != n:
+            raise ValueError(f"FusedActor needs one row per mission of idx ({n}); got {len(rows)}")
+        inside = gather_inputs(
+            state, ego, np.ascontiguousarray(rows, dtype=np.int64), idx,
+            np.ascontiguousarray(starts, dtype=np.bool_), h, c, self.scale, self.center,
+            a["state"], a["ego"], a["h"], a["c"],
         )  # fmt: skip
-        s = _stream(t, "state", self.state_layers)
-        e = _stream(t, "ego", self.map_layers)
-        torch.cat([s, e], dim=1, out=t["features"])
+        if not inside:
+            raise ValueError(
+                f"FusedActor rows must lie in [0, {min(state.shape[0], ego.shape[0])}); got "
+                f"{np.asarray(rows)}"
+            )
+        for b, x, w, out in plan.streams:
+            torch.addmm(b, x, w, out=out).relu_()
         if self.lstm is not None:
             w_ih, w_hh, b_ih, b_hh = self.lstm
-            gates = torch.addmm(b_ih, t["features"], w_ih, out=t["gates"])
-            gates.addmm_(t["h"], w_hh).add_(b_hh)
-            H = self.hidden_size
-            gates[:, : 2 * H].sigmoid_()  # gate order i, f, g, o (torch.nn.LSTM)
-            gates[:, 3 * H :].sigmoid_()
-            gates[:, 2 * H : 3 * H].tanh_()
-            cell = t["c"].mul_(gates[:, H : 2 * H]).addcmul_(gates[:, :H], gates[:, 2 * H : 3 * H])
-            torch.tanh(cell, out=t["hidden"]).mul_(gates[:, 3 * H :])
-            h[idx] = a["hidden"][:n]
-            c[idx] = a["c"][:n]
+            torch.addmm(b_ih, plan.features, w_ih, out=plan.gates)
+            plan.gates.addmm_(plan.h, w_hh).add_(b_hh)
+            plan.sig_if.sigmoid_()
+            plan.sig_o.sigmoid_()
+            plan.tanh_g.tanh_()
+            plan.c.mul_(plan.gate_f).addcmul_(plan.gate_i, plan.tanh_g)
+            torch.tanh(plan.c, out=plan.hidden).mul_(plan.sig_o)
+            scatter_rows(idx, a["hidden"], a["c"], h, c)
         else:
             assert self.fc is not None
-            torch.addmm(self.fc[1], t["features"], self.fc[0], out=t["hidden"]).relu_()
+            torch.addmm(self.fc[1], plan.features, self.fc[0], out=plan.hidden).relu_()
         w, b = self.head
-        torch.addmm(b, t["hidden"], w, out=t["logits"])
+        torch.addmm(b, plan.hidden, w, out=plan.logits)
         return a["logits"][:n]
 
 
-def _stream(t: dict[str, Tensor], name: str, layers: list[tuple[Tensor, Tensor]]) -> Tensor:
-    """Linear + ReLU layers from buffer ``name`` into the buffers ``name0``, ``name1``, ..."""
-    x = t[name]
-    for i, (w, b) in enumerate(layers):
-        x = torch.addmm(b, x, w, out=t[f"{name}{i}"]).relu_()
-    return x
+@dataclass(frozen=True, slots=True)
+class _Plan:
+    """The views one forward over n rows runs on (see :meth:`FusedActor._plan`)."""
+
+    streams: list[tuple[Tensor, Tensor, Tensor, Tensor]]  # (bias, input, W^T, output) per layer
+    features: Tensor
+    h: Tensor
+    c: Tensor
+    gates: Tensor
+    sig_if: Tensor
+    sig_o: Tensor
+    tanh_g: Tensor
+    gate_i: Tensor
+    gate_f: Tensor
+    hidden: Tensor
+    logits: Tensor
+
+
+@nb.njit(cache=True, nogil=True)
+def scatter_rows(idx, h_rows, c_rows, h, c):  # pragma: no cover - jitted
+    """h[idx[r]] = h_rows[r] and c[idx[r]] = c_rows[r] for the first len(idx) rows."""
+    for r in range(idx.shape[0]):
+        b = idx[r]
+        for k in range(h.shape[1]):
+            h[b, k] = h_rows[r, k]
+            c[b, k] = c_rows[r, k]
 
 
 def _weights(linear: nn.Linear) -> tuple[Tensor, Tensor]:

@@ -32,8 +32,10 @@ from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint
 from aoisearch.agents.inference import FusedActor
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig
+from aoisearch.envs.kernels import unmark_target
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
+from aoisearch.policies.claims import drones_of
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
 from aoisearch.types import BoolArray, FloatArray, IntArray
@@ -85,20 +87,43 @@ def leg_starts(
     world: World, idx: IntArray, memory: tuple[IntArray, IntArray, IntArray]
 ) -> BoolArray:
     """(len(idx),) whether each mission in ``idx`` starts a new leg now (see the module doc)."""
-    last_step, last_target, last_seed = memory
-    return (
-        (last_step[idx] != world.steps[idx] - 1)
-        | (last_target[idx] != world.target_region[idx])
-        | (last_seed[idx] != world.seeds[idx])
-    )
+    out = np.empty(len(idx), dtype=np.bool_)
+    _leg_starts(
+        np.ascontiguousarray(idx, dtype=np.int64), world.steps, world.target_region, world.seeds,
+        *memory, out,
+    )  # fmt: skip
+    return out
 
 
 def remember_legs(world: World, idx: IntArray, memory: tuple[IntArray, IntArray, IntArray]) -> None:
     """Record that the missions ``idx`` acted on this step (for :func:`leg_starts`)."""
-    last_step, last_target, last_seed = memory
-    last_step[idx] = world.steps[idx]
-    last_target[idx] = world.target_region[idx]
-    last_seed[idx] = world.seeds[idx]
+    _remember_legs(
+        np.ascontiguousarray(idx, dtype=np.int64), world.steps, world.target_region, world.seeds,
+        *memory,
+    )  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True)
+def _leg_starts(
+    idx, steps, target, seeds, last_step, last_target, last_seed, out
+):  # pragma: no cover - jitted
+    """out[r]: mission idx[r] did not act on the previous step, or its target or seed changed."""
+    for r in range(idx.shape[0]):
+        b = idx[r]
+        out[r] = (
+            last_step[b] != steps[b] - 1 or last_target[b] != target[b] or last_seed[b] != seeds[b]
+        )
+
+
+@nb.njit(cache=True, nogil=True)
+def _remember_legs(
+    idx, steps, target, seeds, last_step, last_target, last_seed
+):  # pragma: no cover - jitted
+    for r in range(idx.shape[0]):
+        b = idx[r]
+        last_step[b] = steps[b]
+        last_target[b] = target[b]
+        last_seed[b] = seeds[b]
 
 
 class LearnedSubPolicy:
@@ -189,16 +214,41 @@ class LearnedSubPolicy:
         if idx.size == 0:
             return actions
         navigate = self.task == "navigate"
-        state, ego = observe_fresh(
-            world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
-        )
+        state, ego, rows = self._observe(world, idx, navigate)
         new = leg_starts(world, idx, self._legs)
-        logits = self.actor(state, ego, idx, new, (self._h, self._c))
-        # never a move into a no-fly zone (maps without zones: every action, as trained)
-        logits = np.where(world.action_mask(zoned_only=True, missions=idx), logits, -np.inf)
+        logits = self.actor(state, ego, idx, new, (self._h, self._c), rows=rows)
+        if world.zoned[world.map_index[idx]].any():
+            # never a move into a no-fly zone (maps without zones: every action, as trained)
+            logits = np.where(world.action_mask(zoned_only=True, missions=idx), logits, -np.inf)
         actions[idx] = logits.argmax(-1) if self.greedy else self._sample(logits, world, idx)
         remember_legs(world, idx, self._legs)
         return actions
+
+    def _observe(
+        self, world: World, idx: IntArray, navigate: bool
+    ) -> tuple[FloatArray, FloatArray, IntArray | None]:
+        """(state, ego, rows): the observations of the missions ``idx`` as the task's env sees
+        them (:func:`observe_fresh`); ``rows`` says which row is which mission (None: row r).
+
+        A single-drone world with the full observation hands its own buffers (brought up to date
+        in place, :meth:`World.observe`; no copy but of the exploiter's maps, whose T_L mark is
+        taken off): the same values as observing the listed missions afresh, bit for bit.
+        """
+        if self.ablation != AblationConfig() or drones_of(world) != 1:
+            state, ego = observe_fresh(
+                world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
+            )
+            return state, ego, None
+        own = world.observe()
+        if navigate:  # with_offset and show_target: the world's observation as it stands
+            return own.state, own.ego, idx
+        ego = own.ego[idx]
+        c = world.config
+        unmark_target(
+            idx, c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
+            world.known, ego,
+        )  # fmt: skip
+        return own.state[idx], ego, None  # the state's prefix without the offset: the network's
 
     @staticmethod
     def _sample(logits: FloatArray, world: World, idx: IntArray) -> IntArray:
