@@ -109,3 +109,54 @@ def test_begin_sets_the_targets_and_counts_the_legs() -> None:
     legs.advance(np.array([True, True]))
     legs.begin(world, np.array([1]), np.array([0]), Phase.NAVIGATE)
     assert legs.steps.tolist() == [1, 0] and legs.count.tolist() == [0, 2]
+
+
+def test_selector_scores_of_listed_missions_equal_the_whole_batch_rows() -> None:
+    """World.selector_scores(missions=...) gives those rows of the batch's scores bit for bit."""
+    from aoisearch.scenario import load_maps
+    from aoisearch.sim import SelectorConfig, World, WorldConfig
+
+    world = World(load_maps("paper", count=3), 7, WorldConfig(budget_steps=60))
+    world.reset(np.arange(7))
+    rng = np.random.default_rng(4)
+    for _ in range(40):
+        world.step(rng.integers(0, 5, 7))
+    for config in (SelectorConfig(), SelectorConfig(coverage_measure="imaged"),
+                   SelectorConfig(coverage_measure="imaged", aoi_measure="remaining")):  # fmt: skip
+        whole = world.selector_scores(config)
+        for rows in (np.array([3]), np.array([6, 0, 2]), np.arange(7)):
+            np.testing.assert_array_equal(world.selector_scores(config, rows), whole[rows])
+
+
+def test_compiled_selector_equals_the_numpy_scores_for_every_measure() -> None:
+    """best_regions (one compiled pass) == argmax of World.selector_scores for all four measure
+    pairs, with and without the current region, with held regions."""
+    from aoisearch.scenario import load_maps
+    from aoisearch.sim import SelectorConfig, World, WorldConfig
+    from aoisearch.sim.selector import best_regions
+
+    B = 12
+    world = World(load_maps("paper", count=4), B, WorldConfig(region_rows=4, region_cols=3))
+    world.reset(np.arange(B))
+    rng = np.random.default_rng(2)
+    configs = [
+        SelectorConfig(coverage_measure=cov, aoi_measure=aoi, coverage_weight=w)
+        for cov in ("flown", "imaged") for aoi in ("per_flown", "remaining")
+        for w in (-1500.0, -10.0)
+    ]  # fmt: skip
+    rows = np.arange(B)
+    checked = 0
+    for t in range(400):
+        world.step(rng.integers(0, 5, size=B))
+        if t % 40:
+            continue
+        held = rng.random((B, world.segmentation.num_regions)) < 0.3
+        for cfg in configs:
+            scores = world.selector_scores(cfg)
+            assert np.array_equal(best_regions(world, rows, cfg, False), scores.argmax(1))
+            scores[rows, world.current_region] = -np.inf
+            assert np.array_equal(best_regions(world, rows, cfg, True), scores.argmax(1))
+            scores[held] = -np.inf
+            assert np.array_equal(best_regions(world, rows, cfg, True, held), scores.argmax(1))
+            checked += 1
+    assert checked == 80

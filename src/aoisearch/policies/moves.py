@@ -6,6 +6,7 @@ flyable path, around no-fly zones.
 
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 from aoisearch.sim.constants import Action
@@ -36,7 +37,8 @@ def mission_random_ints(seeds: IntArray, counters: IntArray, stream: int, high: 
 
     A counter-based generator (splitmix64 hashing) rather than one ``Generator`` per mission: the
     draw of a mission never depends on which other missions share its batch, so a mission gives
-    the same path alone, in any batch, in any worker; and the whole batch is drawn in one call.
+    the same path alone, in any batch, in any worker; and the whole batch is drawn in one call
+    (compiled; :func:`mission_random_ints_numpy` is the NumPy form it is tested against).
 
     Args:
         seeds: (B,) mission seeds (``world.seeds``).
@@ -44,8 +46,43 @@ def mission_random_ints(seeds: IntArray, counters: IntArray, stream: int, high: 
         stream: separates independent uses within one mission (navigate vs exploit, ...).
         high: exclusive upper bound (> 0).
     """
+    if high <= 0:
+        raise ValueError(f"mission_random_ints needs high > 0; got {high}")
+    seeds, counters = np.broadcast_arrays(np.asarray(seeds), np.asarray(counters))
+    shape = seeds.shape
+    out = np.empty(shape, dtype=np.int64)
+    _random_ints(
+        np.ascontiguousarray(seeds.astype(np.uint64, copy=False)).reshape(-1),
+        np.ascontiguousarray(counters.astype(np.uint64, copy=False)).reshape(-1),
+        np.uint64(stream), np.uint64(high), out.reshape(-1),
+    )  # fmt: skip
+    return out
+
+
+def mission_random_ints_numpy(
+    seeds: IntArray, counters: IntArray, stream: int, high: int
+) -> IntArray:
+    """The NumPy form of :func:`mission_random_ints` (the reference it is tested against)."""
     with np.errstate(over="ignore"):
         x = seeds.astype(np.uint64) * _MIX_1
         x = _splitmix64(x ^ np.uint64(stream))
         x = _splitmix64(x ^ counters.astype(np.uint64))
     return (x % np.uint64(high)).astype(np.int64)
+
+
+@nb.njit(cache=True, nogil=True)
+def _mix(x):  # pragma: no cover - jitted
+    """One splitmix64 round (:func:`_splitmix64` on one uint64)."""
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+@nb.njit(cache=True, nogil=True)
+def _random_ints(seeds, counters, stream, high, out):  # pragma: no cover - jitted
+    for b in range(seeds.shape[0]):
+        x = seeds[b] * np.uint64(0xBF58476D1CE4E5B9)
+        x = _mix(x ^ stream)
+        x = _mix(x ^ counters[b])
+        out[b] = np.int64(x % high)

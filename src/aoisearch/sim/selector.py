@@ -1,10 +1,11 @@
 """The region selector of paper Eq. 5 for the few missions that pick a region this step.
 
-:func:`best_regions` is the selector the environments call when some missions start a leg: a
-compiled pass over just those missions for the authors' measures, the NumPy scores of
-:meth:`World.selector_scores` (:func:`aoisearch.sim.regions.region_scores`) for the others; the
-tests check the two agree. Ties go to the lowest region index. A fleet's drone passes the
-regions other drones of its mission hold as ``held``: the selector skips them.
+:func:`best_regions` is the selector the environments and controllers call when some missions
+start a leg: a compiled pass over just those missions, for every measure of
+:class:`~aoisearch.sim.SelectorConfig`, equal to the argmax of :meth:`World.selector_scores`
+(:func:`aoisearch.sim.regions.region_scores`; the tests check the two agree). Ties go to the
+lowest region index. A fleet's drone passes the regions other drones of its mission hold as
+``held``: the selector skips them.
 """
 
 from __future__ import annotations
@@ -37,18 +38,13 @@ def best_regions(
         if exclude_current:
             skipped[np.arange(missions.size), world.current_region[missions]] = True
         held = np.where(skipped.all(axis=1, keepdims=True), False, held)
-    if not config.is_paper:  # the compiled pass knows the authors' measures only
-        scores = world.selector_scores(config)[missions]
-        if exclude_current:
-            scores[np.arange(missions.size), world.current_region[missions]] = -np.inf
-        if held.shape[1]:
-            scores[held] = -np.inf
-        return np.argmax(scores, axis=1).astype(np.int64)
     seg, out = world.segmentation, np.empty(missions.size, dtype=np.int64)
     _best_regions(
-        missions, world.region_flown, world.region_aoi_seen, seg.num_cells, seg.centroids,
-        seg.region_id, world.pos, float(config.coverage_weight), float(config.aoi_weight),
+        np.ascontiguousarray(missions, dtype=np.int64), world.region_flown,
+        world.region_aoi_seen, world.region_imaged, seg.num_cells, seg.centroids, seg.region_id,
+        world.pos, float(config.coverage_weight), float(config.aoi_weight),
         float(config.distance_weight), float(config.current_region_weight),
+        config.coverage_measure == "imaged", config.aoi_measure == "remaining",
         bool(exclude_current), held, out,
     )  # fmt: skip
     return out
@@ -56,15 +52,17 @@ def best_regions(
 
 @nb.njit(cache=True, nogil=True)
 def _best_regions(
-    missions, region_flown, region_aoi_seen, num_cells, centroids, region_id, pos,
-    coverage_weight, aoi_weight, distance_weight, current_region_weight, exclude_current, held,
-    out,
+    missions, region_flown, region_aoi_seen, region_imaged, num_cells, centroids, region_id, pos,
+    coverage_weight, aoi_weight, distance_weight, current_region_weight, imaged_coverage,
+    remaining_aoi, exclude_current, held, out,
 ):  # fmt: skip  # pragma: no cover - jitted
     """out[i]: the selector's best region (paper Eq. 5) for mission ``missions[i]``.
 
     The same scores as :func:`aoisearch.sim.regions.region_scores` over
-    :func:`aoisearch.sim.regions.region_features` (the tests check it against them), in one
-    pass over the few missions that restart each step; ties go to the lowest region index.
+    :func:`aoisearch.sim.regions.region_features` and
+    :func:`aoisearch.sim.regions.measured_features` (the same float64 operations in the same
+    order: the tests check it against them), in one pass over the few missions that restart
+    each step; ties go to the lowest region index.
     """
     for i in range(missions.shape[0]):
         b = missions[i]
@@ -77,8 +75,13 @@ def _best_regions(
             if (exclude_current and k == current) or (held.shape[1] > 0 and held[i, k]):
                 continue
             flown = np.float64(region_flown[b, k])
-            alpha = flown / num_cells[k]
-            beta = region_aoi_seen[b, k] / max(flown, 1.0)
+            imaged = region_imaged[b, k] / np.float64(num_cells[k])
+            alpha = imaged if imaged_coverage else flown / num_cells[k]
+            if remaining_aoi:
+                beta = region_aoi_seen[b, k] / np.float64(max(region_imaged[b, k], 1))
+                beta = beta * (1.0 - imaged)
+            else:
+                beta = region_aoi_seen[b, k] / max(flown, 1.0)
             dr = r - centroids[k, 0]
             dc = c - centroids[k, 1]
             zeta = np.sqrt(dr * dr + dc * dc)

@@ -704,16 +704,26 @@ class World:
             self.region_flown, self.region_aoi_seen, seg.num_cells, seg.centroids, self.pos
         )
 
-    def selector_scores(self, config: SelectorConfig | None = None) -> Float64Array:
-        """(B, N) the selector's score of every region (paper Eq. 5, measures of ``config``)."""
+    def selector_scores(
+        self, config: SelectorConfig | None = None, missions: ArrayLike | None = None
+    ) -> Float64Array:
+        """(B, N) the selector's score of every region (paper Eq. 5, measures of ``config``).
+
+        With ``missions`` (K,): only their rows (row k is mission ``missions[k]``), the same
+        values as those rows of the whole batch's scores.
+        """
         config = config if config is not None else SelectorConfig()
-        alpha, beta, zeta = self.region_features()
+        rows = slice(None) if missions is None else self._missions(missions)
+        seg = self.segmentation
+        seen = self.region_aoi_seen[rows]
+        alpha, beta, zeta = region_features(
+            self.region_flown[rows], seen, seg.num_cells, seg.centroids, self.pos[rows]
+        )
         if not config.is_paper:
             alpha, beta = measured_features(
-                config, alpha, beta, self.region_imaged, self.region_aoi_seen,
-                self.segmentation.num_cells,
-            )  # fmt: skip
-        return region_scores(alpha, beta, zeta, self.current_region, config)
+                config, alpha, beta, self.region_imaged[rows], seen, seg.num_cells
+            )
+        return region_scores(alpha, beta, zeta, self.current_region[rows], config)
 
     def select_regions(self, config: SelectorConfig | None = None) -> IntArray:
         """(B,) the best region of each mission by the selector of paper Eq. 5."""
