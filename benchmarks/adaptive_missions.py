@@ -2,7 +2,8 @@
 
 Flies the ``adaptive`` method (shipped weights) over the 20 ``paper`` test maps x 5 seeds in one
 batched world in this process, after a short warm-up so Numba compilation and torch start-up are
-not counted; prints the time, the env-steps/s and the mission metrics, and writes
+not counted; prints the wall time, the env-steps/s, the CPU time (what to compare on a loaded
+machine) and the mission metrics (in full: a faster path must fly the same missions), and writes
 ``benchmarks/results/<method>_missions.json`` stamped with the git revision.
 
 Run: ``.venv/bin/python benchmarks/adaptive_missions.py [--missions 100] [--steps 18000]
@@ -24,14 +25,14 @@ from aoisearch.scenario import load_maps
 from aoisearch.sim import World, WorldConfig
 
 
-def fly(policy, world: World, seeds: np.ndarray) -> float:
-    """Fly every mission to the end of its budget; returns the wall time in seconds."""
-    start = time.perf_counter()
+def fly(policy, world: World, seeds: np.ndarray) -> tuple[float, float]:
+    """Fly every mission to the end of its budget; returns the wall and CPU seconds."""
+    start, cpu = time.perf_counter(), time.process_time()
     world.reset(seeds)
     policy.reset(world)
     while not world.done.all():
         world.step(policy.act(world))
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> None:
@@ -46,7 +47,7 @@ def main() -> None:
     policy = make_policy(args.method)
     fly(policy, World(maps, args.missions, WorldConfig(budget_steps=50)), seeds)  # warm-up
     world = World(maps, args.missions, WorldConfig(budget_steps=args.steps))
-    seconds = fly(policy, world, seeds)
+    seconds, cpu_seconds = fly(policy, world, seeds)
     rate = args.missions * args.steps / seconds
     record = {
         "revision": revision(),
@@ -54,6 +55,7 @@ def main() -> None:
         "missions": args.missions,
         "steps": args.steps,
         "seconds": seconds,
+        "cpu_seconds": cpu_seconds,
         "env_steps_per_second": rate,
         "aoi_coverage": float(world.aoi_coverage.mean()),
         "flown_coverage": float(world.flown_coverage.mean()),
@@ -63,8 +65,8 @@ def main() -> None:
     write_json(out, record)
     print(
         f"{args.missions} {args.method} missions x {args.steps} steps: {seconds:.1f} s "
-        f"({rate:,.0f} env-steps/s); AoI {record['aoi_coverage']:.3f}, "
-        f"flown {record['flown_coverage']:.3f}"
+        f"({rate:,.0f} env-steps/s; CPU {cpu_seconds:.1f} s); AoI {record['aoi_coverage']!r}, "
+        f"flown {record['flown_coverage']!r}"
     )
 
 
