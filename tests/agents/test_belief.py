@@ -15,9 +15,12 @@ from aoisearch.agents.belief import (
     BeliefNetConfig,
     UNet,
     belief_features,
+    cell_logits,
     load_belief,
     mining_gate,
     net_features,
+    pooled_edge,
+    pooled_knowledge,
     save_belief,
 )
 from aoisearch.errors import CheckpointError, ConfigError
@@ -77,6 +80,69 @@ def test_the_family_cue_counts_zero_readings_of_imaged_cells() -> None:
     quantised = np.round(known * 255).astype(np.uint8).astype(np.float32) / 255
     cue_q = belief_features(seen, quantised, 2, family_cue=True)[:, NUM_FEATURES:]
     assert torch.equal(x[:, NUM_FEATURES:], cue_q)  # act time (float) = training (uint8)
+
+
+def _knowledge(rng, n: int, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random imaged masks (blobs and a strip, some blocks fully / partly / never imaged) and
+    detector values with exact zeros, noise-floor readings and detections."""
+    seen = rng.random((n, height, width)) < rng.uniform(0.05, 0.9, size=(n, 1, 1))
+    seen[:, : height // 3, : width // 2] |= rng.random((n, 1, 1)) < 0.5
+    known = rng.choice([0.0, 0.02, 0.4, 0.95], size=(n, height, width)).astype(np.float32)
+    known *= rng.random((n, 1, 1), dtype=np.float32) + 0.5
+    known[0] = np.where(known[0] == 0.0, 0.03, known[0])  # one mission without exact zeros
+    return seen, known
+
+
+@pytest.mark.parametrize(("height", "width", "pool"), [(40, 40, 4), (42, 37, 4), (33, 50, 3)])
+def test_the_compiled_inputs_equal_the_reference_inputs(height: int, width: int, pool: int) -> None:
+    """pooled_knowledge (act time) = belief_features (training), edge blocks of ceil_mode too."""
+    rng = np.random.default_rng(height + width)
+    seen, known = _knowledge(rng, 4, height, width)
+    seen[1] = False  # nothing imaged yet
+    ref = belief_features(seen, known, pool, family_cue=True).numpy()
+    edge = pooled_edge(height, width, pool)
+    for b in range(4):
+        out = np.zeros((*ref.shape[2:], ref.shape[1]), np.float32)
+        pooled_knowledge(seen[b], known[b], pool, True, edge, out)
+        np.testing.assert_allclose(out.transpose(2, 0, 1), ref[b], rtol=0, atol=2e-7)
+    out5 = np.full((*ref.shape[2:], NUM_FEATURES), -1.0, np.float32)
+    pooled_knowledge(seen[0], known[0], pool, False, edge, out5)  # without the cue: 5 inputs
+    np.testing.assert_allclose(out5.transpose(2, 0, 1), ref[0, :NUM_FEATURES], atol=2e-7)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        BeliefNetConfig(widths=(8, 16, 16)),
+        BeliefNetConfig(widths=(8, 16, 16), family_cue=True),
+        BeliefNetConfig(widths=(8, 16, 16), mining_expert=True),
+    ],
+)
+def test_the_act_time_belief_equals_the_reference_within_float_rounding(config) -> None:
+    """CnnBelief (compiled inputs, channels-last network) = cell_logits(net_features) within
+    1e-4 in logits, on either side of the mining gate, one mission at a time or in any batch."""
+    torch.manual_seed(1)
+    net = BeliefNet(config)
+    with torch.no_grad():
+        for p in net.parameters():
+            p.mul_(3.0)  # logits of a few units, as the trained net's
+    world = _world([random_map(42, 37, seed=i) for i in range(2)])
+    rng = np.random.default_rng(2)
+    seen, known = _knowledge(rng, 2, world.height, world.width)
+    known[1] = np.where(rng.random(known[1].shape) < 0.5, 0.0, known[1])  # gated to the expert
+    world.seen[:], world.known[:] = seen, known
+    model = CnnBelief(net)
+    out = np.zeros((2, world.height, world.width), np.float32)
+    model.logits(world, np.arange(2), out)
+    with torch.no_grad():
+        ref = cell_logits(net, net_features(net, seen, known), world.height, world.width).numpy()
+    assert np.abs(ref).max() > 1.0
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-4)
+    alone = np.zeros_like(out)
+    model.logits(world, np.array([1]), alone)
+    assert np.array_equal(alone[1], out[1]) and not alone[0].any()
+    if config.mining_expert:
+        assert mining_gate(net_features(net, seen, known)).tolist() == [False, True]
 
 
 def test_the_mining_expert_predicts_exactly_the_gated_states() -> None:

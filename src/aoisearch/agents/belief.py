@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numba as nb
 import numpy as np
 import torch
 from safetensors import SafetensorError
@@ -199,6 +200,61 @@ def belief_features(
         zero_frac = layers[3].sum(dim=(1, 2)) / imaged_count.clamp_min(1.0)
         parts += [zeros, zero_frac[:, None, None, None].expand(n, 1, h, w)]
     return torch.cat(parts, dim=1).contiguous()
+
+
+@nb.njit(cache=True, nogil=True)
+def pooled_knowledge(seen, known, pool, family_cue, edge, out):  # pragma: no cover - jitted
+    """:func:`belief_features` of one mission in one pass, written into ``out`` (h, w, C).
+
+    The act-time form of the same inputs (tested equal to :func:`belief_features` within float
+    rounding: sums are taken in float64 here, in float32 there). ``edge`` (h, w) is the pooled
+    edge distance (:func:`pooled_edge`); ``out``'s last axis is the channel, so a torch view of
+    it permuted to (C, h, w) is channels-last.
+    """
+    height, width = seen.shape
+    h, w = out.shape[0], out.shape[1]
+    zero = np.float32(ZERO_READING)
+    total_k = 0.0
+    total_s = 0
+    total_z = 0
+    for bi in range(h):
+        r0, r1 = bi * pool, min((bi + 1) * pool, height)
+        for bj in range(w):
+            c0, c1 = bj * pool, min((bj + 1) * pool, width)
+            sk = 0.0
+            ss = 0
+            sz = 0
+            for i in range(r0, r1):
+                for j in range(c0, c1):
+                    if seen[i, j]:
+                        v = known[i, j]
+                        ss += 1
+                        sk += v
+                        if v < zero:
+                            sz += 1
+            out[bi, bj, 0] = sk / ss if ss > 0 else 0.0
+            out[bi, bj, 1] = ss / ((r1 - r0) * (c1 - c0))
+            out[bi, bj, 2] = edge[bi, bj]
+            if family_cue:
+                out[bi, bj, NUM_FEATURES] = sz / ss if ss > 0 else 0.0
+            total_k += sk
+            total_s += ss
+            total_z += sz
+    imaged = total_s / (height * width)
+    mean_value = total_k / max(total_s, 1)
+    zero_frac = total_z / max(total_s, 1)
+    for bi in range(h):
+        for bj in range(w):
+            out[bi, bj, 3] = imaged
+            out[bi, bj, 4] = mean_value
+            if family_cue:
+                out[bi, bj, NUM_FEATURES + 1] = zero_frac
+
+
+def pooled_edge(height: int, width: int, pool: int) -> np.ndarray:
+    """(h, w) the edge-distance input of :func:`belief_features` (the same for every mission)."""
+    edge = torch.from_numpy(edge_distance(height, width))[None, None]
+    return F.avg_pool2d(edge, pool, ceil_mode=True)[0, 0].numpy()
 
 
 def net_features(net: BeliefNet, seen: np.ndarray, known: np.ndarray) -> Tensor:
