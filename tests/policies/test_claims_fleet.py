@@ -11,7 +11,13 @@ import numpy as np
 import pytest
 
 from aoisearch.policies import kernels, make_policy, policy_names, viewplan_kernels
-from aoisearch.policies.claims import claimed_cells, claims_of, held_regions, is_claimed
+from aoisearch.policies.claims import (
+    claim_reach,
+    claimed_cells,
+    claims_of,
+    held_regions,
+    is_claimed,
+)
 from aoisearch.policies.framework import RegionController
 from aoisearch.sim import Action, SelectorConfig, World, WorldConfig
 from aoisearch.sim.fleet import FleetWorld
@@ -138,6 +144,29 @@ def test_oracle_with_three_drones_images_the_aoi_sooner() -> None:
             world.step(policy.act(world))
         steps.append(int(world.mission_steps.max()))
     assert steps[1] < 0.6 * steps[0], steps
+
+
+def test_oracle_tail_drones_fly_to_views_that_do_not_overlap() -> None:
+    K = 3
+    world = _world(K, budget=400)
+    policy = make_policy("oracle", aoi_min=0.99)  # hardly any cluster: the greedy tail flies
+    policy.reset(world)
+    reach = claim_reach(world)
+    pairs = overlapping = 0
+    for _ in range(150):  # early, while views nobody claims still hold unimaged AoI
+        world.step(policy.act(world))
+        for i in range(world.missions):
+            tail = [
+                b
+                for b in range(i * K, i * K + K)
+                if not policy._passes[b] and not world.done[b]  # type: ignore[attr-defined]
+            ]
+            for x, b in enumerate(tail):
+                for o in tail[x + 1 :]:
+                    pairs += 1
+                    overlapping += _gap(policy.targets[b], policy.targets[o]) <= reach
+    assert pairs > 300
+    assert overlapping == 0, (overlapping, pairs)
 
 
 # ---------------------------------------------------------------- the region selector

@@ -8,6 +8,11 @@ whose strip holds no unimaged AoI any more is skipped, and each pass starts at i
 drone. When no cluster is left it plans greedily on the remaining unimaged truth mass per step of
 travel, then hovers once everything is imaged.
 
+With several drones per mission the drones tour distinct clusters (a drone with none of its own
+takes over half of another drone's passes), and in the greedy tail a drone skips the views whose
+footprints overlap the view another drone of its mission flies to, while any other view holds
+unimaged truth (:mod:`aoisearch.policies.claims`).
+
 It is declared ``uses_ground_truth = True`` and every report marks it "(oracle)".
 """
 
@@ -21,7 +26,7 @@ import numpy as np
 from aoisearch.config import check_int, check_range
 from aoisearch.policies import kernels
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.claims import drones_of
+from aoisearch.policies.claims import claim_reach, claimed_cells, claims_of, drones_of
 from aoisearch.policies.coverage import pass_rows
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
@@ -219,6 +224,13 @@ class OraclePolicy:
         views = np.stack(list(np.indices(gain.shape)), axis=-1) + s
         travel = world.travel(views[None], [b])[0]
         score = np.where((gain > 1e-12) & (travel < UNREACHABLE), gain / (travel + 1.0), 0.0)
+        claims = claims_of(world, np.array([b]), self.targets)
+        if (
+            claims.shape[1] > 0
+        ):  # a fleet: skip views overlapping another drone's, while others remain
+            free = np.where(claimed_cells(claims, views[None], claim_reach(world))[0], 0.0, score)
+            if free.max() > 0.0:
+                score = free
         best = int(np.argmax(score))
         if score.flat[best] <= 0.0:
             self.finished[b] = True
