@@ -206,3 +206,58 @@ def test_a_mission_flies_the_same_alone_or_in_a_batch(which) -> None:
     together = fly([0, 1, 2])
     for b in range(3):
         np.testing.assert_array_equal(fly([b])[:, 0], together[:, b])
+
+
+class _Counting:
+    """A real belief network that counts the missions it was run on."""
+
+    def __init__(self, inner: CnnBelief) -> None:
+        self.inner = inner
+        self.runs = 0
+
+    def logits(self, world, missions, out) -> None:
+        self.runs += int(missions.size)
+        self.inner.logits(world, missions, out)
+
+
+class _AlwaysRefresh(ViewPlanPolicy):
+    def _refresh(self, world, missions, *, skip_unchanged=True) -> None:
+        super()._refresh(world, missions, skip_unchanged=False)
+
+
+def test_refreshes_of_unchanged_knowledge_are_skipped_and_change_nothing() -> None:
+    # a 24 x 24 map is imaged whole long before 900 steps: from then on a refresh would give the
+    # same belief bit for bit, so the network is not run, and the flights are the same
+    import torch
+
+    maps = _maps(2, 24)
+
+    def fly(cls) -> tuple[np.ndarray, int]:
+        torch.manual_seed(0)
+        model = _Counting(CnnBelief(BeliefNet(BeliefNetConfig(widths=(4, 8)))))
+        policy = cls(ViewPlanConfig(belief="cnn", belief_every=20, belief_new_cells=60), model)
+        world = World(maps, 2, WorldConfig(budget_steps=900))
+        world.reset(np.array([3, 4]), np.array([0, 1]))
+        policy.reset(world)
+        path = [world.pos.copy()]
+        while not world.done.all():
+            world.step(policy.act(world))
+            path.append(world.pos.copy())
+        assert world.seen.all()
+        return np.stack(path), model.runs
+
+    path, runs = fly(ViewPlanPolicy)
+    path_all, runs_all = fly(_AlwaysRefresh)
+    np.testing.assert_array_equal(path, path_all)
+    assert runs < runs_all / 2
+
+
+def test_knowledge_changed_sees_a_new_cell_and_a_changed_value() -> None:
+    known = np.zeros((3, 4, 4), dtype=np.float32)
+    then = known.copy()
+    imaged, imaged_then = np.array([5, 5, 6]), np.array([5, 5, 5])
+    known[1, 2, 2] = 0.5  # M changed on a cell already imaged (a field detector)
+    changed = viewplan_kernels.knowledge_changed(np.arange(3), known, then, imaged, imaged_then)
+    np.testing.assert_array_equal(changed, [False, True, True])
+    sub = viewplan_kernels.knowledge_changed(np.array([0]), known, then, imaged, imaged_then)
+    np.testing.assert_array_equal(sub, [False])

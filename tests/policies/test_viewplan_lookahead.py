@@ -28,9 +28,10 @@ def _bfs(allowed: np.ndarray, start: tuple[int, int]) -> np.ndarray:
     return dist
 
 
-def _reference(value, flyable, dist, budget, s, e, k, ratio, radius, discount):
+def _reference(value, flyable, dist, budget, s, e, k, ratio, radius, discount, tour_views):
     """Brute force: the myopic scores of every reachable view, the top k within ratio of the
-    best, each scored by its best tour of one or two views (footprints as sets of cells)."""
+    best, each scored by its best tour of one or two views (footprints as sets of cells), and
+    with ``tour_views`` = 3 the best pair followed by a third view."""
     H, W = value.shape
 
     def worth(cells: set) -> float:
@@ -52,6 +53,7 @@ def _reference(value, flyable, dist, budget, s, e, k, ratio, radius, discount):
     for r, c in ranked[:k]:
         fx, d = foot(r, c), int(dist[r, c])
         tour = scores[(r, c)]
+        pair: tuple = (-1.0, None, 0.0, 0)
         for y in range(max(r - radius, s), min(r + radius + 1, H - s)):
             for x in range(max(c - radius, s), min(c + radius + 1, W - s)):
                 step = abs(y - r) + abs(x - c)
@@ -60,14 +62,30 @@ def _reference(value, flyable, dist, budget, s, e, k, ratio, radius, discount):
                 gy = worth(foot(y, x) - fx)
                 if worth(foot(y, x)) <= 1e-12:
                     continue
-                tour = max(tour, (worth(fx) + discount * gy) / (d + step + 1.0) ** e)
+                score = (worth(fx) + discount * gy) / (d + step + 1.0) ** e
+                tour = max(tour, score)
+                if score > pair[0]:
+                    pair = (score, (y, x), gy, step)
+        if tour_views == 3 and pair[1] is not None:  # the best pair, then one more view near y
+            _, (y0, x0), gy, step0 = pair
+            fy = foot(y0, x0)
+            for v in range(max(y0 - radius, s), min(y0 + radius + 1, H - s)):
+                for w in range(max(x0 - radius, s), min(x0 + radius + 1, W - s)):
+                    step = step0 + abs(v - y0) + abs(w - x0)
+                    if (v, w) in ((r, c), (y0, x0)) or not flyable[v, w] or d + step > budget:
+                        continue
+                    if worth(foot(v, w)) <= 1e-12:
+                        continue
+                    gz = worth(foot(v, w) - fx - fy)
+                    tour = max(tour, (worth(fx) + discount * (gy + gz)) / (d + step + 1.0) ** e)
         if tour > best:
             best, choice = tour, (r, c)
     return best, choice
 
 
+@pytest.mark.parametrize("views", [2, 3])
 @pytest.mark.parametrize("seed", range(6))
-def test_lookahead_is_the_best_short_tour_by_brute_force(seed) -> None:
+def test_lookahead_is_the_best_short_tour_by_brute_force(seed, views) -> None:
     rng = np.random.default_rng(seed)
     H, W, s = 21, 25, 2
     belief = (rng.random((1, H, W)) ** 3).astype(np.float32)
@@ -76,6 +94,10 @@ def test_lookahead_is_the_best_short_tour_by_brute_force(seed) -> None:
     allowed[s : H - s, s : W - s] = True
     pos = np.array([[rng.integers(s, H - s), rng.integers(s, W - s)]])
     remaining = np.array([int(rng.integers(5, 40))])
+    if views == 3:  # the views near the drone imaged: far tours, where a third view pays
+        r0, c0 = pos[0]
+        seen[0, max(r0 - 7, 0) : r0 + 8, max(c0 - 7, 0) : c0 + 8] = True
+        remaining += 30
     e, bonus = float(rng.choice([1.0, 1.5])), 1e-3
     k, ratio, radius, discount = int(rng.integers(1, 12)), 0.3, int(rng.integers(2, 8)), 0.7
     for zones in (False, True):
@@ -102,17 +124,18 @@ def test_lookahead_is_the_best_short_tour_by_brute_force(seed) -> None:
         )  # fmt: skip
         viewplan_lookahead.plan_lookahead(
             np.array([0]), pos, values, row_max, belief, seen, s, bonus, remaining, e, slot,
-            fields, k, ratio, radius, discount, targets, gains,
+            fields, k, ratio, radius, discount, np.zeros((1, 0, 4), np.int64), 0, views, targets,
+            gains,
         )  # fmt: skip
         value = np.where(seen[0], 0.0, belief[0].astype(np.float64) + bonus)
         best, choice = _reference(
-            value, flyable, dist, int(remaining[0]), s, e, k, ratio, radius, discount
+            value, flyable, dist, int(remaining[0]), s, e, k, ratio, radius, discount, views
         )
         r, c = targets[0]
         assert gains[0] == values[0, r, c] > 0
         got = viewplan_lookahead.tour_worth(
             0, r, c, int(dist[r, c]), int(remaining[0]), values, belief, seen, s, bonus, e,
-            radius, discount,
+            radius, discount, np.zeros((1, 0, 4), np.int64), 0, 0, views,
         )  # fmt: skip
         assert got == pytest.approx(best, rel=1e-9), ((r, c), choice)
 

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from aoisearch.policies import greedy_kernels, viewplan_kernels
+from aoisearch.policies import greedy_kernels, viewplan_kernels, viewplan_lookahead
 from aoisearch.policies.claims import claim_reach, claims_of, drone_order, drones_of
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
@@ -78,15 +78,24 @@ class MissionViewPlan:
         self.belief_step = world.steps[::K].copy()  # (S,) world step of the last refresh
         self.belief_imaged = world.imaged_count[::K].copy()  # (S,) imaged cells then
         self._imaged_last = world.imaged_count[::K].copy()  # (S,) imaged cells at the last step
+        self.known_then = world.known[::K].copy()  # (S, H, W) M at the last refresh
         self.targets = world.pos.copy()  # (B, 2) chosen view of each drone
         self.gains = np.zeros(B, dtype=np.float64)  # (B,) worth of the chosen view
         self.since_plan = np.zeros(B, dtype=np.int64)  # (B,) steps since the last plan
-        self._refresh(world, np.arange(S))
+        self._refresh(world, np.arange(S), skip_unchanged=False)
         self._plan(world, np.arange(B))
 
-    def _refresh(self, world: World, slots: IntArray) -> None:
+    def _refresh(self, world: World, slots: IntArray, *, skip_unchanged: bool = True) -> None:
         c, K = self.config, self.K
         know = MissionKnowledge.of(world)
+        if skip_unchanged:  # their belief and values would come back bit for bit: keep them
+            self.belief_step[slots] = world.steps[::K][slots]
+            changed = viewplan_kernels.knowledge_changed(
+                slots, know.known, self.known_then, world.imaged_count[::K], self.belief_imaged
+            )
+            slots = slots[changed]
+            if not slots.size:
+                return
         greedy_kernels.seen_means(slots, know.seen, know.known, self.prior)
         np.maximum(self.prior, c.min_prior, out=self.prior)
         if self.model is not None:
@@ -98,6 +107,7 @@ class MissionViewPlan:
         )  # fmt: skip
         self.belief_step[slots] = world.steps[::K][slots]
         self.belief_imaged[slots] = world.imaged_count[::K][slots]
+        self.known_then[slots] = know.known[slots]
         viewplan_kernels.view_values(
             slots, self.belief, know.seen, world.config.camera_half_size, c.unseen_bonus,
             world.flyable, world.map_index[::K], self.values, self.row_max,
@@ -129,14 +139,25 @@ class MissionViewPlan:
         c, K = self.config, self.K
         remaining = world.config.budget_steps - world.steps
         reach = claim_reach(world)
+        seen = MissionKnowledge.of(world).seen
         for group in drone_order(world, rows):  # drone 0's first: later ones see its claim
             q = int(world.drone_index[group[0]])  # type: ignore[attr-defined]
             slot, fields = world.travel_fields(group)
+            claims = claims_of(world, group, self.targets)
+            pos, left = world.pos[q::K], remaining[q::K]
+            targets, gains = self.targets[q::K], self.gains[q::K]
             viewplan_kernels.plan_on_values(
-                group // K, world.pos[q::K], self.values, self.row_max, remaining[q::K],
-                c.travel_exponent, slot, fields, claims_of(world, group, self.targets), reach,
-                self.targets[q::K], self.gains[q::K],
+                group // K, pos, self.values, self.row_max, left, c.travel_exponent, slot,
+                fields, claims, reach, targets, gains,
             )  # fmt: skip
+            if c.lookahead_candidates:
+                viewplan_lookahead.plan_lookahead(
+                    group // K, pos, self.values, self.row_max, self.belief, seen,
+                    world.config.camera_half_size, c.unseen_bonus, left, c.travel_exponent,
+                    slot, fields, c.lookahead_candidates, c.lookahead_ratio,
+                    c.lookahead_radius, c.lookahead_discount, claims, reach, c.lookahead_views,
+                    targets, gains,
+                )  # fmt: skip
         self.since_plan[rows] = 0
 
     def act(self, world: World) -> IntArray:

@@ -91,6 +91,8 @@ class ViewPlanConfig:
     """Look-ahead: the second view lies within this Chebyshev distance of the first."""
     lookahead_discount: float = 1.0
     """Look-ahead: the second view's worth counts this much."""
+    lookahead_views: int = 2
+    """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -109,6 +111,7 @@ class ViewPlanConfig:
         check_range(owner, "lookahead_ratio", self.lookahead_ratio, 0.0, 1.0)
         check_int(owner, "lookahead_radius", self.lookahead_radius, 1, 1000)
         check_range(owner, "lookahead_discount", self.lookahead_discount, 0.0, 10.0)
+        check_int(owner, "lookahead_views", self.lookahead_views, 2, 3)
 
 
 class BeliefModel(Protocol):
@@ -170,14 +173,23 @@ class ViewPlanPolicy:
         self.belief_step = world.steps.copy()  # (B,) world step of the last refresh
         self.belief_imaged = world.imaged_count.copy()  # (B,) imaged cells at the last refresh
         self._imaged_last = world.imaged_count.copy()  # (B,) imaged cells at the last step
+        self.known_then = world.known.copy()  # (B, H, W) M at the last refresh
         self.values = np.zeros((B, H, W), dtype=np.float64)  # (B, H, W) every view's worth G
         self.row_max = np.zeros((B, H), dtype=np.float64)  # (B, H) largest G of each row
         all_missions = np.arange(B)
-        self._refresh(world, all_missions)
+        self._refresh(world, all_missions, skip_unchanged=False)
         self._plan(world, all_missions)
 
-    def _refresh(self, world: World, missions: IntArray) -> None:
+    def _refresh(self, world: World, missions: IntArray, *, skip_unchanged: bool = True) -> None:
         c = self.config
+        if skip_unchanged:  # their belief and values would come back bit for bit: keep them
+            self.belief_step[missions] = world.steps[missions]
+            changed = viewplan_kernels.knowledge_changed(
+                missions, world.known, self.known_then, world.imaged_count, self.belief_imaged
+            )
+            missions = missions[changed]
+            if not missions.size:
+                return
         greedy_kernels.seen_means(missions, world.seen, world.known, self.prior)
         np.maximum(self.prior, c.min_prior, out=self.prior)
         if self.model is not None:
@@ -194,6 +206,7 @@ class ViewPlanPolicy:
             )  # fmt: skip
         self.belief_step[missions] = world.steps[missions]
         self.belief_imaged[missions] = world.imaged_count[missions]
+        self.known_then[missions] = world.known[missions]
         viewplan_kernels.view_values(
             missions, self.belief, world.seen, world.config.camera_half_size, c.unseen_bonus,
             world.flyable, world.map_index, self.values, self.row_max,
@@ -228,17 +241,17 @@ class ViewPlanPolicy:
         c = self.config
         remaining = world.config.budget_steps - world.steps
         slot, fields = world.travel_fields(missions)
+        claims, reach = claims_of(world, missions, self.targets), claim_reach(world)
         viewplan_kernels.plan_on_values(
             missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
-            fields, claims_of(world, missions, self.targets), claim_reach(world), self.targets,
-            self.gains,
+            fields, claims, reach, self.targets, self.gains,
         )  # fmt: skip
         if c.lookahead_candidates:
             viewplan_lookahead.plan_lookahead(
                 missions, world.pos, self.values, self.row_max, self.belief, world.seen,
                 world.config.camera_half_size, c.unseen_bonus, remaining, c.travel_exponent,
                 slot, fields, c.lookahead_candidates, c.lookahead_ratio, c.lookahead_radius,
-                c.lookahead_discount, self.targets, self.gains,
+                c.lookahead_discount, claims, reach, c.lookahead_views, self.targets, self.gains,
             )  # fmt: skip
         self.since_plan[missions] = 0
 

@@ -383,3 +383,29 @@ def belief_stale(
     (until round 2 session 3 every mission was refreshed half way whenever one was due).
     """
     return live & ((age >= every) | (new >= new_cells))
+
+
+def knowledge_changed(
+    missions: np.ndarray,
+    known: np.ndarray,
+    known_then: np.ndarray,
+    imaged: np.ndarray,
+    imaged_then: np.ndarray,
+) -> np.ndarray:
+    """Which listed missions' knowledge (imaged count, allocentric map M) differs from what it was
+    at their last belief refresh: (len(missions),) bool.
+
+    A refresh of a mission whose knowledge did not change gives back the belief and view values
+    it has, bit for bit (the network and the local counts read only ``seen`` and ``known``), so
+    the planner skips it. ``known`` is compared too, not only the count, because M holds the
+    latest detector value and a field detector may change it on a cell already imaged.
+    """
+    if missions.size == 0:
+        return np.zeros(0, dtype=np.bool_)
+    moved = imaged[missions] != imaged_then[missions]
+    same = np.flatnonzero(~moved)
+    if same.size:
+        rows = missions[same]
+        diff = known[rows] != known_then[rows]
+        moved[same] = diff.reshape(rows.size, -1).any(axis=1)
+    return moved

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from aoisearch.policies.claims import is_claimed, nearer_to_another
 from aoisearch.sim.paths import UNREACHABLE, travel_at
 
 
@@ -40,19 +41,41 @@ def _overlap(b, r, c, y, x, belief, seen, s, bonus):  # pragma: no cover - jitte
 
 
 @nb.njit(cache=True, nogil=True)
+def _overlap3(b, r, c, y, x, v, w, belief, seen, s, bonus):  # pragma: no cover - jitted
+    """Worth of the unimaged cells in all three footprints F(r, c), F(y, x) and F(v, w)."""
+    acc = 0.0
+    for rr in range(max(r, y, v) - s, min(r, y, v) + s + 1):
+        for cc in range(max(c, x, w) - s, min(c, x, w) + s + 1):
+            if not seen[b, rr, cc]:
+                acc += belief[b, rr, cc] + bonus
+    return acc
+
+
+@nb.njit(cache=True, nogil=True)
 def tour_worth(
-    b, r, c, d, budget, values, belief, seen, s, bonus, e, radius, discount
-):  # pragma: no cover - jitted
+    b, r, c, d, budget, values, belief, seen, s, bonus, e, radius, discount, claims, i, reach,
+    views,
+):  # pragma: no cover - jitted  # fmt: skip
     """The best worth per step of x = (r, c) alone or followed by one view within ``radius``
-    (``d``: travel to x; the pair must fit in ``budget``)."""
+    (``d``: travel to x; the pair must fit in ``budget``; in a fleet, no second view within
+    ``reach`` of a view another drone of the mission flies to: ``claims[i]``). With ``views``
+    = 3 the best pair x -> y is extended by a third view z within ``radius`` of y (its worth
+    with the cells of both earlier footprints removed, the tour within the budget)."""
     height = values.shape[1]
     width = values.shape[2]
     g = values[b, r, c]
     best = g / _cost(d + 1.0, e)
+    pair = -1.0
+    br = -1
+    bc = -1
+    bgy = 0.0
+    bstep = 0
     for y in range(max(r - radius, s), min(r + radius + 1, height - s)):
         for x in range(max(c - radius, s), min(c + radius + 1, width - s)):
             gy = values[b, y, x]
             if gy <= 1e-12 or (y == r and x == c):
+                continue
+            if claims.shape[1] > 0 and is_claimed(claims, i, y, x, reach):
                 continue
             step = abs(y - r) + abs(x - c)
             if d + step > budget:
@@ -62,13 +85,42 @@ def tour_worth(
             score = (g + discount * gy) / _cost(d + step + 1.0, e)
             if score > best:
                 best = score
+            if score > pair:
+                pair = score
+                br = y
+                bc = x
+                bgy = gy
+                bstep = step
+    if views < 3 or br < 0:
+        return best
+    for v in range(max(br - radius, s), min(br + radius + 1, height - s)):
+        for w in range(max(bc - radius, s), min(bc + radius + 1, width - s)):
+            gz = values[b, v, w]
+            if gz <= 1e-12 or (v == r and w == c) or (v == br and w == bc):
+                continue
+            if claims.shape[1] > 0 and is_claimed(claims, i, v, w, reach):
+                continue
+            step = bstep + abs(v - br) + abs(w - bc)
+            if d + step > budget:
+                continue
+            near_x = abs(v - r) <= 2 * s and abs(w - c) <= 2 * s
+            near_y = abs(v - br) <= 2 * s and abs(w - bc) <= 2 * s
+            if near_x:
+                gz -= _overlap(b, r, c, v, w, belief, seen, s, bonus)
+            if near_y:
+                gz -= _overlap(b, br, bc, v, w, belief, seen, s, bonus)
+            if near_x and near_y and abs(br - r) <= 2 * s and abs(bc - c) <= 2 * s:
+                gz += _overlap3(b, r, c, br, bc, v, w, belief, seen, s, bonus)
+            score = (g + discount * (bgy + gz)) / _cost(d + step + 1.0, e)
+            if score > best:
+                best = score
     return best
 
 
 @nb.njit(cache=True, nogil=True)
 def plan_lookahead(
     missions, pos, values, row_max, belief, seen, s, bonus, remaining, travel_exponent, slot,
-    fields, num_candidates, ratio, radius, discount, targets, gains,
+    fields, num_candidates, ratio, radius, discount, claims, reach, views, targets, gains,
 ):  # pragma: no cover - jitted  # fmt: skip
     """Re-choose each listed mission's view by :func:`tour_worth` among its best myopic views.
 
@@ -77,6 +129,11 @@ def plan_lookahead(
     ``num_candidates`` views of largest G / (d + 1) ** e (ties: the first found, rows outwards
     from the drone as :func:`plan_on_values` scans) that reach ``ratio`` times the best; each
     is scored by :func:`tour_worth`; the best wins (ties: the larger myopic worth).
+
+    In a fleet (``claims``: (len(missions), C, 4), :func:`aoisearch.policies.claims.claims_of`;
+    C = 0 for one drone) the candidates obey the myopic plan's claim rules: none within ``reach``
+    of another drone's view, and none outside the drone's share (views nearer to another drone)
+    unless the myopic plan had to leave it (its share held nothing).
     """
     height = values.shape[1]
     width = values.shape[2]
@@ -96,6 +153,8 @@ def plan_lookahead(
         tr = targets[b, 0]
         tc = targets[b, 1]
         d0 = travel_at(fields, slot[i], pr, pc, tr, tc)
+        fleet = claims.shape[1] > 0
+        share = fleet and not nearer_to_another(claims, i, tr, tc, pr, pc)
         top = values[b, tr, tc] / _cost(d0 + 1.0, e)
         thr = ratio * top
         g_max = 0.0
@@ -117,14 +176,18 @@ def plan_lookahead(
                 if row_max[b, r] / _cost(dr + 1.0, e) < floor:
                     continue
                 span = (row_max[b, r] / floor) ** (1.0 / e) - 1.0 - dr
-                reach = int(span) + 1
-                for c in range(max(pc - reach, 0), min(pc + reach + 1, width)):
+                cols = int(span) + 1
+                for c in range(max(pc - cols, 0), min(pc + cols + 1, width)):
                     g = values[b, r, c]
                     if g <= 1e-12:
                         continue
                     floor = thr if n < k_max else max(thr, cand_s[n - 1])
                     near = dr + abs(c - pc)
                     if near > budget or g / _cost(near + 1.0, e) < floor:
+                        continue
+                    if fleet and is_claimed(claims, i, r, c, reach):
+                        continue
+                    if share and nearer_to_another(claims, i, r, c, pr, pc):
                         continue
                     d = travel_at(fields, slot[i], pr, pc, r, c)
                     if d == UNREACHABLE or d > budget:
@@ -150,7 +213,7 @@ def plan_lookahead(
         for j in range(n):
             w = tour_worth(
                 b, cand_r[j], cand_c[j], cand_d[j], budget, values, belief, seen, s, bonus, e,
-                radius, discount,
+                radius, discount, claims, i, reach, views,
             )  # fmt: skip
             if w > best:
                 best = w
