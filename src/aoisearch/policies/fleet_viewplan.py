@@ -6,7 +6,9 @@ mission (a *slot*), read from the mission's first row (strided views of the worl
 copy): the belief network runs once per mission and refresh, not once per drone, and every drone
 plans on the values that fold in all the drones' footprints at once. The drones plan in drone
 order on those values (:mod:`aoisearch.policies.claims`: no drone takes a view overlapping
-another's target, each prefers its Voronoi share), each with its own target and budget.
+another's target, each prefers its Voronoi share), each with its own target and budget, and
+re-choose among their best views by the planner's look-ahead
+(:func:`aoisearch.policies.viewplan_lookahead.plan_lookahead`) within the same claims.
 
 :class:`aoisearch.policies.viewplan.ViewPlanPolicy` hands a fleet of K > 1 drones to
 :class:`MissionViewPlan`; a single-drone world never comes here.

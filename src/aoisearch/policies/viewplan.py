@@ -42,6 +42,12 @@ from aoisearch.sim import World
 from aoisearch.types import IntArray
 
 BELIEFS = ("cnn", "local")
+PLANNER_REFRESH: dict[str, object] = {"belief_every": 400, "belief_new_cells": 400}
+"""The refresh schedule of ``viewplan`` and ``viewplan-local`` (round 2 session 4), chosen on the
+validation missions (T = 6,000; AoI @1k / AUC / steps to 90 %): 100 `paper` missions of seed 500,
+200 / 800 0.551 / 0.802 / 2,416 -> 400 / 400 0.564 / 0.800 / 2,374; 160 mining validation
+missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400 no better); and
+cheaper: 100 x 18,000 paper missions 50.3 -> 46.3 s CPU (loaded machine)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,7 +64,10 @@ class ViewPlanConfig:
     made a mission's flight depend on the others in its batch; judged per mission alone,
     200 / 800 was level with or better than that on the validation missions of both families
     (150 / 600 a little better still on mining, but 100 missions x 18,000 steps took 61 s
-    against the 60 s target; 200 / 800: 51 s; README)."""
+    against the 60 s target; 200 / 800: 51 s; README). ``viewplan`` / ``viewplan-local`` fly
+    :data:`PLANNER_REFRESH` since session 4; this default stays the one ``viewpolicy`` was
+    trained with. A due refresh of a mission whose knowledge did not change is skipped (it
+    would give back the same belief bit for bit)."""
     belief_new_cells: int = 800
     """... or as soon as a mission imaged this many new cells since its last belief."""
     replan_every: int = 10
@@ -84,7 +93,10 @@ class ViewPlanConfig:
     myopic views re-scored by the worth per step of a tour to them and one view beyond (0: off,
     the myopic plan). Chosen on the validation missions (T = 6,000; AUC / steps to 90 %): off
     0.788 / 2,568 on 100 `paper` missions and 0.708 / 3,509 on 80 mining ones; 8: 0.799 / 2,459
-    and 0.732 / 3,281; 16 and 32 no better. A fleet's drones plan myopically."""
+    and 0.732 / 3,281; 16 and 32 no better. A fleet's drones look ahead too, within their claims
+    (validation, 100 `paper` missions of seed 500, AoI @500 / AUC / steps to 90 %: K = 4, T =
+    2,000, off 0.772 / 0.816 / 689, on 0.792 / 0.824 / 661; K = 2, T = 3,000, off 0.473 / 0.774 /
+    1,294, on 0.527 / 0.787 / 1,277)."""
     lookahead_ratio: float = 0.5
     """Look-ahead: a candidate's myopic worth per step is at least this share of the best's."""
     lookahead_radius: int = 10
@@ -92,7 +104,9 @@ class ViewPlanConfig:
     lookahead_discount: float = 1.0
     """Look-ahead: the second view's worth counts this much."""
     lookahead_views: int = 2
-    """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view)."""
+    """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view; validation,
+    T = 6,000, AoI @1k / AUC / steps to 90 %: `paper` 0.551 / 0.802 / 2,416 -> 0.571 / 0.802 /
+    2,461, mining 0.479 / 0.778 / 2,595 -> 0.457 / 0.772 / 2,602: not better, off)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -278,9 +292,13 @@ class ViewPlanPolicy:
 
 def make_viewplan(**options: object) -> Policy:
     """The view planner on the learned belief; options: :class:`ViewPlanConfig` fields."""
-    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "cnn", **options}))
+    return ViewPlanPolicy(
+        from_options(ViewPlanConfig, {"belief": "cnn", **PLANNER_REFRESH, **options})
+    )
 
 
 def make_viewplan_local(**options: object) -> Policy:
     """The view planner on greedy's local-mean estimate (the 'belief off' ablation)."""
-    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "local", **options}))
+    return ViewPlanPolicy(
+        from_options(ViewPlanConfig, {"belief": "local", **PLANNER_REFRESH, **options})
+    )
