@@ -42,6 +42,12 @@ from aoisearch.sim import World
 from aoisearch.types import IntArray
 
 BELIEFS = ("cnn", "local")
+PLANNER_REFRESH: dict[str, object] = {"belief_every": 400, "belief_new_cells": 400}
+"""The refresh schedule of ``viewplan`` and ``viewplan-local`` (round 2 session 4), chosen on the
+validation missions (T = 6,000; AoI @1k / AUC / steps to 90 %): 100 `paper` missions of seed 500,
+200 / 800 0.551 / 0.802 / 2,416 -> 400 / 400 0.564 / 0.800 / 2,374; 160 mining validation
+missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400 no better); and
+cheaper: 100 x 18,000 paper missions 50.3 -> 46.3 s CPU (loaded machine)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -58,7 +64,10 @@ class ViewPlanConfig:
     made a mission's flight depend on the others in its batch; judged per mission alone,
     200 / 800 was level with or better than that on the validation missions of both families
     (150 / 600 a little better still on mining, but 100 missions x 18,000 steps took 61 s
-    against the 60 s target; 200 / 800: 51 s; README)."""
+    against the 60 s target; 200 / 800: 51 s; README). ``viewplan`` / ``viewplan-local`` fly
+    :data:`PLANNER_REFRESH` since session 4; this default stays the one ``viewpolicy`` was
+    trained with. A due refresh of a mission whose knowledge did not change is skipped (it
+    would give back the same belief bit for bit)."""
     belief_new_cells: int = 800
     """... or as soon as a mission imaged this many new cells since its last belief."""
     replan_every: int = 10
@@ -84,13 +93,20 @@ class ViewPlanConfig:
     myopic views re-scored by the worth per step of a tour to them and one view beyond (0: off,
     the myopic plan). Chosen on the validation missions (T = 6,000; AUC / steps to 90 %): off
     0.788 / 2,568 on 100 `paper` missions and 0.708 / 3,509 on 80 mining ones; 8: 0.799 / 2,459
-    and 0.732 / 3,281; 16 and 32 no better. A fleet's drones plan myopically."""
+    and 0.732 / 3,281; 16 and 32 no better. A fleet's drones look ahead too, within their claims
+    (validation, 100 `paper` missions of seed 500, AoI @500 / AUC / steps to 90 %: K = 4, T =
+    2,000, off 0.772 / 0.816 / 689, on 0.792 / 0.824 / 661; K = 2, T = 3,000, off 0.473 / 0.774 /
+    1,294, on 0.527 / 0.787 / 1,277)."""
     lookahead_ratio: float = 0.5
     """Look-ahead: a candidate's myopic worth per step is at least this share of the best's."""
     lookahead_radius: int = 10
     """Look-ahead: the second view lies within this Chebyshev distance of the first."""
     lookahead_discount: float = 1.0
     """Look-ahead: the second view's worth counts this much."""
+    lookahead_views: int = 2
+    """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view; validation,
+    T = 6,000, AoI @1k / AUC / steps to 90 %: `paper` 0.551 / 0.802 / 2,416 -> 0.571 / 0.802 /
+    2,461, mining 0.479 / 0.778 / 2,595 -> 0.457 / 0.772 / 2,602: not better, off)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -109,6 +125,7 @@ class ViewPlanConfig:
         check_range(owner, "lookahead_ratio", self.lookahead_ratio, 0.0, 1.0)
         check_int(owner, "lookahead_radius", self.lookahead_radius, 1, 1000)
         check_range(owner, "lookahead_discount", self.lookahead_discount, 0.0, 10.0)
+        check_int(owner, "lookahead_views", self.lookahead_views, 2, 3)
 
 
 class BeliefModel(Protocol):
@@ -170,14 +187,23 @@ class ViewPlanPolicy:
         self.belief_step = world.steps.copy()  # (B,) world step of the last refresh
         self.belief_imaged = world.imaged_count.copy()  # (B,) imaged cells at the last refresh
         self._imaged_last = world.imaged_count.copy()  # (B,) imaged cells at the last step
+        self.known_then = world.known.copy()  # (B, H, W) M at the last refresh
         self.values = np.zeros((B, H, W), dtype=np.float64)  # (B, H, W) every view's worth G
         self.row_max = np.zeros((B, H), dtype=np.float64)  # (B, H) largest G of each row
         all_missions = np.arange(B)
-        self._refresh(world, all_missions)
+        self._refresh(world, all_missions, skip_unchanged=False)
         self._plan(world, all_missions)
 
-    def _refresh(self, world: World, missions: IntArray) -> None:
+    def _refresh(self, world: World, missions: IntArray, *, skip_unchanged: bool = True) -> None:
         c = self.config
+        if skip_unchanged:  # their belief and values would come back bit for bit: keep them
+            self.belief_step[missions] = world.steps[missions]
+            changed = viewplan_kernels.knowledge_changed(
+                missions, world.known, self.known_then, world.imaged_count, self.belief_imaged
+            )
+            missions = missions[changed]
+            if not missions.size:
+                return
         greedy_kernels.seen_means(missions, world.seen, world.known, self.prior)
         np.maximum(self.prior, c.min_prior, out=self.prior)
         if self.model is not None:
@@ -194,6 +220,7 @@ class ViewPlanPolicy:
             )  # fmt: skip
         self.belief_step[missions] = world.steps[missions]
         self.belief_imaged[missions] = world.imaged_count[missions]
+        self.known_then[missions] = world.known[missions]
         viewplan_kernels.view_values(
             missions, self.belief, world.seen, world.config.camera_half_size, c.unseen_bonus,
             world.flyable, world.map_index, self.values, self.row_max,
@@ -228,17 +255,17 @@ class ViewPlanPolicy:
         c = self.config
         remaining = world.config.budget_steps - world.steps
         slot, fields = world.travel_fields(missions)
+        claims, reach = claims_of(world, missions, self.targets), claim_reach(world)
         viewplan_kernels.plan_on_values(
             missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
-            fields, claims_of(world, missions, self.targets), claim_reach(world), self.targets,
-            self.gains,
+            fields, claims, reach, self.targets, self.gains,
         )  # fmt: skip
         if c.lookahead_candidates:
             viewplan_lookahead.plan_lookahead(
                 missions, world.pos, self.values, self.row_max, self.belief, world.seen,
                 world.config.camera_half_size, c.unseen_bonus, remaining, c.travel_exponent,
                 slot, fields, c.lookahead_candidates, c.lookahead_ratio, c.lookahead_radius,
-                c.lookahead_discount, self.targets, self.gains,
+                c.lookahead_discount, claims, reach, c.lookahead_views, self.targets, self.gains,
             )  # fmt: skip
         self.since_plan[missions] = 0
 
@@ -265,9 +292,13 @@ class ViewPlanPolicy:
 
 def make_viewplan(**options: object) -> Policy:
     """The view planner on the learned belief; options: :class:`ViewPlanConfig` fields."""
-    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "cnn", **options}))
+    return ViewPlanPolicy(
+        from_options(ViewPlanConfig, {"belief": "cnn", **PLANNER_REFRESH, **options})
+    )
 
 
 def make_viewplan_local(**options: object) -> Policy:
     """The view planner on greedy's local-mean estimate (the 'belief off' ablation)."""
-    return ViewPlanPolicy(from_options(ViewPlanConfig, {"belief": "local", **options}))
+    return ViewPlanPolicy(
+        from_options(ViewPlanConfig, {"belief": "local", **PLANNER_REFRESH, **options})
+    )
