@@ -6,9 +6,14 @@ stays put and the world updates its observations in place; with no-fly zones; wi
 return-to-home; and 1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``),
 after a warm-up so Numba compilation is not counted. Prints a table whose last line reads
 ``B=1024 with observations: N env-steps/s`` and writes ``benchmarks/results/world_step.json``
-stamped with the git revision.
+stamped with the git revision and the load average.
 
-Run: ``.venv/bin/python benchmarks/world_step.py [--seconds S]``
+``--clock cpu`` divides by the process's CPU time (every thread's) instead of the wall clock:
+env-steps per CPU-second, which holds on a shared, loaded machine where wall figures do not
+(it counts the two threads of a parallel kernel twice, so it reads about half the wall rate on an
+idle two-core machine); it writes ``world_step_cpu.json``. Compare only figures of one clock.
+
+Run: ``.venv/bin/python benchmarks/world_step.py [--seconds S] [--clock wall|cpu]``
 """
 
 from __future__ import annotations
@@ -22,19 +27,21 @@ from pathlib import Path
 
 import numpy as np
 
-from _common import revision, write_json
+from _common import machine_stamp, write_json
 from aoisearch.scenario import generate_maps, get_preset
 from aoisearch.sim import EgoMode, World, WorldConfig
 from aoisearch.sim.fleet import FleetWorld
 
 BATCHES = (1, 64, 1024)
+CLOCK = time.perf_counter
+"""The clock of every figure (``--clock cpu``: time.process_time)."""
 
 
 def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> float:
     """Env-steps/s over repeated passes of ``actions`` until ``seconds`` have elapsed."""
     batch = world.num_missions
     steps = 0
-    start = time.perf_counter()
+    start = CLOCK()
     while True:
         for row in actions:
             world.step(row)
@@ -43,7 +50,7 @@ def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> f
         steps += actions.shape[0] * batch
         if world.done.any():  # a spent mission does no work: start it again (not timed away)
             world.reset(world.seeds[world.lead] if isinstance(world, FleetWorld) else world.seeds)
-        elapsed = time.perf_counter() - start
+        elapsed = CLOCK() - start
         if elapsed >= seconds:
             return steps / elapsed
 
@@ -51,7 +58,11 @@ def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> f
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per measurement")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall")
     args = parser.parse_args()
+    global CLOCK
+    CLOCK = time.perf_counter if args.clock == "wall" else time.process_time
+    load = os.getloadavg()[0]
     maps = generate_maps(get_preset("paper"), 8, seed=0)
     # The paper's budget, with the per-step history recorded (part of the world's work).
     config = WorldConfig()
@@ -101,15 +112,16 @@ def main() -> None:
     fleet.step(actions[0])
     fleet.observe()
     fleet_rate = _rate(fleet, actions, True, args.seconds)
-    print(f"{'B':>6} {'observations':>13} {'env-steps/s':>14}")
+    unit = "env-steps/s" if args.clock == "wall" else "env-steps/CPU-s"
+    print(f"{'B':>6} {'observations':>13} {unit:>16}")
     for row in rows:
-        print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>14,.0f}")
-    out = Path(__file__).parent / "results" / "world_step.json"
-    out.parent.mkdir(exist_ok=True)
+        print(f"{row['batch']:>6} {row['observations']!s:>13} {row['rate']:>16,.0f}")
+    name = "world_step.json" if args.clock == "wall" else "world_step_cpu.json"
+    out = Path(__file__).parent / "results" / name
     record = {
-        "revision": revision(),
+        **machine_stamp(load),
         "machine": platform.processor() or platform.machine(),
-        "cpus": os.cpu_count(),
+        "clock": args.clock,
         "results": rows,
     }
     record["navigate_legs_1024_observations"] = legs_rate
@@ -119,13 +131,13 @@ def main() -> None:
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
     print(
-        f"256 missions x 4 drones with observations: {int(fleet_rate)} drone-steps/s "
+        f"256 missions x 4 drones with observations: {int(fleet_rate)} {unit.replace('env', 'drone')} "
         f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
     )
-    print(f"B=1024 with observations, navigation legs: {int(legs_rate)} env-steps/s")
-    print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} env-steps/s")
-    print(f"B=1024 with observations, return-to-home on: {int(homing_rate)} env-steps/s")
-    print(f"B=1024 with observations: {int(last['rate'])} env-steps/s")
+    print(f"B=1024 with observations, navigation legs: {int(legs_rate)} {unit}")
+    print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} {unit}")
+    print(f"B=1024 with observations, return-to-home on: {int(homing_rate)} {unit}")
+    print(f"B=1024 with observations: {int(last['rate'])} {unit}")
 
 
 if __name__ == "__main__":

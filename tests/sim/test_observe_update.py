@@ -1,5 +1,6 @@
-"""The world's own observation buffers, brought up to date in place, equal observations written
-from scratch bit for bit, whatever happens between two calls."""
+"""The world's own observation buffers, brought up to date in place (or shifted with a window that
+follows the drone), equal observations written from scratch and the plain reference
+(:func:`aoisearch.sim.reference.observation`) bit for bit, whatever happens between two calls."""
 
 from __future__ import annotations
 
@@ -11,8 +12,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aoisearch.errors import ConfigError
-from aoisearch.sim import Action, World, WorldConfig
+from aoisearch.sim import Action, EgoMode, World, WorldConfig
 from aoisearch.sim import world as world_module
+from aoisearch.sim.fleet import FleetWorld
+from aoisearch.sim.reference import observation
 from aoisearch.sim.world import Observation
 from aoisearch.testing import random_map
 
@@ -24,20 +27,36 @@ class _Zoned:
     nofly: np.ndarray
 
 
-def _world(batch: int, seed: int, mark_drone: bool, binary: bool) -> World:
+def _maps(seed: int) -> list[object]:
     rng = np.random.default_rng(seed)
     base = random_map(26, 31, seed)
     nofly = rng.random((26, 31)) < 0.12
     nofly[13, 15] = False
-    maps = [random_map(26, 31, seed + 1), _Zoned(base.truth, base.detector, nofly)]
-    config = WorldConfig(
+    return [random_map(26, 31, seed + 1), _Zoned(base.truth, base.detector, nofly)]
+
+
+def _config(mark_drone: bool, binary: bool, s: int = 2) -> WorldConfig:
+    # s = 2: 25-cell windows, wider than the map is high (every window sticks out); s = 1: 9-cell
+    # windows, mostly inside the map
+    return WorldConfig(
+        camera_half_size=s,
         budget_steps=50,
         region_rows=3,
         region_cols=3,
         mark_drone=mark_drone,
         visit_encoding="binary" if binary else "graded",
     )
-    return World(maps, batch, config)
+
+
+def _world(batch: int, seed: int, mark_drone: bool, binary: bool, s: int = 2) -> World:
+    return World(_maps(seed), batch, _config(mark_drone, binary, s))
+
+
+def _assert_reference(world: World, obs: Observation) -> None:
+    for row in range(world.num_missions):
+        state, ego = observation(world, row)
+        np.testing.assert_array_equal(obs.state[row], state, err_msg=f"state of row {row}")
+        np.testing.assert_array_equal(obs.ego[row], ego, err_msg=f"m_t of row {row}")
 
 
 def _from_scratch(world: World) -> Observation:
@@ -58,6 +77,7 @@ def _from_scratch(world: World) -> Observation:
     seed=st.integers(0, 10_000),
     mark_drone=st.booleans(),
     binary=st.booleans(),
+    s=st.sampled_from([1, 2]),
     # per step: 0 step + observe, 1 step twice then observe (a gap of two), 2 retarget some,
     # 3 reset some, 4 observe twice, 5 observe listed missions only (the own buffer untouched)
     events=st.lists(st.integers(0, 5), min_size=1, max_size=60),
@@ -67,13 +87,14 @@ def test_updated_observations_equal_observations_from_scratch(
     seed: int,
     mark_drone: bool,
     binary: bool,
+    s: int,
     parallel: bool,
     events: list[int],
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     if parallel:
         monkeypatch.setattr(world_module, "PARALLEL_MIN_MISSIONS", 0)
-    world = _world(batch, seed, mark_drone, binary)
+    world = _world(batch, seed, mark_drone, binary, s)
     rng = np.random.default_rng(seed)
     world.reset(np.arange(batch) + seed)
     world.set_targets(rng.integers(0, 9, batch), rng.integers(0, 3, batch))
@@ -101,6 +122,7 @@ def test_updated_observations_equal_observations_from_scratch(
         fresh = _from_scratch(world)
         np.testing.assert_array_equal(own.state, fresh.state)
         np.testing.assert_array_equal(own.ego, fresh.ego)
+        _assert_reference(world, own)
 
 
 def test_own_buffers_are_read_only_and_out_must_be_writeable() -> None:
@@ -141,3 +163,41 @@ def test_a_pickled_world_keeps_updating_its_own_observations() -> None:
         w.step(np.array([Action.RIGHT, Action.LEFT]))
     np.testing.assert_array_equal(copy.observe().ego, world.observe().ego)
     np.testing.assert_array_equal(copy.observe().ego, _from_scratch(copy).ego)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+@settings(max_examples=15, deadline=None)
+@given(
+    missions=st.integers(1, 3),
+    drones=st.integers(2, 3),
+    seed=st.integers(0, 10_000),
+    s=st.sampled_from([1, 2]),
+    steps=st.integers(1, 40),
+)
+def test_fleet_observations_equal_the_reference(
+    missions: int, drones: int, seed: int, s: int, steps: int, parallel: bool
+) -> None:
+    # each drone's row shows the mission's shared M (imaged by every drone) around its own window
+    original = world_module.PARALLEL_MIN_MISSIONS
+    world_module.PARALLEL_MIN_MISSIONS = 0 if parallel else original
+    try:
+        world = FleetWorld(_maps(seed), missions, _config(True, False, s), drones=drones)
+        world.reset(np.arange(missions) + seed)
+        rng = np.random.default_rng(seed)
+        world.set_targets(rng.integers(0, 9, world.num_missions), EgoMode.FOLLOW)
+        for _ in range(steps):
+            world.step(rng.integers(0, 5, world.num_missions))
+            _assert_reference(world, world.observe())
+    finally:
+        world_module.PARALLEL_MIN_MISSIONS = original
+
+
+def test_a_window_following_the_drone_is_shifted_with_the_right_edge() -> None:
+    # m_t follows the drone one cell a step in each of the four directions, along the map's edges
+    # (off-map rows and columns come in and go out) and into its middle, with no-fly cells
+    world = World(_maps(5), 1, _config(True, False, 1))
+    world.reset([0], map_indices=[1], starts=[np.argwhere(world.flyable[1])[0]])
+    moves = [Action.RIGHT] * 6 + [Action.FORWARD] * 6 + [Action.LEFT] * 4 + [Action.BACK] * 5
+    for action in moves + [Action.RIGHT, Action.FORWARD] * 8:
+        world.step(np.array([action]))
+        _assert_reference(world, world.observe())

@@ -9,6 +9,7 @@ import pytest
 
 from aoisearch.sim import EgoMode, World, WorldConfig
 from aoisearch.sim import world as world_module
+from aoisearch.sim.fleet import FleetWorld
 from aoisearch.sim.kernels import SERIAL
 from aoisearch.testing import random_map
 
@@ -53,6 +54,15 @@ def test_every_parallel_kernel_has_a_serial_twin() -> None:
 
 @pytest.mark.parametrize("batch", [1, 7, 130])
 def test_stepping_never_changes_the_thread_count(batch: int) -> None:
-    before = numba.get_num_threads()
-    rollout(batch, 0)
-    assert numba.get_num_threads() == before
+    # Numba's and torch's: stepping and observing (updated in place, from scratch, listed rows,
+    # a fleet's shared map) with the default threading layer, serial and parallel kernels
+    torch = pytest.importorskip("torch")
+    before = numba.get_num_threads(), torch.get_num_threads()
+    world, _ = rollout(batch, 0)
+    world.observe(missions=np.arange(batch))
+    fleet = FleetWorld([random_map(30, 34, seed=0)], batch, WorldConfig(budget_steps=20), drones=2)
+    fleet.reset(np.arange(batch))
+    for _ in range(5):
+        fleet.step(np.zeros(fleet.num_missions, dtype=np.int64))
+        fleet.observe()
+    assert (numba.get_num_threads(), torch.get_num_threads()) == before

@@ -8,10 +8,22 @@ version it is checked against).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from aoisearch.sim.constants import ACTION_DELTAS
+from aoisearch.sim.constants import (
+    ACTION_DELTAS,
+    BLOCKED_NEIGHBOUR_V,
+    DRONE_VALUE,
+    NEIGHBOUR_DELTAS,
+    NOFLY_VALUE,
+    OFF_MAP_VALUE,
+    TARGET_VALUE,
+)
+
+if TYPE_CHECKING:
+    from aoisearch.sim.world import World
 
 
 @dataclass
@@ -104,3 +116,45 @@ def distance_field(flyable: np.ndarray, source: tuple[int, int]) -> np.ndarray:
         front = grown & flyable & (dist < 0)
         d += 1
     return dist
+
+
+def observation(world: World, row: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``row``'s state vector and egocentric map m_t, built afresh from the world's arrays.
+
+    The state: o_t (the detector over the footprint, row-major), V of the left, right, top and
+    bottom neighbours (``BLOCKED_NEIGHBOUR_V`` where the drone may not go), the offset to T_L.
+    m_t: the window of M around ``ego_center``, padded with ``OFF_MAP_VALUE``, no-fly cells as
+    ``NOFLY_VALUE`` (maps with zones), T_L marked, then the drone (``mark_drone``). Whole-array
+    slicing, not the kernels' per-row loops.
+    """
+    c = world.config
+    s, half = c.camera_half_size, c.ego_half_size
+    m = int(world.map_index[row])
+    r, col = (int(v) for v in world.pos[row])
+    o_t = world.detector[m, r - s : r + s + 1, col - s : col + s + 1].ravel()
+    v = []
+    for dr, dc in NEIGHBOUR_DELTAS:
+        nr, nc = r + int(dr), col + int(dc)
+        inside = 0 <= nr < world.height and 0 <= nc < world.width
+        if not (inside and world.flyable[m, nr, nc]):
+            v.append(BLOCKED_NEIGHBOUR_V)
+            continue
+        n = float(world.visits[row, nr, nc])
+        v.append((1.0 if n > 0 else 0.0) if c.visit_encoding == "binary" else n / (n + 1.0))
+    target = world.local_target[row]
+    offset = [float(target[0] - r), float(target[1] - col)]
+    state = np.concatenate([o_t, np.array(v + offset)]).astype(np.float32)
+    grid = world.known[row].astype(np.float32)
+    if world.zoned[m]:
+        grid = np.where(world.nofly[m], np.float32(NOFLY_VALUE), grid)
+    padded = np.pad(grid, half, constant_values=np.float32(OFF_MAP_VALUE))
+    cr, cc = (int(x) for x in world.ego_center[row])  # padded[cr, cc] is M's (cr - half, ...)
+    ego = padded[cr : cr + 2 * half + 1, cc : cc + 2 * half + 1].copy()
+    for (mr, mc), value, on in (
+        (target, TARGET_VALUE, True),
+        ((r, col), DRONE_VALUE, c.mark_drone),
+    ):
+        i, j = int(mr) - cr + half, int(mc) - cc + half
+        if on and 0 <= i <= 2 * half and 0 <= j <= 2 * half:
+            ego[i, j] = value
+    return state, ego
