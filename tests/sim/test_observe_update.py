@@ -1,6 +1,6 @@
-"""The world's own observation buffers, brought up to date in place (or shifted with a window that
-follows the drone), equal observations written from scratch and the plain reference
-(:func:`aoisearch.sim.reference.observation`) bit for bit, whatever happens between two calls."""
+"""The world's own observation buffers, brought up to date in place, equal observations written
+from scratch and the plain reference (:func:`aoisearch.sim.reference.observation`) bit for bit,
+whatever happens between two calls."""
 
 from __future__ import annotations
 
@@ -192,7 +192,7 @@ def test_fleet_observations_equal_the_reference(
         world_module.PARALLEL_MIN_MISSIONS = original
 
 
-def test_a_window_following_the_drone_is_shifted_with_the_right_edge() -> None:
+def test_a_window_following_the_drone_along_the_edges_equals_the_reference() -> None:
     # m_t follows the drone one cell a step in each of the four directions, along the map's edges
     # (off-map rows and columns come in and go out) and into its middle, with no-fly cells
     world = World(_maps(5), 1, _config(True, False, 1))
