@@ -10,8 +10,8 @@ stamped with the git revision and the load average.
 
 ``--clock cpu`` divides by the process's CPU time (every thread's) instead of the wall clock:
 env-steps per CPU-second, which holds on a shared, loaded machine where wall figures do not
-(it counts the two threads of a parallel kernel twice, so it reads about half the wall rate on an
-idle two-core machine); it writes ``world_step_cpu.json``. Compare only figures of one clock.
+(it counts both threads of a parallel kernel, so an idle two-core machine's wall rate is at most
+twice it); it writes ``world_step_cpu.json``. Compare only figures of one clock.
 
 Run: ``.venv/bin/python benchmarks/world_step.py [--seconds S] [--clock wall|cpu]``
 """
