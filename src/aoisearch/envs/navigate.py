@@ -12,6 +12,7 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import Shaping
+from aoisearch.envs.single import LegStep, SingleStep, leg_step_applies
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -56,6 +57,11 @@ class NavigateTask:
         self.reward, self.world, self.starter, self.legs = build_leg_task(
             config, maps, num_missions, shaping, drones, share_cells
         )
+        self._single = (
+            LegStep(self.world, self.legs, self.reward, with_offset=True, show_target=True)
+            if leg_step_applies(self.world, self.reward, config.ablation)
+            else None
+        )
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -94,6 +100,21 @@ class NavigateTask:
         reward = self.reward.after(w, info)
         terminated, truncated = self.legs.update(w, info.active, advance=True, spent=info.done)
         return reward, terminated, truncated
+
+    def step_single(self, action: int) -> SingleStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one compiled
+        call (:mod:`aoisearch.envs.single`): observation, reward, terminated, truncated and info
+        of ``action`` (checked by the caller), one value per key; None where that path does not
+        apply (shaping, return-to-home, an ablation, a fleet: call the batched methods)."""
+        single = self._single
+        if single is None or not single.ready():
+            return None
+        reward, terminated, truncated = single.step(action, end_bonus=False)
+        info = single.metrics()
+        info["episode_step"] = self.legs.steps[0]
+        info["target_region"] = self.world.target_region[0]
+        obs = {"state": single.state[0].copy(), "ego": single.ego[0].copy()}
+        return obs, reward, terminated, truncated, info
 
     def observe(self) -> dict[str, np.ndarray]:
         """state (B, F + 6) and ego (B, E, E), fresh float32 arrays."""

@@ -84,7 +84,7 @@ def observe_fresh(
         # the world brings its own buffers up to date (a few cells per mission); one copy each
         idx = None
         own = world.observe()
-        state = own.state[:, : layout.size].copy()
+        state = (own.state if with_offset else own.state[:, : layout.size]).copy()
         ego = own.ego.copy()
     else:
         idx = (
@@ -110,8 +110,20 @@ def observe_fresh(
         ego[...] = 0.0
     elif not show_target:
         unmark_target(
-            np.arange(world.num_missions, dtype=np.int64) if idx is None else idx,
+            _every(world.num_missions) if idx is None else idx,
             c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
             world.known, ego,
         )  # fmt: skip
     return state, ego
+
+
+_EVERY: dict[int, IntArray] = {}
+
+
+def _every(n: int) -> IntArray:
+    """(n,) int64 0 .. n-1, made once per n (shared: never written; a read-only flag would
+    compile the kernels it is passed to once more)."""
+    every = _EVERY.get(n)
+    if every is None:
+        every = _EVERY[n] = np.arange(n, dtype=np.int64)
+    return every

@@ -22,6 +22,7 @@ code does. A hover or a blocked move pays the hover penalty instead (never both)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numba as nb
 import numpy as np
@@ -91,7 +92,7 @@ def cell_values(world: World, info: StepInfo, source: str) -> FloatArray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _leg_reward_kernel(
+def leg_reward_kernel(
     active, moved, prev_visits, p, reached, in_region, aoi_scale, revisit_penalty,
     flat_revisits, hover_penalty, target_bonus, region_bonus, aoi_threshold, out,
 ):  # fmt: skip  # pragma: no cover - jitted
@@ -115,9 +116,7 @@ def _leg_reward_kernel(
         out[b] = r
 
 
-def _leg_reward(
-    info: StepInfo,
-    p: FloatArray,
+def _leg_constants(
     *,
     aoi_scale: float,
     revisit_penalty: float,
@@ -126,15 +125,49 @@ def _leg_reward(
     target_bonus: float,
     region_bonus: float,
     aoi_threshold: float,
-) -> Float64Array:
+) -> tuple[float, float, bool, float, float, float, float]:
+    """The constants of :func:`leg_reward_kernel`, in its argument order."""
+    return (
+        float(aoi_scale), float(revisit_penalty), bool(flat_revisits), float(hover_penalty),
+        float(target_bonus), float(region_bonus), float(aoi_threshold),
+    )  # fmt: skip
+
+
+def _leg_reward(info: StepInfo, p: FloatArray, constants: tuple[Any, ...]) -> Float64Array:
     out = np.empty(info.active.shape[0], dtype=np.float64)
-    _leg_reward_kernel(
+    leg_reward_kernel(
         info.active, info.moved, info.prev_visits, np.asarray(p, dtype=np.float32),
-        info.reached_target, info.in_target_region, float(aoi_scale), float(revisit_penalty),
-        bool(flat_revisits), float(hover_penalty), float(target_bonus), float(region_bonus),
-        float(aoi_threshold), out,
+        info.reached_target, info.in_target_region, *constants, out,
     )  # fmt: skip
     return out
+
+
+def _navigate_constants(
+    config: NavigateRewardConfig, aoi_threshold: float, binary_visits: bool
+) -> tuple[Any, ...]:
+    return _leg_constants(
+        aoi_scale=config.aoi_scale,
+        revisit_penalty=config.revisit_penalty,
+        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
+        hover_penalty=config.hover_penalty,
+        target_bonus=config.local_target_bonus,
+        region_bonus=config.region_bonus,
+        aoi_threshold=aoi_threshold,
+    )
+
+
+def _exploit_constants(
+    config: ExploitRewardConfig, aoi_threshold: float, binary_visits: bool
+) -> tuple[Any, ...]:
+    return _leg_constants(
+        aoi_scale=config.aoi_scale,
+        revisit_penalty=config.revisit_penalty,
+        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
+        hover_penalty=config.hover_penalty,
+        target_bonus=0.0,
+        region_bonus=0.0,
+        aoi_threshold=aoi_threshold,
+    )
 
 
 def navigate_reward(
@@ -154,17 +187,7 @@ def navigate_reward(
         aoi_threshold: epsilon, a cell holds AoI when p exceeds it (``WorldConfig.aoi_threshold``).
         binary_visits: V is binary (1 on any revisit) rather than graded.
     """
-    return _leg_reward(
-        info,
-        p,
-        aoi_scale=config.aoi_scale,
-        revisit_penalty=config.revisit_penalty,
-        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
-        hover_penalty=config.hover_penalty,
-        target_bonus=config.local_target_bonus,
-        region_bonus=config.region_bonus,
-        aoi_threshold=aoi_threshold,
-    )
+    return _leg_reward(info, p, _navigate_constants(config, aoi_threshold, binary_visits))
 
 
 def exploit_reward(
@@ -176,17 +199,7 @@ def exploit_reward(
     binary_visits: bool = False,
 ) -> Float64Array:
     """(B,) R_e of one step, without the end-of-episode bonus (:func:`exploit_end_bonus`)."""
-    return _leg_reward(
-        info,
-        p,
-        aoi_scale=config.aoi_scale,
-        revisit_penalty=config.revisit_penalty,
-        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
-        hover_penalty=config.hover_penalty,
-        target_bonus=0.0,
-        region_bonus=0.0,
-        aoi_threshold=aoi_threshold,
-    )
+    return _leg_reward(info, p, _exploit_constants(config, aoi_threshold, binary_visits))
 
 
 def region_imaged_fraction(world: World, missions: IntArray, regions: IntArray) -> Float64Array:
@@ -331,6 +344,8 @@ class LegReward:
         sh = self.shaping
         self._progress, self._imaged = sh.progress > 0, sh.imaged > 0 or sh.imaged_cell > 0
         self._new = NewlyImaged()
+        self._config: object = None  # the world config the constants were made for
+        self._constants: tuple[Any, ...] = ()
 
     def before(self, world: World) -> None:
         """Snapshot T_L and its distance, and the seen cells, for the shaping terms."""
@@ -349,14 +364,8 @@ class LegReward:
             ended: missions whose exploitation leg ends on this step: they get the end bonus
                 (:meth:`end_bonus`); None: no leg ends (or the caller pays it later).
         """
-        c = self.reward
-        binary = world.config.visit_encoding == "binary" or self.binary_visits
-        p = cell_values(world, info, self.source)
-        thr = world.config.aoi_threshold
-        if isinstance(c, NavigateRewardConfig):
-            r = navigate_reward(info, p, c, aoi_threshold=thr, binary_visits=binary)
-        else:
-            r = exploit_reward(info, p, c, aoi_threshold=thr, binary_visits=binary)
+        r = np.empty(info.active.shape[0], dtype=np.float64)
+        leg_reward_kernel(*self.kernel_arguments(world, info, r))
         if ended is not None and ended.size:
             r[ended] += self.end_bonus(world, ended, world.target_region[ended])
         sh = self.shaping
@@ -368,6 +377,30 @@ class LegReward:
             mass, _, inside = self._new.after(world, info.active)
             r += sh.imaged * mass + sh.imaged_cell * inside
         return r
+
+    @property
+    def per_step_only(self) -> bool:
+        """No shaping term is on: :meth:`after` is R_n / R_e of the step (and R_e's end bonus),
+        all in :func:`leg_reward_kernel` but the bonus, and :meth:`before` does nothing."""
+        return not (self._progress or self._imaged)
+
+    def kernel_arguments(self, world: World, info: StepInfo, out: Float64Array) -> tuple[Any, ...]:
+        """The arguments of :func:`leg_reward_kernel` that :meth:`after` scores a step with,
+        writing into ``out`` (B,). With the detector as the source they are the world's step
+        buffers themselves, so a caller that runs the kernel in its own compiled call (the single
+        environment) may keep them for as long as the world keeps its buffers."""
+        if world.config is not self._config:  # the reward's constants under this world's config
+            c, wc = self.reward, world.config
+            binary = wc.visit_encoding == "binary" or self.binary_visits
+            navigate = isinstance(c, NavigateRewardConfig)
+            make = _navigate_constants if navigate else _exploit_constants
+            self._constants = make(c, wc.aoi_threshold, binary)  # type: ignore[arg-type]
+            self._config = wc
+        p = np.asarray(cell_values(world, info, self.source), dtype=np.float32)
+        return (
+            info.active, info.moved, info.prev_visits, p, info.reached_target,
+            info.in_target_region, *self._constants, out,
+        )  # fmt: skip
 
     def end_bonus(self, world: World, missions: IntArray, regions: IntArray) -> Float64Array:
         """(M,) R_e's bonus of the listed missions whose exploitation of ``regions`` ends."""

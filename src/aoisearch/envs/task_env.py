@@ -46,6 +46,8 @@ class TaskEnv(gym.Env[dict[str, Any], Any]):
         self.observation_space = task.observation_space
         self.action_space = spaces.Discrete(NUM_ACTIONS)
         self._actions = np.zeros(1, dtype=np.int64)
+        # the task's step, observation and info of its one mission in one compiled call
+        self._single = getattr(task, "step_single", None)
 
     @property
     def world(self) -> Any:
@@ -68,6 +70,10 @@ class TaskEnv(gym.Env[dict[str, Any], Any]):
         fast = type(action) is int and 0 <= action < NUM_ACTIONS
         if not fast and not self.action_space.contains(action):
             raise ConfigError(f"action must be an int in [0, {NUM_ACTIONS}); got {action!r}")
+        if self._single is not None:
+            single = self._single(int(action))
+            if single is not None:
+                return single  # type: ignore[no-any-return]
         self._actions[0] = int(action)
         reward, terminated, truncated = self.task.step(self._actions, _NONE)
         obs = self._first(self.task.observe())

@@ -172,36 +172,62 @@ class LegTracker:
             spent: (B,) missions whose budget is spent: their leg ends too (truncated unless a
                 rule terminates it).
         """
-        h, B = self.handover, missions.shape[0]
+        B = missions.shape[0]
         terminated, truncated = np.zeros(B, np.bool_), np.zeros(B, np.bool_)
         check = self._check
         if check is None or check.shape[0] != B:
             check = self._check = np.zeros(B, np.bool_)
-        checks = _leg_rules(
+        args = self.rule_arguments(world, missions, advance, spent, terminated, truncated, check)
+        if leg_rules(*args):
+            self.run_checks(world, check, terminated, truncated)
+        return terminated, truncated
+
+    def rule_arguments(
+        self,
+        world: World,
+        missions: BoolArray,
+        advance: bool,
+        spent: BoolArray | None,
+        terminated: BoolArray,
+        truncated: BoolArray,
+        check: BoolArray,
+    ) -> tuple[object, ...]:
+        """The arguments of the compiled rules (:data:`leg_rules`) that :meth:`update` applies,
+        writing into ``terminated``, ``truncated`` (all False before) and ``check`` (the kappa_2
+        checks due, for :meth:`run_checks`). A caller that runs the rules inside its own compiled
+        call (the single environment) keeps them: they are the arrays themselves."""
+        h = self.handover
+        return (
             missions, bool(advance), _NO_SPENT if spent is None else spent, self.phase,
             self.steps, world.segmentation.region_id, world.pos, world.target_region,
             h.navigate_max_steps, h.check_every, h.exploit_max_steps, terminated, truncated, check,
         )  # fmt: skip
-        if checks:
-            idx = np.flatnonzero(check)
-            region = world.target_region[idx]
-            now = world.region_aoi_seen[idx, region]
-            cells = world.segmentation.num_cells[region]
-            gain = exploit_gain(now, self.aoi_at_check[idx], cells)
-            best = best_regions(world, idx, self.selector, exclude_current=False)
-            stop = exploit_should_end(gain, best, region, h)
-            terminated[idx] = stop
-            truncated[idx] &= ~stop  # a check that ends the leg wins over the step limit
-            self.aoi_at_check[idx] = now  # the next gain is measured from this check
-            self.gain[idx] = gain
-        return terminated, truncated
+
+    def run_checks(
+        self, world: World, check: BoolArray, terminated: BoolArray, truncated: BoolArray
+    ) -> None:
+        """Run the kappa_2 checks the rules marked in ``check`` (B,): a check that ends a leg
+        terminates it (and wins over the step limit); each check moves ``aoi_at_check`` and
+        ``gain`` to this step."""
+        h = self.handover
+        idx = np.flatnonzero(check)
+        region = world.target_region[idx]
+        now = world.region_aoi_seen[idx, region]
+        cells = world.segmentation.num_cells[region]
+        gain = exploit_gain(now, self.aoi_at_check[idx], cells)
+        best = best_regions(world, idx, self.selector, exclude_current=False)
+        stop = exploit_should_end(gain, best, region, h)
+        terminated[idx] = stop
+        truncated[idx] &= ~stop  # a check that ends the leg wins over the step limit
+        self.aoi_at_check[idx] = now  # the next gain is measured from this check
+        self.gain[idx] = gain
 
 
 _NO_SPENT = np.zeros(0, np.bool_)
 
 
 @nb.njit(cache=True, nogil=True)
-def _leg_rules(
+def leg_rules(
     missions, advance, spent, phase, steps, region_id, pos, target_region, navigate_max_steps,
     check_every, exploit_max_steps, terminated, truncated, check,
 ):  # fmt: skip  # pragma: no cover - jitted

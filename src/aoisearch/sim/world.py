@@ -204,10 +204,17 @@ class World:
         self._owner = np.zeros((0, 1, 1), dtype=np.int8)  # first drone to image a cell (fleet)
         self._overlap = np.zeros(0, dtype=np.int64)  # cells imaged by two drones (fleet)
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        # the step kernel's arguments are gathered once (45 lookups cost 2 us at B = 1): any
+        # attribute bound anew (a new config, region grid, array) drops them
+        object.__setattr__(self, name, value)
+        self.__dict__.pop("_step_args", None)
+
     def __getstate__(self) -> dict[str, Any]:
         # views do not survive pickling as views: the unpickled world makes its own again
         state = self.__dict__.copy()
         del state["_obs_view"]
+        state.pop("_step_args", None)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
@@ -542,10 +549,34 @@ class World:
         Returns the world's :class:`StepInfo` buffers (overwritten by the next step).
         """
         acts = self._resolve(self._check_actions(actions))
+        self._run(kernels.step_kernel, acts, *self.step_arguments())
         c, o = self.config, self._out
-        self._run(
-            kernels.step_kernel,
-            acts, self._first, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
+        if c.return_home:
+            battery.land_kernel(
+                o.active, self.done, self.steps, c.budget_steps, c.reserve_steps, self.pos,
+                self.home, self.landed, self.hist_aoi, self.hist_flown, self.hist_imaged,
+                c.record_history,
+            )  # fmt: skip
+        return o
+
+    @property
+    def last_step(self) -> StepInfo:
+        """The :class:`StepInfo` buffers :meth:`step` fills and returns (the same arrays every
+        step: copy to keep)."""
+        return self._out
+
+    def step_arguments(self) -> tuple[Any, ...]:
+        """The arguments of :func:`~aoisearch.sim.kernels.step_kernel` after the actions: the
+        world's arrays and constants, gathered once and kept until an attribute of the world is
+        bound anew (the same tuple object until then). A caller that runs the step kernel inside
+        its own compiled call (the single environment) passes them on; without return-to-home
+        that is all :meth:`step` does after checking the actions."""
+        args = self.__dict__.get("_step_args")
+        if args is not None:
+            return args  # type: ignore[no-any-return]
+        c, o = self.config, self._out
+        args = (
+            self._first, self.map_index, self.flyable, c.camera_half_size, c.ego_half_size,
             c.budget_steps,
             self.truth, self.detector, self.segmentation.region_id, self.segmentation.centroids,
             c.aoi_threshold,
@@ -558,13 +589,22 @@ class World:
             o.active, o.moved, o.prev_visits, o.cell_value, o.new_cells, o.new_truth,
             o.new_detector, o.reached_target, o.in_target_region,
         )  # fmt: skip
-        if c.return_home:
-            battery.land_kernel(
-                o.active, self.done, self.steps, c.budget_steps, c.reserve_steps, self.pos,
-                self.home, self.landed, self.hist_aoi, self.hist_flown, self.hist_imaged,
-                c.record_history,
-            )  # fmt: skip
-        return o
+        self.__dict__["_step_args"] = args
+        return args
+
+    def observe_update_arguments(self) -> tuple[Any, ...]:
+        """The arguments of :func:`~aoisearch.sim.observe_kernels.observe_update_kernel` that
+        :meth:`observe` (no ``out``, no ``missions``, one drone per mission) brings the world's
+        own buffers up to date with: the world's arrays and constants (a caller that runs the
+        kernel inside its own compiled call, the single environment, passes them on)."""
+        c, o = self.config, self._obs
+        return (
+            self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+            c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
+            self.detector, self.pos, self.steps, self.visits, self.known,
+            self.ego_center, self.local_target, self._last_valid, self._last_steps,
+            self._last_pos, self._last_center, self._last_target, o.state, o.ego,
+        )  # fmt: skip
 
     def _check_actions(self, actions: ArrayLike) -> IntArray:
         acts = np.asarray(actions)
@@ -611,15 +651,7 @@ class World:
         c = self.config
         if out is None and missions is None:
             if self._first.shape[0] == self.num_missions + 1:  # one drone per mission
-                o = self._obs
-                self._run(
-                    observe_kernels.observe_update_kernel,
-                    self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
-                    c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
-                    self.detector, self.pos, self.steps, self.visits, self.known,
-                    self.ego_center, self.local_target, self._last_valid, self._last_steps,
-                    self._last_pos, self._last_center, self._last_target, o.state, o.ego,
-                )  # fmt: skip
+                self._run(observe_kernels.observe_update_kernel, *self.observe_update_arguments())
                 return self._obs_view
             # a fleet's drones image into one shared M: a row changes outside its own footprint
             self._observe_into(self._obs, self._all)
