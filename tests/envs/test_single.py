@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from aoisearch.envs import single
-from aoisearch.envs.config import AblationConfig, ExploitEnvConfig, NavigateEnvConfig, StartConfig
+from aoisearch.envs.config import (
+    AblationConfig,
+    ExploitEnvConfig,
+    MissionEnvConfig,
+    NavigateEnvConfig,
+    StartConfig,
+)
 from aoisearch.envs.rewards import Shaping
 from aoisearch.sim import HandoverConfig
 
@@ -46,10 +52,18 @@ def _configs() -> dict[str, object]:
         "exploit-binary-carried": ExploitEnvConfig(
             world=binary, handover=HANDOVER, start=StartConfig(carry_knowledge=True)
         ),
+        "mission": MissionEnvConfig(world=replace(SMALL_WORLD, budget_steps=120)),
+        "mission-binary-blocks-of-7": MissionEnvConfig(
+            world=replace(binary, budget_steps=120), global_block=7
+        ),
     }
 
 
-ENV_ID = {"navigate": "aoisearch/Navigate-v1", "exploit": "aoisearch/Exploit-v1"}
+ENV_ID = {
+    "navigate": "aoisearch/Navigate-v1",
+    "exploit": "aoisearch/Exploit-v1",
+    "mission": "aoisearch/Mission-v1",
+}
 
 
 def _pair(name: str, maps: list, steps_left: int = 0) -> tuple[gym.Env, gym.Env]:
@@ -102,6 +116,9 @@ def test_single_step_equals_the_batched_task(name: str, zoned: bool) -> None:
     w, v = fast.task.world, slow.task.world
     for key in ("pos", "steps", "done", "seen", "visits", "known", "region_aoi_seen"):
         _same(getattr(w, key), getattr(v, key))
+    if name.startswith("mission"):
+        _same(fast.task.view, slow.task.view)
+        return
     for key in ("phase", "steps", "count", "aoi_at_check", "gain"):
         _same(getattr(fast.task.legs, key), getattr(slow.task.legs, key))
 
@@ -140,6 +157,9 @@ def test_copied_single_env_goes_on_identically() -> None:
 def test_the_batched_step_runs_where_the_single_path_does_not_apply(change: dict) -> None:
     kwargs = {"config": NavigateEnvConfig(world=SMALL_WORLD), **change}
     env = gym.make("aoisearch/Navigate-v1", maps=blob_maps(2, size=40), **kwargs).unwrapped
-    assert env._single is None or env.task._single is None
+    assert env.task._single is None
     env.reset(seed=0)
     env.step(0)
+    config = MissionEnvConfig(world=replace(SMALL_WORLD, return_home=True))
+    mission = gym.make("aoisearch/Mission-v1", config=config, maps=blob_maps(2, size=40))
+    assert mission.unwrapped.task._single is None

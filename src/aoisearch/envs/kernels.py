@@ -116,3 +116,17 @@ def unmark_target(
         j = tc - ego_center[b, 1] + ego_half
         if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
             ego[row, i, j] = known[b, tr, tc]
+
+
+@nb.njit(cache=True, nogil=True)
+def mission_ends(done, active, out):  # pragma: no cover - jitted
+    """out[b]: Mission-v1's episode b ends on this step (it acted and its budget is spent, or
+    it landed home)."""
+    for b in range(out.shape[0]):
+        out[b] = done[b] and active[b]
+
+
+@nb.njit(cache=True, nogil=True)
+def copy_rows(src, out):  # pragma: no cover - jitted
+    """out[...] = src (the drones' cells before a step, inside a compiled call)."""
+    out[...] = src

@@ -13,6 +13,7 @@ from aoisearch.envs.config import MissionEnvConfig, StartConfig
 from aoisearch.envs.fleet_start import build_starter, build_world, fleet_rows, update_fleet_view
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import mission_reward
+from aoisearch.envs.single import MissionStep, SingleStep, mission_step_applies
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -23,9 +24,15 @@ from aoisearch.envs.task import (
     step_world,
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
+from aoisearch.sim import World
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 _NEW_MISSION = StartConfig(carry_knowledge=False)
+
+
+def budget_left(world: World) -> np.ndarray:
+    """(B,) float32 the fraction of each mission's budget left (the ``budget`` observation)."""
+    return 1.0 - world.steps.astype(np.float32) / np.float32(world.config.budget_steps)
 
 
 class MissionTask:
@@ -70,6 +77,7 @@ class MissionTask:
         s = w.config.camera_half_size
         self._edges = np.zeros((B, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1)
         self._aoi_total = np.zeros(B, dtype=np.float64)  # (B,) truth mass of the map
+        self._single = MissionStep(self) if mission_step_applies(self) else None
         self.observation_space = spaces.Dict(
             {
                 "state": state_space(w, with_offset=False),
@@ -121,8 +129,26 @@ class MissionTask:
                 info.prev_visits, w.known, self._edges, self.inv_cells, self.view,
             )  # fmt: skip
         reward = mission_reward(info, self._aoi_total, self.config.reward_scale)
-        terminated = info.done & info.active
+        terminated = np.empty(w.num_missions, dtype=np.bool_)
+        kernels.mission_ends(info.done, info.active, terminated)
         return reward, terminated, np.zeros(w.num_missions, dtype=np.bool_)
+
+    def step_single(self, action: int) -> SingleStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one compiled
+        call (:mod:`aoisearch.envs.single`): observation, reward, terminated, truncated and info
+        of ``action`` (checked by the caller), one value per key; None where that path does not
+        apply (return-to-home, an ablation, a fleet: call the batched methods)."""
+        single = self._single
+        if single is None or not single.ready():
+            return None
+        reward, terminated = single.step(action)
+        obs = {
+            "state": single.state[0].copy(),
+            "ego": single.ego[0].copy(),
+            "global": self.view[0].copy(),
+            "budget": budget_left(self.world),
+        }
+        return obs, reward, terminated, False, single.metrics()
 
     def observe(self) -> dict[str, np.ndarray]:
         """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1)."""
@@ -130,12 +156,11 @@ class MissionTask:
         state, ego = observe_fresh(
             w, self.config.ablation, with_offset=False, show_target=False, window_moves=True
         )
-        budget = 1.0 - w.steps.astype(np.float32) / np.float32(w.config.budget_steps)
         return {
             "state": state,
             "ego": ego,
             "global": self.view.copy(),
-            "budget": budget[:, None],
+            "budget": budget_left(w)[:, None],
         }
 
     def info(self) -> dict[str, np.ndarray]:

@@ -227,10 +227,17 @@ def mission_reward(info: StepInfo, aoi_total: Float64Array, scale: float = 1.0) 
         aoi_total: (B,) truth mass of each mission's map (``world.aoi_total[world.map_index]``).
         scale: multiplies the reward (coverage gains are small numbers).
     """
-    gain = np.divide(
-        info.new_truth, aoi_total, out=np.zeros(aoi_total.shape[0]), where=aoi_total > 0
-    )
-    return scale * gain
+    out = np.empty(aoi_total.shape[0], dtype=np.float64)
+    mission_reward_kernel(info.new_truth, aoi_total, float(scale), out)
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def mission_reward_kernel(new_truth, aoi_total, scale, out):  # pragma: no cover - jitted
+    """out[b]: :func:`mission_reward` of mission b (0 gained on a map without AoI)."""
+    for b in range(out.shape[0]):
+        gain = new_truth[b] / aoi_total[b] if aoi_total[b] > 0 else 0.0
+        out[b] = scale * gain
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -31,9 +31,10 @@ import numpy as np
 from numba.core import types
 from numba.experimental import structref
 
+from aoisearch.envs import kernels as env_kernels
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.kernels import unmark_target
-from aoisearch.envs.rewards import leg_reward_kernel
+from aoisearch.envs.rewards import leg_reward_kernel, mission_reward_kernel
 from aoisearch.sim import kernels as sim_kernels
 from aoisearch.sim import observe_kernels
 from aoisearch.sim.constants import NUM_ACTIONS
@@ -42,6 +43,7 @@ from aoisearch.sim.handover import leg_rules
 from aoisearch.sim.paths import action_masks
 
 if TYPE_CHECKING:
+    from aoisearch.envs.mission import MissionTask
     from aoisearch.envs.rewards import LegReward
     from aoisearch.sim import World
     from aoisearch.sim.handover import LegTracker
@@ -146,42 +148,29 @@ def leg_step_applies(world: World, reward: LegReward, ablation: AblationConfig) 
     )
 
 
-class LegStep:
-    """One step of a leg task (Navigate-v1, Exploit-v1) over a world of one mission.
-
-    Args:
-        world: the task's world (see :func:`leg_step_applies`).
-        legs: the task's leg tracker.
-        reward: the task's reward.
-        with_offset: the state keeps the offset to T_L (navigation).
-        show_target: m_t keeps the T_L mark (navigation).
+class _FusedStep:
+    """What the single envs' fused steps share: the world's step, the AoI coverage, the action
+    mask, the observation (the world's own buffers updated, copied out, T_L unmarked), the
+    first :attr:`steps_left` steps left to the batched task.
 
     Attributes:
-        steps_left: steps the task takes through its batched methods before this call is
+        steps_left: steps the task takes through its batched methods before the fused call is
             used (:meth:`ready` counts them down; 0: from now on).
 
     Attributes (the last step's, overwritten by the next: copy to keep):
+        terminated, truncated: (1,) bool the episode's end.
+        rewards: (1,) float64 the step's reward.
         coverage: (1,) float64 ``world.aoi_coverage``.
         mask: (1, 5) bool ``world.action_mask()``.
         state, ego: (1, F + 6 or F + 4), (1, E, E) float32, the task's observation.
     """
 
-    def __init__(
-        self,
-        world: World,
-        legs: LegTracker,
-        reward: LegReward,
-        *,
-        with_offset: bool,
-        show_target: bool,
-    ) -> None:
-        self.world, self.legs, self.reward = world, legs, reward
-        self.show_target = show_target
+    def __init__(self, world: World, *, with_offset: bool, show_target: bool) -> None:
+        self.world, self.show_target = world, show_target
         c = world.config
         self.actions = np.zeros(1, dtype=np.int64)
         self.terminated = np.zeros(1, dtype=np.bool_)
         self.truncated = np.zeros(1, dtype=np.bool_)
-        self.check = np.zeros(1, dtype=np.bool_)
         self.rewards = np.zeros(1, dtype=np.float64)
         self.coverage = np.zeros(1, dtype=np.float64)
         self.mask = np.zeros((1, NUM_ACTIONS), dtype=np.bool_)
@@ -193,6 +182,12 @@ class LegStep:
         self._args: Any = None
         self._fused: Any = None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # the struct and the compiled function do not pickle: the copy gathers its own
+        state = self.__dict__.copy()
+        state.update(_world_args=None, _args=None, _fused=None)
+        return state
+
     def ready(self) -> bool:
         """Whether this step goes through the fused call (False for the first
         :attr:`steps_left` calls: the task's batched methods take those)."""
@@ -201,11 +196,10 @@ class LegStep:
             return False
         return True
 
-    def __getstate__(self) -> dict[str, Any]:
-        # the struct and the compiled function do not pickle: the copy gathers its own
-        state = self.__dict__.copy()
-        state.update(_world_args=None, _args=None, _fused=None)
-        return state
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        """The task's kernels and their arguments: before the world's step, after it (the
+        first kernel after it gives the fused call's result)."""
+        raise NotImplementedError
 
     def _arguments(self) -> Any:
         """The fused call's arguments, gathered again whenever the world's are (a world
@@ -213,49 +207,38 @@ class LegStep:
         w = self.world
         world_args = w.step_arguments()
         if world_args is not self._world_args:
-            info, c = w.last_step, w.config
+            c = w.config
+            before, before_args, after, after_args = self._task_calls()
             observe = w.observe_update_arguments()
-            own_state, own_ego = observe[-2:]
-            parts: list[tuple[Any, ...]] = [
-                (self.terminated, self.truncated),
-                (self.actions, *world_args),
-                self.legs.rule_arguments(
-                    w, info.active, True, info.done, self.terminated, self.truncated, self.check
-                ),
-                self.reward.kernel_arguments(w, info, self.rewards),
-                (w.aoi_mass, w.aoi_total, w.map_index, self.coverage),
-                (w.flyable, w.map_index, w.pos, self.mask),
-                observe,
-                (own_state, own_ego, self.state, self.ego),
-            ]
             unmark = (
                 _ONE, c.ego_half_size, c.mark_drone, w.pos, w.ego_center, w.local_target,
                 w.known, self.ego,
             )  # fmt: skip
-            parts.append(() if self.show_target else unmark)
             kernels = (
-                _clear, _STEP, leg_rules, leg_reward_kernel, sim_kernels.aoi_coverage,
-                action_masks, _OBSERVE, _copy_observation,
-                _nothing if self.show_target else unmark_target,
+                *before, _STEP, *after, sim_kernels.aoi_coverage, action_masks, _OBSERVE,
+                _copy_observation, _nothing if self.show_target else unmark_target,
             )  # fmt: skip
-            proxy, self._fused = _fused(kernels, tuple(len(p) for p in parts), result=2)
+            parts = [
+                *before_args,
+                (self.actions, *world_args),
+                *after_args,
+                (w.aoi_mass, w.aoi_total, w.map_index, self.coverage),
+                (w.flyable, w.map_index, w.pos, self.mask),
+                observe,
+                (*observe[-2:], self.state, self.ego),  # the world's own state and ego
+                () if self.show_target else unmark,
+            ]
+            counts = tuple(len(p) for p in parts)
+            proxy, self._fused = _fused(kernels, counts, result=len(before) + 1)
             self._args = proxy(*(arg for part in parts for arg in part))
             self._world_args = world_args
         return self._args
 
-    def step(self, action: int, *, end_bonus: bool) -> tuple[float, bool, bool]:
-        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
-        (reward, terminated, truncated). ``end_bonus``: R_e's bonus on the leg's last step."""
+    def _run(self, action: int) -> Any:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe in one call."""
         self.actions[0] = action
         args = self._arguments()  # first: it may make the fused function
-        if self._fused(args):
-            self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
-        terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
-        reward = self.rewards[0]
-        if end_bonus and (terminated or truncated):
-            w = self.world
-            reward += self.reward.end_bonus(w, _ONE, w.target_region[_ONE])[0]
-        return float(reward), terminated, truncated
+        return self._fused(args)
 
     def metrics(self) -> dict[str, Any]:
         """:func:`~aoisearch.envs.task.metrics_info` of the mission after the step, one value
@@ -268,3 +251,102 @@ class LegStep:
             "step": w.steps[0],
             "action_mask": self.mask[0].copy(),
         }
+
+
+class LegStep(_FusedStep):
+    """One step of a leg task (Navigate-v1, Exploit-v1) over a world of one mission.
+
+    Args:
+        world: the task's world (see :func:`leg_step_applies`).
+        legs: the task's leg tracker.
+        reward: the task's reward.
+        with_offset: the state keeps the offset to T_L (navigation).
+        show_target: m_t keeps the T_L mark (navigation).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        legs: LegTracker,
+        reward: LegReward,
+        *,
+        with_offset: bool,
+        show_target: bool,
+    ) -> None:
+        super().__init__(world, with_offset=with_offset, show_target=show_target)
+        self.legs, self.reward = legs, reward
+        self.check = np.zeros(1, dtype=np.bool_)
+
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        w = self.world
+        info = w.last_step
+        rules = self.legs.rule_arguments(
+            w, info.active, True, info.done, self.terminated, self.truncated, self.check
+        )
+        return (
+            [_clear],
+            [(self.terminated, self.truncated)],
+            [leg_rules, leg_reward_kernel],
+            [rules, self.reward.kernel_arguments(w, info, self.rewards)],
+        )
+
+    def step(self, action: int, *, end_bonus: bool) -> tuple[float, bool, bool]:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
+        (reward, terminated, truncated). ``end_bonus``: R_e's bonus on the leg's last step."""
+        if self._run(action):  # kappa_2 checks are due
+            self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
+        terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
+        reward = self.rewards[0]
+        if end_bonus and (terminated or truncated):
+            w = self.world
+            reward += self.reward.end_bonus(w, _ONE, w.target_region[_ONE])[0]
+        return float(reward), terminated, truncated
+
+
+class MissionStep(_FusedStep):
+    """One step of Mission-v1 over a world of one mission: the global view's edge snapshot
+    before the world's step, its update, the reward and the end after it.
+
+    Args:
+        task: the mission task (see :func:`mission_step_applies`).
+    """
+
+    def __init__(self, task: MissionTask) -> None:
+        super().__init__(task.world, with_offset=False, show_target=False)
+        self.task = task
+        self.pos_before = np.zeros((1, 2), dtype=np.int64)
+
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        t, w = self.task, self.world
+        info, s, block = w.last_step, w.config.camera_half_size, t.config.global_block
+        edges = (s, self.pos_before, self.actions, w.seen, t._edges)
+        view = (
+            s, block, self.pos_before, w.pos, info.active, info.prev_visits, w.known, t._edges,
+            t.inv_cells, t.view,
+        )  # fmt: skip
+        reward = (info.new_truth, t._aoi_total, float(t.config.reward_scale), self.rewards)
+        return (
+            [env_kernels.copy_rows, env_kernels.snapshot_edges],
+            [(w.pos, self.pos_before), edges],
+            [env_kernels.mission_ends, env_kernels.update_view, mission_reward_kernel],
+            [(info.done, info.active, self.terminated), view, reward],
+        )
+
+    def step(self, action: int) -> tuple[float, bool]:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
+        (reward, terminated)."""
+        self._run(action)
+        return float(self.rewards[0]), bool(self.terminated[0])
+
+
+def mission_step_applies(task: MissionTask) -> bool:
+    """Whether :class:`MissionStep` steps and observes the mission task exactly as its batched
+    step: one mission of one drone, no return-to-home (it may fly another move than the
+    agent's, and lands in a kernel more), no ablation."""
+    w = task.world
+    return (
+        w.num_missions == 1
+        and not isinstance(w, FleetWorld)
+        and not w.config.return_home
+        and ablation_off(task.config.ablation, w)
+    )
