@@ -2,10 +2,11 @@
 
 The raw world does ``World.step`` + ``World.observe`` (its observations stay in its buffers); a
 vector environment also computes rewards, ends, autoresets and infos, and hands out fresh
-observation arrays. Both run the same random actions on the same 180 x 180 maps, for
-B = 1, 64, 1024, after a warm-up so Numba compilation is not counted; the measurements are
-interleaved in short chunks and the median chunk rate of each is kept (the machine may be
-shared: the load average is recorded).
+observation arrays (or, with ``copy=False`` -- Gymnasium's ``SyncVectorEnv`` convention -- its
+own read-only buffers where nothing changes them). All run the same random actions on the same
+180 x 180 maps, for B = 1, 64, 1024, after a warm-up so Numba compilation is not counted; the
+measurements are interleaved in short chunks and the median chunk rate of each is kept (the
+machine may be shared: the load average is recorded).
 Prints a table and writes ``benchmarks/results/vector_env.json`` stamped with the git revision.
 
 Run: ``.venv/bin/python benchmarks/vector_env.py [--seconds S] [--threads N]``
@@ -67,11 +68,22 @@ def _steppers(maps: list, batch: int, world: WorldConfig) -> dict[str, Callable]
         raw.step(actions)
         raw.observe()
 
-    envs = {
-        "Navigate-v1": NavigateVectorEnv(batch, NavigateEnvConfig(world=world), maps=maps),
-        "Exploit-v1": ExploitVectorEnv(batch, ExploitEnvConfig(world=world), maps=maps),
-        "Mission-v1": MissionVectorEnv(batch, MissionEnvConfig(world=world), maps=maps),
-    }
+    envs = {}
+    for copy in (True, False):
+        tag = "" if copy else " copy=False"
+        envs.update(
+            {
+                f"Navigate-v1{tag}": NavigateVectorEnv(
+                    batch, NavigateEnvConfig(world=world), maps=maps, copy=copy
+                ),
+                f"Exploit-v1{tag}": ExploitVectorEnv(
+                    batch, ExploitEnvConfig(world=world), maps=maps, copy=copy
+                ),
+                f"Mission-v1{tag}": MissionVectorEnv(
+                    batch, MissionEnvConfig(world=world), maps=maps, copy=copy
+                ),
+            }
+        )
     steppers: dict[str, Callable] = {"raw world": raw_step}
     for name, env in envs.items():
         env.reset(seed=0)
@@ -109,9 +121,9 @@ def main() -> None:
                 }
             )
         del steppers
-    print(f"{'B':>6} {'stepper':>12} {'env-steps/s':>14} {'vs raw':>8}")
+    print(f"{'B':>6} {'stepper':>22} {'env-steps/s':>14} {'vs raw':>8}")
     for row in rows:
-        print(f"{row['batch']:>6} {row['stepper']:>12} {row['rate']:>14,.0f} {row['vs_raw']:>8.2f}")
+        print(f"{row['batch']:>6} {row['stepper']:>22} {row['rate']:>14,.0f} {row['vs_raw']:>8.2f}")
     out = Path(__file__).parent / "results" / "vector_env.json"
     out.parent.mkdir(exist_ok=True)
     record = {

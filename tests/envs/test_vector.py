@@ -102,3 +102,37 @@ def test_seeded_vector_resets_repeat(env_id: str) -> None:
         run += [envs.step(row) for row in actions]
         out.append(run)
     assert data_equivalence(out[0], out[1], exact=True)
+
+
+def test_copy_false_gives_the_same_data_in_the_envs_own_buffers(env_id: str) -> None:
+    """copy=False (SyncVectorEnv's convention): the same observations, read-only, in buffers the
+    next step overwrites; Mission's global view is the task's own, never copied."""
+    n = 4
+    fresh = natives(env_id, n)
+    own = gym.make_vec(
+        env_id,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        config=small_configs()[env_id],
+        maps=blob_maps(),
+        copy=False,
+    )
+    rng = np.random.default_rng(3)
+    a, b = fresh.reset(seed=5), own.reset(seed=5)
+    assert data_equivalence(a, b, exact=True)
+    kept = None
+    for _ in range(120):
+        actions = rng.integers(0, 5, size=n)
+        a, b = fresh.step(actions), own.step(actions)
+        assert data_equivalence(a, b, exact=True)
+        obs = b[0]
+        assert not obs["state"].flags.writeable  # ego too where m_t keeps the T_L mark
+        assert obs["ego"].flags.writeable == (env_id != "aoisearch/Navigate-v1")
+        if kept is not None:  # the last step's arrays are this step's buffers
+            assert np.shares_memory(kept, obs["state"])
+        kept = obs["state"]
+    if "global" in b[0]:
+        assert not b[0]["global"].flags.writeable
+        assert np.shares_memory(b[0]["global"], own.unwrapped.task.view)
+    fresh.close()
+    own.close()

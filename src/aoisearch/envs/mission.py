@@ -30,6 +30,12 @@ from aoisearch.types import BoolArray, Float64Array, IntArray
 _NEW_MISSION = StartConfig(carry_knowledge=False)
 
 
+def _read_only(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 def budget_left(world: World) -> np.ndarray:
     """(B,) float32 the fraction of each mission's budget left (the ``budget`` observation)."""
     return 1.0 - world.steps.astype(np.float32) / np.float32(world.config.budget_steps)
@@ -150,16 +156,19 @@ class MissionTask:
         }
         return obs, reward, terminated, False, single.metrics()
 
-    def observe(self) -> dict[str, np.ndarray]:
-        """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1)."""
+    def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1): fresh
+        float32 arrays (``copy=False``: state and global are the world's and the task's own
+        buffers, read-only, overwritten by the next step; :func:`observe_fresh`)."""
         w = self.world
         state, ego = observe_fresh(
-            w, self.config.ablation, with_offset=False, show_target=False, window_moves=True
-        )
+            w, self.config.ablation, with_offset=False, show_target=False, window_moves=True,
+            copy=copy,
+        )  # fmt: skip
         return {
             "state": state,
             "ego": ego,
-            "global": self.view.copy(),
+            "global": self.view.copy() if copy else _read_only(self.view),
             "budget": budget_left(w)[:, None],
         }
 
@@ -230,5 +239,8 @@ class MissionVectorEnv(TaskVectorEnv):
         config: MissionEnvConfig | Mapping[str, Any] | None = None,
         *,
         maps: MapsArg = None,
+        copy: bool = True,
     ) -> None:
-        super().__init__(MissionTask(as_config(MissionEnvConfig, config), maps, num_envs))
+        super().__init__(
+            MissionTask(as_config(MissionEnvConfig, config), maps, num_envs), copy=copy
+        )

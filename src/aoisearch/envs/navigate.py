@@ -116,10 +116,11 @@ class NavigateTask:
         obs = {"state": single.state[0].copy(), "ego": single.ego[0].copy()}
         return obs, reward, terminated, truncated, info
 
-    def observe(self) -> dict[str, np.ndarray]:
-        """state (B, F + 6) and ego (B, E, E), fresh float32 arrays."""
+    def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the
+        world's own buffers, read-only, overwritten by the next step; :func:`observe_fresh`)."""
         state, ego = observe_fresh(
-            self.world, self.config.ablation, with_offset=True, show_target=True
+            self.world, self.config.ablation, with_offset=True, show_target=True, copy=copy
         )
         return {"state": state, "ego": ego}
 
@@ -198,7 +199,8 @@ class NavigateVectorEnv(TaskVectorEnv):
         *,
         maps: MapsArg = None,
         shaping: Shaping | None = None,
+        copy: bool = True,
     ) -> None:
         super().__init__(
-            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping)
+            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping), copy=copy
         )

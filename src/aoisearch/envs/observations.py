@@ -56,6 +56,7 @@ def observe_fresh(
     show_target: bool,
     missions: IntArray | None = None,
     window_moves: bool = False,
+    copy: bool = True,
 ) -> tuple[FloatArray, FloatArray]:
     """(state, ego) of every mission (or of ``missions``, one row each) in new arrays.
 
@@ -76,6 +77,9 @@ def observe_fresh(
             its missions keep :attr:`EgoMode.FOLLOW`); large batches then have the world write
             the new arrays directly, as bringing its own buffers up to date would rewrite every
             window anyway.
+        copy: False: where the world's own (read-only) buffers need no change -- no ablation,
+            and for ego the T_L mark shown -- hand them out as they are instead of a copy
+            (overwritten by the world's next observation; a vector env's ``copy=False``).
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
@@ -84,8 +88,13 @@ def observe_fresh(
         # the world brings its own buffers up to date (a few cells per mission); one copy each
         idx = None
         own = world.observe()
-        state = (own.state if with_offset else own.state[:, : layout.size]).copy()
-        ego = own.ego.copy()
+        binary = ablation.binary_visits and c.visit_encoding != "binary"
+        state = own.state if with_offset else own.state[:, : layout.size]
+        if copy or ablation.no_visits or binary:
+            state = state.copy()
+        ego = own.ego
+        if copy or ablation.no_ego_map or not show_target:
+            ego = ego.copy()
     else:
         idx = (
             np.arange(world.num_missions, dtype=np.int64)

@@ -52,8 +52,9 @@ class Task(Protocol):
         """Step all missions but those in ``hold``; return (B,) reward, terminated, truncated."""
         ...
 
-    def observe(self) -> dict[str, np.ndarray]:
-        """Fresh (B, ...) observation arrays of every mission."""
+    def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """Fresh (B, ...) observation arrays of every mission (``copy=False``: the task's own
+        buffers where nothing changes them, read-only, overwritten by the next step)."""
         ...
 
     def info(self) -> dict[str, np.ndarray]:

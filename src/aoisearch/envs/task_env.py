@@ -101,6 +101,10 @@ class TaskVectorEnv(VectorEnv):
 
     Args:
         task: the task over a world of ``num_envs`` missions.
+        copy: True: reset and step return fresh observation arrays (as
+            :class:`gymnasium.vector.SyncVectorEnv`'s ``copy``); False: where nothing changes
+            them, the world's and the task's own buffers -- read-only, overwritten by the next
+            step, so copy what you keep (a rollout buffer that copies its inputs needs none).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium declares it an attribute)
@@ -108,8 +112,9 @@ class TaskVectorEnv(VectorEnv):
         "render_modes": [],
     }
 
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Task, *, copy: bool = True) -> None:
         self.task = task
+        self.copy = bool(copy)
         self.num_envs = task.world.num_missions
         self.single_observation_space = task.observation_space
         self.single_action_space = spaces.Discrete(NUM_ACTIONS)
@@ -163,7 +168,7 @@ class TaskVectorEnv(VectorEnv):
         seeded = np.array([seeds[i] is not None for i in missions], dtype=np.bool_)
         rngs = [self._rngs[i] for i in missions]
         self.task.reset_missions(missions, rngs, seeded, options)  # type: ignore[arg-type]
-        obs = self.task.observe()
+        obs = self.task.observe(copy=self.copy)
         self._autoreset[missions] = False
         present = np.zeros(n, dtype=np.bool_)
         present[missions] = True
@@ -180,7 +185,7 @@ class TaskVectorEnv(VectorEnv):
             seeded = np.zeros(restart.size, dtype=np.bool_)
             self.task.reset_missions(restart, rngs, seeded, None)  # type: ignore[arg-type]
         reward, terminated, truncated = self.task.step(actions, restart)
-        obs = self.task.observe()
+        obs = self.task.observe(copy=self.copy)
         self._autoreset = terminated | truncated
         info = self._with_masks(self.task.info(), np.ones(self.num_envs, dtype=np.bool_))
         return obs, reward, terminated, truncated, info
