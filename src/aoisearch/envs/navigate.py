@@ -102,19 +102,13 @@ class NavigateTask:
         return reward, terminated, truncated
 
     def step_single(self, action: int) -> SingleStep | None:
-        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one compiled
-        call (:mod:`aoisearch.envs.single`): observation, reward, terminated, truncated and info
-        of ``action`` (checked by the caller), one value per key; None where that path does not
-        apply (shaping, return-to-home, an ablation, a fleet: call the batched methods)."""
+        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one
+        compiled call (:meth:`aoisearch.envs.single.LegStep.step_single`); None where that path
+        does not apply (shaping, return-to-home, an ablation, a fleet: the batched methods)."""
         single = self._single
         if single is None or not single.ready():
             return None
-        reward, terminated, truncated = single.step(action, end_bonus=False)
-        info = single.metrics()
-        info["episode_step"] = self.legs.steps[0]
-        info["target_region"] = self.world.target_region[0]
-        obs = {"state": single.state[0].copy(), "ego": single.ego[0].copy()}
-        return obs, reward, terminated, truncated, info
+        return single.step_single(action, exploit=False)
 
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the

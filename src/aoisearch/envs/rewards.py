@@ -142,30 +142,18 @@ def _leg_reward(info: StepInfo, p: FloatArray, constants: tuple[Any, ...]) -> Fl
     return out
 
 
-def _navigate_constants(
-    config: NavigateRewardConfig, aoi_threshold: float, binary_visits: bool
+def _constants(
+    config: NavigateRewardConfig | ExploitRewardConfig, aoi_threshold: float, binary_visits: bool
 ) -> tuple[Any, ...]:
+    """R_n's constants, or R_e's (no target or region bonus)."""
+    navigate = isinstance(config, NavigateRewardConfig)
     return _leg_constants(
         aoi_scale=config.aoi_scale,
         revisit_penalty=config.revisit_penalty,
         flat_revisits=config.revisit_scaling == "flat" or binary_visits,
         hover_penalty=config.hover_penalty,
-        target_bonus=config.local_target_bonus,
-        region_bonus=config.region_bonus,
-        aoi_threshold=aoi_threshold,
-    )
-
-
-def _exploit_constants(
-    config: ExploitRewardConfig, aoi_threshold: float, binary_visits: bool
-) -> tuple[Any, ...]:
-    return _leg_constants(
-        aoi_scale=config.aoi_scale,
-        revisit_penalty=config.revisit_penalty,
-        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
-        hover_penalty=config.hover_penalty,
-        target_bonus=0.0,
-        region_bonus=0.0,
+        target_bonus=config.local_target_bonus if navigate else 0.0,  # type: ignore[union-attr]
+        region_bonus=config.region_bonus if navigate else 0.0,  # type: ignore[union-attr]
         aoi_threshold=aoi_threshold,
     )
 
@@ -187,7 +175,7 @@ def navigate_reward(
         aoi_threshold: epsilon, a cell holds AoI when p exceeds it (``WorldConfig.aoi_threshold``).
         binary_visits: V is binary (1 on any revisit) rather than graded.
     """
-    return _leg_reward(info, p, _navigate_constants(config, aoi_threshold, binary_visits))
+    return _leg_reward(info, p, _constants(config, aoi_threshold, binary_visits))
 
 
 def exploit_reward(
@@ -199,7 +187,7 @@ def exploit_reward(
     binary_visits: bool = False,
 ) -> Float64Array:
     """(B,) R_e of one step, without the end-of-episode bonus (:func:`exploit_end_bonus`)."""
-    return _leg_reward(info, p, _exploit_constants(config, aoi_threshold, binary_visits))
+    return _leg_reward(info, p, _constants(config, aoi_threshold, binary_visits))
 
 
 def region_imaged_fraction(world: World, missions: IntArray, regions: IntArray) -> Float64Array:
@@ -399,9 +387,7 @@ class LegReward:
         if world.config is not self._config:  # the reward's constants under this world's config
             c, wc = self.reward, world.config
             binary = wc.visit_encoding == "binary" or self.binary_visits
-            navigate = isinstance(c, NavigateRewardConfig)
-            make = _navigate_constants if navigate else _exploit_constants
-            self._constants = make(c, wc.aoi_threshold, binary)  # type: ignore[arg-type]
+            self._constants = _constants(c, wc.aoi_threshold, binary)
             self._config = wc
         p = np.asarray(cell_values(world, info, self.source), dtype=np.float32)
         return (

@@ -290,6 +290,20 @@ class LegStep(_FusedStep):
             [rules, self.reward.kernel_arguments(w, info, self.rewards)],
         )
 
+    def step_single(self, action: int, *, exploit: bool) -> SingleStep:
+        """The single env's step of ``action`` (checked by the caller): observation, reward,
+        terminated, truncated and info (the task's ``info`` keys, one value each). ``exploit``:
+        Exploit-v1 (R_e's end bonus, the kappa_2 gain in the info)."""
+        reward, terminated, truncated = self.step(action, end_bonus=exploit)
+        w, legs = self.world, self.legs
+        info = self.metrics()
+        info["episode_step"] = legs.steps[0]
+        info["target_region"] = w.target_region[0]
+        if exploit:
+            info["gain"] = legs.gain[0]
+        obs = {"state": self.state[0].copy(), "ego": self.ego[0].copy()}
+        return obs, reward, terminated, truncated, info
+
     def step(self, action: int, *, end_bonus: bool) -> tuple[float, bool, bool]:
         """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
         (reward, terminated, truncated). ``end_bonus``: R_e's bonus on the leg's last step."""
