@@ -33,6 +33,7 @@ from aoisearch.training.belief_train import (
     BeliefTrainConfig,
     auroc,
     evaluate_belief,
+    make_samples,
     masked_bce,
     mining_split,
     train_belief,
@@ -306,3 +307,17 @@ def test_an_expert_on_given_weights_equals_the_expert_of_the_whole_run(tmp_path)
         assert torch.equal(v, b.state_dict()[k]), k
     with pytest.raises(ConfigError, match="init_trunk only starts a mining expert"):
         replace(TINY, init_trunk="weights/belief")
+
+
+def test_the_mining_windows_fly_their_own_methods() -> None:
+    """mining_methods: the mining states come from those methods, the generated ones from
+    ``methods``; an empty tuple is refused."""
+    config = replace(TINY, methods=("lawnmower",), mining_methods=("greedy", "lawnmower"))
+    samples = make_samples(config, "val")
+    mining = samples.family == FAMILIES.index("mining")
+    assert sorted(set(samples.method[mining].tolist())) == [0, 1]
+    assert set(samples.method[~mining].tolist()) == {0}
+    one = make_samples(replace(config, mining_methods=None), "val")
+    assert (one.family == FAMILIES.index("mining")).sum() * 2 == mining.sum()
+    with pytest.raises(ConfigError, match="mining_methods"):
+        replace(TINY, mining_methods=())

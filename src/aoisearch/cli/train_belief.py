@@ -38,6 +38,20 @@ def belief(
             help="Belief weights (stem) whose U-Net to keep: train only the mining expert on it.",
         ),
     ] = None,
+    mining_seeds: Annotated[
+        int, typer.Option("--mining-seeds", help="Missions per mining window and method.")
+    ] = 1,
+    mining_methods: Annotated[
+        str | None,
+        typer.Option(
+            "--mining-methods",
+            help="Comma-separated truth-blind methods flown over the mining windows (default: "
+            "the generated maps' methods; viewplan flies the shipped belief).",
+        ),
+    ] = None,
+    expert_lr: Annotated[
+        float, typer.Option("--expert-lr", help="Adam's learning rate of the mining expert.")
+    ] = 1e-3,
     snapshots: Annotated[
         int, typer.Option("--snapshots", help="States photographed per mission.")
     ] = 8,
@@ -62,7 +76,9 @@ def belief(
     config = BeliefTrainConfig(
         epochs=epochs, maps_per_preset=maps_per_preset, mining_windows=mining_windows,
         snapshots=snapshots, max_steps=max_steps, seed=seed, threads=threads,
-        expert_epochs=expert_epochs, init_trunk=init_trunk,
+        expert_epochs=expert_epochs, init_trunk=init_trunk, expert_lr=expert_lr,
+        mining_seeds=mining_seeds,
+        mining_methods=tuple(mining_methods.split(",")) if mining_methods else None,
         network=BeliefNetConfig(mining_expert=expert_epochs > 0),
     )  # fmt: skip
     record = train_belief(config, out, resume=resume, overwrite=overwrite, progress=progress)

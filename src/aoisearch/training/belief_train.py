@@ -95,6 +95,10 @@ class BeliefTrainConfig:
     """Loss weight of a mining state's cells relative to a generated state's."""
     methods: tuple[str, ...] = ("greedy", "viewplan-local", "lawnmower")
     """Truth-blind methods whose missions give the states."""
+    mining_methods: tuple[str, ...] | None = None
+    """Truth-blind methods flown over the mining windows (None: ``methods``). ``viewplan``
+    here flies the belief of the weights shipped at the time (the states the planner asks the
+    belief about)."""
     num_seeds: int = 1
     """Missions per map and method."""
     snapshots: int = 8
@@ -130,6 +134,10 @@ class BeliefTrainConfig:
         owner = "BeliefTrainConfig"
         object.__setattr__(self, "presets", tuple(self.presets))
         object.__setattr__(self, "methods", tuple(self.methods))
+        if self.mining_methods is not None:
+            object.__setattr__(self, "mining_methods", tuple(self.mining_methods))
+            if not self.mining_methods:
+                raise ConfigError(f"{owner}.mining_methods must name a method or be None; got ()")
         check_generator_presets(owner, self.presets)
         check_int(owner, "maps_per_preset", self.maps_per_preset, 1)
         check_int(owner, "val_maps_per_preset", self.val_maps_per_preset, 1)
@@ -228,7 +236,7 @@ def make_samples(config: BeliefTrainConfig, split: str) -> BeliefSamples:
         count = config.mining_windows if split == "train" else config.mining_val_windows
         parts.append(
             collect(
-                mining_split(split, count), config.methods,
+                mining_split(split, count), config.mining_methods or config.methods,
                 num_seeds=config.mining_seeds, snapshots=config.snapshots,
                 max_steps=config.max_steps, min_step=config.min_step, seed=seed + 7919,
                 family=FAMILIES.index("mining"),
