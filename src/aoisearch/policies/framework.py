@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba as nb
 import numpy as np
 
 from aoisearch.errors import ConfigError
@@ -116,8 +117,9 @@ class RegionController:
     def _exploit(self, world: World, missions: IntArray, regions: IntArray) -> None:
         self.legs.begin(world, missions, regions, Phase.EXPLOIT)
 
-    def _hand_over(self, world: World) -> None:
-        active = ~world.done & ~self.stopped  # a stopped mission hovers: nothing to hand over
+    def _hand_over(self, world: World, active: BoolArray) -> None:
+        """Apply the hand-over rules to the ``active`` (B,) missions' legs (a stopped mission
+        hovers: nothing to hand over)."""
         legs = self.legs
         terminated, truncated = legs.update(world, active)
         ended = terminated | truncated
@@ -143,10 +145,9 @@ class RegionController:
         if self.stop_window is None:
             return
         steps = world.steps
-        check = ~world.done & ~self.stopped & (steps % STOP_CHECK_EVERY == 0) & (steps > 0)
-        if not check.any():
+        idx = _due_checks(steps, world.done, self.stopped, STOP_CHECK_EVERY)
+        if idx.size == 0:
             return
-        idx = np.flatnonzero(check)
         slots = self._detected.shape[1]
         slot = (steps[idx] // STOP_CHECK_EVERY) % slots
         now = world.region_aoi_seen[idx].sum(axis=1)
@@ -159,8 +160,8 @@ class RegionController:
     def act(self, world: World) -> IntArray:
         """Hand over where a rule says so, then ask each sub-policy for its missions' actions."""
         self._stop_stalled(world)
-        self._hand_over(world)
         active = ~world.done & ~self.stopped
+        self._hand_over(world, active)
         actions = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
         for phase, fn in ((Phase.NAVIGATE, self.navigate_fn), (Phase.EXPLOIT, self.exploit_fn)):
             mask = active & (self.phase == int(phase))
@@ -172,3 +173,19 @@ class RegionController:
 
 STOP_CHECK_EVERY = 100
 """Steps between two tests of the stall rule (``RegionController.stop_window``)."""
+
+
+@nb.njit(cache=True, nogil=True)
+def _due_checks(steps, done, stopped, every):  # pragma: no cover - jitted
+    """The missions, neither done nor stopped, whose step count is a positive multiple of
+    ``every`` (the stall rule's check is due)."""
+    due = 0
+    for b in range(steps.shape[0]):
+        due += not done[b] and not stopped[b] and steps[b] > 0 and steps[b] % every == 0
+    out = np.empty(due, dtype=np.int64)
+    due = 0
+    for b in range(steps.shape[0]):
+        if not done[b] and not stopped[b] and steps[b] > 0 and steps[b] % every == 0:
+            out[due] = b
+            due += 1
+    return out
