@@ -278,3 +278,32 @@ def test_every_other_method_with_one_drone_per_mission_flies_as_the_single_drone
         flown.append((np.stack(path), world.target_region.copy(), world.seen.copy()))
     for a, b in zip(*flown, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("drones", [2, 4])
+def test_no_two_drones_of_a_mission_exploit_one_region(drones: int) -> None:
+    """After a kappa_1 timeout a drone exploits where it stands only if no other drone of its
+    mission holds that region (else it navigates anew): hovering drones all time out where they
+    started, mostly in one region."""
+    from aoisearch.sim import HandoverConfig
+    from aoisearch.sim.handover import Phase
+
+    world = _world(drones, budget=200)
+
+    def hover(w: World, mask: np.ndarray) -> np.ndarray:
+        return np.full(w.num_missions, int(Action.HOVER))
+
+    controller = RegionController(
+        hover, hover, regions=(3, 3), handover=HandoverConfig(navigate_max_steps=4)
+    )
+    controller.reset(world)
+    exploiting_legs = 0
+    while not world.done.all():
+        world.step(controller.act(world))
+        for m in range(world.missions):
+            rows = np.arange(m * drones, (m + 1) * drones)
+            ex = rows[controller.phase[rows] == int(Phase.EXPLOIT)]
+            exploiting_legs += ex.size
+            regions = world.target_region[ex].tolist()
+            assert len(set(regions)) == len(regions), (m, regions)
+    assert exploiting_legs > 0

@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 
 from aoisearch.errors import ConfigError
-from aoisearch.policies.claims import drone_order, held_regions
+from aoisearch.policies.claims import drone_order, drones_of, held_regions
 from aoisearch.sim import Action, HandoverConfig, SelectorConfig, World
 from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
@@ -136,9 +136,29 @@ class RegionController:
             nav_ended |= back
             arrived |= back
         start = np.flatnonzero(nav_ended)
+        if drones_of(world) > 1:
+            self._exploit_claimed(world, start, arrived[start], active)
+            return
         # after a kappa_1 timeout the drone exploits where it is
         here = np.where(arrived[start], world.target_region[start], world.current_region[start])
         self._exploit(world, start, here)
+
+    def _exploit_claimed(
+        self, world: World, start: IntArray, arrived: BoolArray, active: BoolArray
+    ) -> None:
+        """A fleet's drones whose navigation ended: those that arrived exploit their target;
+        after a kappa_1 timeout a drone exploits where it is unless another drone of its mission
+        holds that region, and then navigates anew (the selector skipping the held regions).
+        Timed-out drones decide in drone order, each seeing the choices of those before it."""
+        self._exploit(world, start[arrived], world.target_region[start[arrived]])
+        holding = active.copy()
+        for group in drone_order(world, start[~arrived]):
+            held = held_regions(world, group, holding)
+            assert held is not None  # a fleet: K > 1
+            here = world.current_region[group]
+            taken = held[np.arange(group.size), here]
+            self._exploit(world, group[~taken], here[~taken])
+            self._navigate(world, group[taken])
 
     def _stop_stalled(self, world: World) -> None:
         """Mark missions whose AoI detections stalled over the last ``stop_window`` steps."""
