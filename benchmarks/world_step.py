@@ -130,8 +130,9 @@ def main() -> None:
     record["return_home_1024_observations"] = homing_rate
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
+    drone_unit = unit.replace("env", "drone")
     print(
-        f"256 missions x 4 drones with observations: {int(fleet_rate)} {unit.replace('env', 'drone')} "
+        f"256 missions x 4 drones with observations: {int(fleet_rate)} {drone_unit} "
         f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
     )
     print(f"B=1024 with observations, navigation legs: {int(legs_rate)} {unit}")
