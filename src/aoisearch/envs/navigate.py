@@ -12,6 +12,7 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import Shaping
+from aoisearch.envs.single import LegStep, SingleStep, leg_step_applies
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -56,6 +57,11 @@ class NavigateTask:
         self.reward, self.world, self.starter, self.legs = build_leg_task(
             config, maps, num_missions, shaping, drones, share_cells
         )
+        self._single = (
+            LegStep(self.world, self.legs, self.reward, with_offset=True, show_target=True)
+            if leg_step_applies(self.world, self.reward, config.ablation)
+            else None
+        )
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -95,10 +101,20 @@ class NavigateTask:
         terminated, truncated = self.legs.update(w, info.active, advance=True, spent=info.done)
         return reward, terminated, truncated
 
-    def observe(self) -> dict[str, np.ndarray]:
-        """state (B, F + 6) and ego (B, E, E), fresh float32 arrays."""
+    def step_single(self, action: int) -> SingleStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one
+        compiled call (:meth:`aoisearch.envs.single.LegStep.step_single`); None where that path
+        does not apply (shaping, return-to-home, an ablation, a fleet: the batched methods)."""
+        single = self._single
+        if single is None or not single.ready():
+            return None
+        return single.step_single(action, exploit=False)
+
+    def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the
+        world's own buffers, read-only, overwritten by the next step; :func:`observe_fresh`)."""
         state, ego = observe_fresh(
-            self.world, self.config.ablation, with_offset=True, show_target=True
+            self.world, self.config.ablation, with_offset=True, show_target=True, copy=copy
         )
         return {"state": state, "ego": ego}
 
@@ -177,7 +193,8 @@ class NavigateVectorEnv(TaskVectorEnv):
         *,
         maps: MapsArg = None,
         shaping: Shaping | None = None,
+        copy: bool = True,
     ) -> None:
         super().__init__(
-            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping)
+            NavigateTask(as_config(NavigateEnvConfig, config), maps, num_envs, shaping), copy=copy
         )
