@@ -1,0 +1,366 @@
+"""The step of a single environment (B = 1) as one compiled call.
+
+A Gymnasium env stepped one action at a time pays for every Python call, every NumPy temporary
+and every argument Numba unboxes (80 ns each); at B = 1 those cost several times the work.
+:class:`LegStep` runs the kernels the batched leg tasks run -- the world's step
+(:func:`~aoisearch.sim.kernels.step_kernel`, serial), the leg rules
+(:func:`~aoisearch.sim.handover.leg_rules`), R_n / R_e
+(:func:`~aoisearch.envs.rewards.leg_reward_kernel`), the AoI coverage, the action mask and the
+update of the world's own observation buffers
+(:func:`~aoisearch.sim.observe_kernels.observe_update_kernel`) -- in one compiled call whose
+arguments come from their owners (:meth:`World.step_arguments`,
+:meth:`LegTracker.rule_arguments`, :meth:`LegReward.kernel_arguments`,
+:meth:`World.observe_update_arguments`) and travel as one struct holding the arrays
+themselves, kept between steps. What stays in Python is rare: the kappa_2 checks
+(:meth:`LegTracker.run_checks`) and R_e's end bonus. ``tests/envs/test_single.py`` checks the
+single env equals the batched task bit for bit on random rollouts.
+
+The fused function is compiled once per process (5-7 s of CPU; no disk cache: Numba's would not
+see a change of the kernels it calls, which live in other files), so an env takes its first
+:data:`FUSE_AFTER_STEPS` steps through the batched task -- the same results -- and a script that
+steps an env a few times (a checker, a test) never compiles it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numba as nb
+import numpy as np
+from numba.core import types
+from numba.experimental import structref
+
+from aoisearch.envs import kernels as env_kernels
+from aoisearch.envs.config import AblationConfig
+from aoisearch.envs.kernels import unmark_target
+from aoisearch.envs.rewards import leg_reward_kernel, mission_reward_kernel
+from aoisearch.sim import kernels as sim_kernels
+from aoisearch.sim import observe_kernels
+from aoisearch.sim.constants import NUM_ACTIONS
+from aoisearch.sim.fleet import FleetWorld
+from aoisearch.sim.handover import leg_rules
+from aoisearch.sim.paths import action_masks
+
+if TYPE_CHECKING:
+    from aoisearch.envs.mission import MissionTask
+    from aoisearch.envs.rewards import LegReward
+    from aoisearch.sim import World
+    from aoisearch.sim.handover import LegTracker
+
+FUSE_AFTER_STEPS = 2_000
+"""Steps an env takes through the batched task before it compiles (or reuses) the fused call."""
+
+_STEP = sim_kernels.SERIAL[sim_kernels.step_kernel]
+_OBSERVE = sim_kernels.SERIAL[observe_kernels.observe_update_kernel]
+_ONE = np.zeros(1, dtype=np.int64)
+
+
+@nb.njit(cache=True, nogil=True)
+def _clear(terminated, truncated):  # pragma: no cover - jitted
+    terminated[:] = False
+    truncated[:] = False
+
+
+@nb.njit(cache=True, nogil=True)
+def _copy_observation(state, ego, state_out, ego_out):  # pragma: no cover - jitted
+    """The world's own observation buffers (state cut to the task's layout) into the step's."""
+    state_out[:, :] = state[:, : state_out.shape[1]]
+    ego_out[:, :, :] = ego
+
+
+@nb.njit(cache=True, nogil=True)
+def _nothing():  # pragma: no cover - jitted
+    pass
+
+
+def _unliteral_fields(self: Any, fields: Any) -> tuple[tuple[str, Any], ...]:
+    return tuple((name, types.unliteral(kind)) for name, kind in fields)  # type: ignore[attr-defined]
+
+
+_PROXIES: dict[int, type] = {}
+
+
+def _proxy(count: int) -> type:
+    """A struct of ``count`` fields ``a0 ..``, passed to compiled code as one argument."""
+    proxy = _PROXIES.get(count)
+    if proxy is None:
+        name = f"FusedArgs{count}"
+        body = {"preprocess_fields": _unliteral_fields}
+        kind = structref.register(type(f"{name}Type", (types.StructRef,), body))  # type: ignore[attr-defined]
+        proxy = _PROXIES[count] = type(name, (structref.StructRefProxy,), {})
+        structref.define_proxy(proxy, kind, [f"a{j}" for j in range(count)])
+    return proxy
+
+
+def fuse(kernels: Sequence[Any], counts: Sequence[int], result: int) -> tuple[type, Any]:
+    """One compiled function that calls ``kernels`` in order, kernel i with the next
+    ``counts[i]`` arguments, and returns what kernel ``result`` returns; and the struct type
+    that carries the arguments to it (build it with the arguments, in order).
+
+    Numba unboxes every argument of a call (6 us for the leg step's 90); the struct is one
+    argument (a structref holds the arrays themselves, so the kernels write into them). The
+    source is generated from the counts, so it follows the kernels' own argument lists,
+    whatever they become.
+    """
+    names = [f"f{i}" for i in range(len(kernels))]
+    lines, start = [], 0
+    for i, count in enumerate(counts):
+        call = f"{names[i]}({', '.join(f'args.a{j}' for j in range(start, start + count))})"
+        lines.append(f"    {'out = ' if i == result else ''}{call}")
+        start += count
+    source = "def fused(args):\n" + "\n".join(lines) + "\n    return out\n"
+    namespace: dict[str, Any] = dict(zip(names, kernels, strict=True))
+    exec(compile(source, "<aoisearch.envs.single.fuse>", "exec"), namespace)
+    return _proxy(start), nb.njit(nogil=True)(namespace["fused"])
+
+
+SingleStep = tuple[dict[str, Any], float, bool, bool, dict[str, Any]]
+"""What a single env's step returns: observation, reward, terminated, truncated, info."""
+
+_FUSED: dict[tuple[Any, ...], tuple[type, Any]] = {}
+
+
+def _fused(kernels: tuple[Any, ...], counts: tuple[int, ...], result: int) -> tuple[type, Any]:
+    key = (kernels, counts, result)
+    if key not in _FUSED:
+        _FUSED[key] = fuse(kernels, counts, result)
+    return _FUSED[key]
+
+
+def ablation_off(ablation: AblationConfig, world: World) -> bool:
+    """The ablation changes no observation of this world."""
+    binary = ablation.binary_visits and world.config.visit_encoding != "binary"
+    return not (ablation.no_visits or ablation.no_ego_map or binary)
+
+
+def leg_step_applies(world: World, reward: LegReward, ablation: AblationConfig) -> bool:
+    """Whether :class:`LegStep` steps and observes this task exactly as the batched task: one
+    mission of one drone, no return-to-home (its landing is a kernel more), no shaping terms,
+    the detector's p (the truth's is a gather per step), no ablation."""
+    return (
+        world.num_missions == 1
+        and not isinstance(world, FleetWorld)
+        and not world.config.return_home
+        and reward.per_step_only
+        and reward.source == "detector"
+        and ablation_off(ablation, world)
+    )
+
+
+class _FusedStep:
+    """What the single envs' fused steps share: the world's step, the AoI coverage, the action
+    mask, the observation (the world's own buffers updated, copied out, T_L unmarked), the
+    first :attr:`steps_left` steps left to the batched task.
+
+    Attributes:
+        steps_left: steps the task takes through its batched methods before the fused call is
+            used (:meth:`ready` counts them down; 0: from now on).
+
+    Attributes (the last step's, overwritten by the next: copy to keep):
+        terminated, truncated: (1,) bool the episode's end.
+        rewards: (1,) float64 the step's reward.
+        coverage: (1,) float64 ``world.aoi_coverage``.
+        mask: (1, 5) bool ``world.action_mask()``.
+        state, ego: (1, F + 6 or F + 4), (1, E, E) float32, the task's observation.
+    """
+
+    def __init__(self, world: World, *, with_offset: bool, show_target: bool) -> None:
+        self.world, self.show_target = world, show_target
+        c = world.config
+        self.actions = np.zeros(1, dtype=np.int64)
+        self.terminated = np.zeros(1, dtype=np.bool_)
+        self.truncated = np.zeros(1, dtype=np.bool_)
+        self.rewards = np.zeros(1, dtype=np.float64)
+        self.coverage = np.zeros(1, dtype=np.float64)
+        self.mask = np.zeros((1, NUM_ACTIONS), dtype=np.bool_)
+        size = c.state_layout(with_offset=with_offset).size
+        self.state = np.zeros((1, size), dtype=np.float32)
+        self.ego = np.zeros((1, c.ego_side, c.ego_side), dtype=np.float32)
+        self.steps_left = FUSE_AFTER_STEPS
+        self._world_args: tuple[Any, ...] | None = None
+        self._args: Any = None
+        self._fused: Any = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the struct and the compiled function do not pickle: the copy gathers its own
+        state = self.__dict__.copy()
+        state.update(_world_args=None, _args=None, _fused=None)
+        return state
+
+    def ready(self) -> bool:
+        """Whether this step goes through the fused call (False for the first
+        :attr:`steps_left` calls: the task's batched methods take those)."""
+        if self.steps_left > 0:
+            self.steps_left -= 1
+            return False
+        return True
+
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        """The task's kernels and their arguments: before the world's step, after it (the
+        first kernel after it gives the fused call's result)."""
+        raise NotImplementedError
+
+    def _arguments(self) -> Any:
+        """The fused call's arguments, gathered again whenever the world's are (a world
+        attribute bound anew)."""
+        w = self.world
+        world_args = w.step_arguments()
+        if world_args is not self._world_args:
+            c = w.config
+            before, before_args, after, after_args = self._task_calls()
+            observe = w.observe_update_arguments()
+            unmark = (
+                _ONE, c.ego_half_size, c.mark_drone, w.pos, w.ego_center, w.local_target,
+                w.known, self.ego,
+            )  # fmt: skip
+            kernels = (
+                *before, _STEP, *after, sim_kernels.aoi_coverage, action_masks, _OBSERVE,
+                _copy_observation, _nothing if self.show_target else unmark_target,
+            )  # fmt: skip
+            parts = [
+                *before_args,
+                (self.actions, *world_args),
+                *after_args,
+                (w.aoi_mass, w.aoi_total, w.map_index, self.coverage),
+                (w.flyable, w.map_index, w.pos, self.mask),
+                observe,
+                (*observe[-2:], self.state, self.ego),  # the world's own state and ego
+                () if self.show_target else unmark,
+            ]
+            counts = tuple(len(p) for p in parts)
+            proxy, self._fused = _fused(kernels, counts, result=len(before) + 1)
+            self._args = proxy(*(arg for part in parts for arg in part))
+            self._world_args = world_args
+        return self._args
+
+    def _run(self, action: int) -> Any:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe in one call."""
+        self.actions[0] = action
+        args = self._arguments()  # first: it may make the fused function
+        return self._fused(args)
+
+    def metrics(self) -> dict[str, Any]:
+        """:func:`~aoisearch.envs.task.metrics_info` of the mission after the step, one value
+        per key (the single env's info)."""
+        w = self.world
+        return {
+            "aoi_coverage": self.coverage[0],
+            "flown_coverage": w.flown_coverage[0],
+            "imaged_area": w.imaged_area[0],
+            "step": w.steps[0],
+            "action_mask": self.mask[0].copy(),
+        }
+
+
+class LegStep(_FusedStep):
+    """One step of a leg task (Navigate-v1, Exploit-v1) over a world of one mission.
+
+    Args:
+        world: the task's world (see :func:`leg_step_applies`).
+        legs: the task's leg tracker.
+        reward: the task's reward.
+        with_offset: the state keeps the offset to T_L (navigation).
+        show_target: m_t keeps the T_L mark (navigation).
+    """
+
+    def __init__(
+        self,
+        world: World,
+        legs: LegTracker,
+        reward: LegReward,
+        *,
+        with_offset: bool,
+        show_target: bool,
+    ) -> None:
+        super().__init__(world, with_offset=with_offset, show_target=show_target)
+        self.legs, self.reward = legs, reward
+        self.check = np.zeros(1, dtype=np.bool_)
+
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        w = self.world
+        info = w.last_step
+        rules = self.legs.rule_arguments(
+            w, info.active, True, info.done, self.terminated, self.truncated, self.check
+        )
+        return (
+            [_clear],
+            [(self.terminated, self.truncated)],
+            [leg_rules, leg_reward_kernel],
+            [rules, self.reward.kernel_arguments(w, info, self.rewards)],
+        )
+
+    def step_single(self, action: int, *, exploit: bool) -> SingleStep:
+        """The single env's step of ``action`` (checked by the caller): observation, reward,
+        terminated, truncated and info (the task's ``info`` keys, one value each). ``exploit``:
+        Exploit-v1 (R_e's end bonus, the kappa_2 gain in the info)."""
+        reward, terminated, truncated = self.step(action, end_bonus=exploit)
+        w, legs = self.world, self.legs
+        info = self.metrics()
+        info["episode_step"] = legs.steps[0]
+        info["target_region"] = w.target_region[0]
+        if exploit:
+            info["gain"] = legs.gain[0]
+        obs = {"state": self.state[0].copy(), "ego": self.ego[0].copy()}
+        return obs, reward, terminated, truncated, info
+
+    def step(self, action: int, *, end_bonus: bool) -> tuple[float, bool, bool]:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
+        (reward, terminated, truncated). ``end_bonus``: R_e's bonus on the leg's last step."""
+        if self._run(action):  # kappa_2 checks are due
+            self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
+        terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
+        reward = self.rewards[0]
+        if end_bonus and (terminated or truncated):
+            w = self.world
+            reward += self.reward.end_bonus(w, _ONE, w.target_region[_ONE])[0]
+        return float(reward), terminated, truncated
+
+
+class MissionStep(_FusedStep):
+    """One step of Mission-v1 over a world of one mission: the global view's edge snapshot
+    before the world's step, its update, the reward and the end after it.
+
+    Args:
+        task: the mission task (see :func:`mission_step_applies`).
+    """
+
+    def __init__(self, task: MissionTask) -> None:
+        super().__init__(task.world, with_offset=False, show_target=False)
+        self.task = task
+        self.pos_before = np.zeros((1, 2), dtype=np.int64)
+
+    def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
+        t, w = self.task, self.world
+        info, s, block = w.last_step, w.config.camera_half_size, t.config.global_block
+        edges = (s, self.pos_before, self.actions, w.seen, t._edges)
+        view = (
+            s, block, self.pos_before, w.pos, info.active, info.prev_visits, w.known, t._edges,
+            t.inv_cells, t.view,
+        )  # fmt: skip
+        reward = (info.new_truth, t._aoi_total, float(t.config.reward_scale), self.rewards)
+        return (
+            [env_kernels.copy_rows, env_kernels.snapshot_edges],
+            [(w.pos, self.pos_before), edges],
+            [env_kernels.mission_ends, env_kernels.update_view, mission_reward_kernel],
+            [(info.done, info.active, self.terminated), view, reward],
+        )
+
+    def step(self, action: int) -> tuple[float, bool]:
+        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
+        (reward, terminated)."""
+        self._run(action)
+        return float(self.rewards[0]), bool(self.terminated[0])
+
+
+def mission_step_applies(task: MissionTask) -> bool:
+    """Whether :class:`MissionStep` steps and observes the mission task exactly as its batched
+    step: one mission of one drone, no return-to-home (it may fly another move than the
+    agent's, and lands in a kernel more), no ablation."""
+    w = task.world
+    return (
+        w.num_missions == 1
+        and not isinstance(w, FleetWorld)
+        and not w.config.return_home
+        and ablation_off(task.config.ablation, w)
+    )
