@@ -15,10 +15,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+import numba as nb
 import numpy as np
 
 from aoisearch.errors import ConfigError
-from aoisearch.policies.claims import drone_order, held_regions
+from aoisearch.policies.claims import drone_order, drones_of, held_regions
 from aoisearch.sim import Action, HandoverConfig, SelectorConfig, World
 from aoisearch.sim.handover import LegTracker, Phase
 from aoisearch.sim.selector import best_regions
@@ -116,8 +117,9 @@ class RegionController:
     def _exploit(self, world: World, missions: IntArray, regions: IntArray) -> None:
         self.legs.begin(world, missions, regions, Phase.EXPLOIT)
 
-    def _hand_over(self, world: World) -> None:
-        active = ~world.done & ~self.stopped  # a stopped mission hovers: nothing to hand over
+    def _hand_over(self, world: World, active: BoolArray) -> None:
+        """Apply the hand-over rules to the ``active`` (B,) missions' legs (a stopped mission
+        hovers: nothing to hand over)."""
         legs = self.legs
         terminated, truncated = legs.update(world, active)
         ended = terminated | truncated
@@ -134,19 +136,38 @@ class RegionController:
             nav_ended |= back
             arrived |= back
         start = np.flatnonzero(nav_ended)
+        if drones_of(world) > 1:
+            self._exploit_claimed(world, start, arrived[start], active)
+            return
         # after a kappa_1 timeout the drone exploits where it is
         here = np.where(arrived[start], world.target_region[start], world.current_region[start])
         self._exploit(world, start, here)
+
+    def _exploit_claimed(
+        self, world: World, start: IntArray, arrived: BoolArray, active: BoolArray
+    ) -> None:
+        """A fleet's drones whose navigation ended: those that arrived exploit their target;
+        after a kappa_1 timeout a drone exploits where it is unless another drone of its mission
+        holds that region, and then navigates anew (the selector skipping the held regions).
+        Timed-out drones decide in drone order, each seeing the choices of those before it."""
+        self._exploit(world, start[arrived], world.target_region[start[arrived]])
+        holding = active.copy()
+        for group in drone_order(world, start[~arrived]):
+            held = held_regions(world, group, holding)
+            assert held is not None  # a fleet: K > 1
+            here = world.current_region[group]
+            taken = held[np.arange(group.size), here]
+            self._exploit(world, group[~taken], here[~taken])
+            self._navigate(world, group[taken])
 
     def _stop_stalled(self, world: World) -> None:
         """Mark missions whose AoI detections stalled over the last ``stop_window`` steps."""
         if self.stop_window is None:
             return
         steps = world.steps
-        check = ~world.done & ~self.stopped & (steps % STOP_CHECK_EVERY == 0) & (steps > 0)
-        if not check.any():
+        idx = _due_checks(steps, world.done, self.stopped, STOP_CHECK_EVERY)
+        if idx.size == 0:
             return
-        idx = np.flatnonzero(check)
         slots = self._detected.shape[1]
         slot = (steps[idx] // STOP_CHECK_EVERY) % slots
         now = world.region_aoi_seen[idx].sum(axis=1)
@@ -159,8 +180,8 @@ class RegionController:
     def act(self, world: World) -> IntArray:
         """Hand over where a rule says so, then ask each sub-policy for its missions' actions."""
         self._stop_stalled(world)
-        self._hand_over(world)
         active = ~world.done & ~self.stopped
+        self._hand_over(world, active)
         actions = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
         for phase, fn in ((Phase.NAVIGATE, self.navigate_fn), (Phase.EXPLOIT, self.exploit_fn)):
             mask = active & (self.phase == int(phase))
@@ -172,3 +193,19 @@ class RegionController:
 
 STOP_CHECK_EVERY = 100
 """Steps between two tests of the stall rule (``RegionController.stop_window``)."""
+
+
+@nb.njit(cache=True, nogil=True)
+def _due_checks(steps, done, stopped, every):  # pragma: no cover - jitted
+    """The missions, neither done nor stopped, whose step count is a positive multiple of
+    ``every`` (the stall rule's check is due)."""
+    due = 0
+    for b in range(steps.shape[0]):
+        due += not done[b] and not stopped[b] and steps[b] > 0 and steps[b] % every == 0
+    out = np.empty(due, dtype=np.int64)
+    due = 0
+    for b in range(steps.shape[0]):
+        if not done[b] and not stopped[b] and steps[b] > 0 and steps[b] % every == 0:
+            out[due] = b
+            due += 1
+    return out
