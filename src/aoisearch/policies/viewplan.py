@@ -46,8 +46,9 @@ PLANNER_REFRESH: dict[str, object] = {"belief_every": 400, "belief_new_cells": 4
 """The refresh schedule of ``viewplan`` and ``viewplan-local`` (round 2 session 4), chosen on the
 validation missions (T = 6,000; AoI @1k / AUC / steps to 90 %): 100 `paper` missions of seed 500,
 200 / 800 0.551 / 0.802 / 2,416 -> 400 / 400 0.564 / 0.800 / 2,374; 160 mining validation
-missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400 no better); and
-cheaper: 100 x 18,000 paper missions 50.3 -> 46.3 s CPU (loaded machine)."""
+missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400 no better). It
+refreshes more often while new ground is imaged: 100 x 18,000 paper missions took 37.2 s of CPU
+against 31.2 s for 200 / 800 (alternated in one process, loaded machine; target 60 s)."""
 
 
 @dataclass(frozen=True, kw_only=True)
