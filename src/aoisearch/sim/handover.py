@@ -192,7 +192,7 @@ class LegTracker:
         truncated: BoolArray,
         check: BoolArray,
     ) -> tuple[object, ...]:
-        """The arguments of the compiled rules (:data:`leg_rules`) that :meth:`update` applies,
+        """The arguments of the compiled rules (:func:`leg_rules`) that :meth:`update` applies,
         writing into ``terminated``, ``truncated`` (all False before) and ``check`` (the kappa_2
         checks due, for :meth:`run_checks`). A caller that runs the rules inside its own compiled
         call (the single environment) keeps them: they are the arrays themselves."""
