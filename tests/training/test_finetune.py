@@ -44,7 +44,8 @@ class ScriptedController(RegionController):
         super().reset(world)
         self.log: list[np.ndarray] = []
 
-    def _hand_over(self, world: World) -> None:
+    def _hand_over(self, world: World, active: np.ndarray) -> None:
+        # the script hands over on its own schedule, stopped missions included
         active, t = ~world.done, self.legs.steps
         nav_len = 3 + np.arange(world.num_missions) % 4
         end_exp = np.flatnonzero(active & (self.phase == int(Phase.EXPLOIT)) & (t >= 11))
