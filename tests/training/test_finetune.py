@@ -44,6 +44,10 @@ class ScriptedController(RegionController):
         super().reset(world)
         self.log: list[np.ndarray] = []
 
+    def _stop_stalled(self, world: World) -> None:
+        for b, step in self.STOPS.items():
+            self.stopped[b] |= bool(world.steps[b] == step)
+
     def _hand_over(self, world: World, active: np.ndarray) -> None:
         # the script hands over on its own schedule, stopped missions included
         active, t = ~world.done, self.legs.steps
@@ -52,8 +56,6 @@ class ScriptedController(RegionController):
         end_nav = np.flatnonzero(active & (self.phase == int(Phase.NAVIGATE)) & (t >= nav_len))
         self._navigate(world, end_exp)
         self._exploit(world, end_nav, world.current_region[end_nav])
-        for b, step in self.STOPS.items():
-            self.stopped[b] |= bool(world.steps[b] == step)
         self.log.append(np.where(active & ~self.stopped, self.phase, -1))
 
 
