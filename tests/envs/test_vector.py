@@ -126,11 +126,13 @@ def test_copy_false_gives_the_same_data_in_the_envs_own_buffers(env_id: str) -> 
         a, b = fresh.step(actions), own.step(actions)
         assert data_equivalence(a, b, exact=True)
         obs = b[0]
-        assert not obs["state"].flags.writeable  # ego too where m_t keeps the T_L mark
-        assert obs["ego"].flags.writeable == (env_id != "aoisearch/Navigate-v1")
+        # the world's own buffers for every task: T_L's mark is written by the world or not
+        assert not obs["state"].flags.writeable
+        assert not obs["ego"].flags.writeable
         if kept is not None:  # the last step's arrays are this step's buffers
-            assert np.shares_memory(kept, obs["state"])
-        kept = obs["state"]
+            assert np.shares_memory(kept[0], obs["state"])
+            assert np.shares_memory(kept[1], obs["ego"])
+        kept = (obs["state"], obs["ego"])
     if "global" in b[0]:
         assert not b[0]["global"].flags.writeable
         assert np.shares_memory(b[0]["global"], own.unwrapped.task.view)

@@ -52,20 +52,20 @@ def _world(batch: int, seed: int, mark_drone: bool, binary: bool, s: int = 2) ->
     return World(_maps(seed), batch, _config(mark_drone, binary, s))
 
 
-def _assert_reference(world: World, obs: Observation) -> None:
+def _assert_reference(world: World, obs: Observation, show_target: bool = True) -> None:
     for row in range(world.num_missions):
-        state, ego = observation(world, row)
+        state, ego = observation(world, row, show_target)
         np.testing.assert_array_equal(obs.state[row], state, err_msg=f"state of row {row}")
         np.testing.assert_array_equal(obs.ego[row], ego, err_msg=f"m_t of row {row}")
 
 
-def _from_scratch(world: World) -> Observation:
+def _from_scratch(world: World, show_target: bool = True) -> Observation:
     c = world.config
     out = Observation(
         state=np.empty((world.num_missions, c.state_size), np.float32),
         ego=np.empty((world.num_missions, c.ego_side, c.ego_side), np.float32),
     )
-    return world.observe(out=out, missions=np.arange(world.num_missions))
+    return world.observe(out=out, missions=np.arange(world.num_missions), show_target=show_target)
 
 
 @pytest.mark.parametrize("parallel", [False, True])
@@ -81,6 +81,8 @@ def _from_scratch(world: World) -> Observation:
     # per step: 0 step + observe, 1 step twice then observe (a gap of two), 2 retarget some,
     # 3 reset some, 4 observe twice, 5 observe listed missions only (the own buffer untouched)
     events=st.lists(st.integers(0, 5), min_size=1, max_size=60),
+    # per observation: T_L's mark shown or not (an exploiter's m_t has none), in any order
+    marks=st.lists(st.booleans(), min_size=1, max_size=8),
 )
 def test_updated_observations_equal_observations_from_scratch(
     batch: int,
@@ -90,6 +92,7 @@ def test_updated_observations_equal_observations_from_scratch(
     s: int,
     parallel: bool,
     events: list[int],
+    marks: list[bool],
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     if parallel:
@@ -100,7 +103,8 @@ def test_updated_observations_equal_observations_from_scratch(
     world.set_targets(rng.integers(0, 9, batch), rng.integers(0, 3, batch))
     # the drone mostly keeps going one way: windows in navigate mode jump, in follow mode shift
     heading = rng.integers(0, 5, batch)
-    for event in events:
+    for k, event in enumerate(events):
+        show = marks[k % len(marks)]
         if event in (0, 1):
             for _ in range(event + 1):
                 turn = rng.random(batch) < 0.3
@@ -115,14 +119,14 @@ def test_updated_observations_equal_observations_from_scratch(
             some = np.flatnonzero(rng.random(batch) < 0.5)
             world.reset(rng.integers(0, 1000, some.size), missions=some)
         elif event == 4:
-            world.observe()
+            world.observe(show_target=not show)
         else:
             world.observe(missions=rng.integers(0, batch, 3))
-        own = world.observe()
-        fresh = _from_scratch(world)
+        own = world.observe(show_target=show)
+        fresh = _from_scratch(world, show)
         np.testing.assert_array_equal(own.state, fresh.state)
         np.testing.assert_array_equal(own.ego, fresh.ego)
-        _assert_reference(world, own)
+        _assert_reference(world, own, show)
 
 
 def test_own_buffers_are_read_only_and_out_must_be_writeable() -> None:

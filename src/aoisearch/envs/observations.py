@@ -17,7 +17,6 @@ import numpy as np
 from gymnasium import spaces
 
 from aoisearch.envs.config import AblationConfig
-from aoisearch.envs.kernels import unmark_target
 from aoisearch.sim import World
 from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, TARGET_VALUE
 from aoisearch.sim.world import Observation
@@ -70,30 +69,29 @@ def observe_fresh(
             ``binary_visits`` over a graded world turns every visited neighbour's n / (n + 1) into
             1 (what a binary world gives), so a binary-V policy can fly in the common world.
         with_offset: keep the offset to T_L at the end of the state.
-        show_target: keep the T_L mark in m_t (else the map's value under it is restored).
+        show_target: mark T_L in m_t (else the cell shows the map's value: the world writes
+            no mark, :meth:`World.observe`).
         missions: (n,) indices of the missions to observe (row i is mission ``missions[i]``);
             default all, in order.
         window_moves: m_t moves with the drone every step (a task that never sets a target:
             its missions keep :attr:`EgoMode.FOLLOW`); large batches then have the world write
             the new arrays directly, as bringing its own buffers up to date would rewrite every
             window anyway.
-        copy: False: where the world's own (read-only) buffers need no change -- no ablation,
-            and for ego the T_L mark shown -- hand them out as they are instead of a copy
+        copy: False: where the world's own (read-only) buffers need no change -- no ablation
+            -- hand them out as they are instead of a copy
             (overwritten by the world's next observation; a vector env's ``copy=False``).
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
-    idx: IntArray | None
     if missions is None and not (window_moves and world.num_missions >= _WRITE_FRESH_FROM):
         # the world brings its own buffers up to date (a few cells per mission); one copy each
-        idx = None
-        own = world.observe()
+        own = world.observe(show_target=show_target)  # T_L's mark written or not
         binary = ablation.binary_visits and c.visit_encoding != "binary"
         state = own.state if with_offset else own.state[:, : layout.size]
         if copy or ablation.no_visits or binary:
             state = state.copy()
         ego = own.ego
-        if copy or ablation.no_ego_map or not show_target:
+        if copy or ablation.no_ego_map:
             ego = ego.copy()
     else:
         idx = (
@@ -106,7 +104,7 @@ def observe_fresh(
             state=np.empty((n, c.state_size), dtype=np.float32),
             ego=np.empty((n, c.ego_side, c.ego_side), dtype=np.float32),
         )
-        world.observe(out=out, missions=idx)
+        world.observe(out=out, missions=idx, show_target=show_target)
         state, ego = out.state, out.ego
         if not with_offset:
             state = np.ascontiguousarray(state[:, : layout.size])
@@ -117,22 +115,4 @@ def observe_fresh(
         visits[visits > 0.0] = 1.0  # graded V is 0 unvisited, >= 0.5 visited, 1 blocked
     if ablation.no_ego_map:
         ego[...] = 0.0
-    elif not show_target:
-        unmark_target(
-            _every(world.num_missions) if idx is None else idx,
-            c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
-            world.known, ego,
-        )  # fmt: skip
     return state, ego
-
-
-_EVERY: dict[int, IntArray] = {}
-
-
-def _every(n: int) -> IntArray:
-    """(n,) int64 0 .. n-1, made once per n (shared: never written; a read-only flag would
-    compile the kernels it is passed to once more)."""
-    every = _EVERY.get(n)
-    if every is None:
-        every = _EVERY[n] = np.arange(n, dtype=np.int64)
-    return every

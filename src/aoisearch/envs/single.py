@@ -33,7 +33,6 @@ from numba.experimental import structref
 
 from aoisearch.envs import kernels as env_kernels
 from aoisearch.envs.config import AblationConfig
-from aoisearch.envs.kernels import unmark_target
 from aoisearch.envs.rewards import leg_reward_kernel, mission_reward_kernel
 from aoisearch.sim import kernels as sim_kernels
 from aoisearch.sim import observe_kernels
@@ -67,11 +66,6 @@ def _copy_observation(state, ego, state_out, ego_out):  # pragma: no cover - jit
     """The world's own observation buffers (state cut to the task's layout) into the step's."""
     state_out[:, :] = state[:, : state_out.shape[1]]
     ego_out[:, :, :] = ego
-
-
-@nb.njit(cache=True, nogil=True)
-def _nothing():  # pragma: no cover - jitted
-    pass
 
 
 def _unliteral_fields(self: Any, fields: Any) -> tuple[tuple[str, Any], ...]:
@@ -150,7 +144,7 @@ def leg_step_applies(world: World, reward: LegReward, ablation: AblationConfig) 
 
 class _FusedStep:
     """What the single envs' fused steps share: the world's step, the AoI coverage, the action
-    mask, the observation (the world's own buffers updated, copied out, T_L unmarked), the
+    mask, the observation (the world's own buffers updated, T_L marked or not, copied out), the
     first :attr:`steps_left` steps left to the batched task.
 
     Attributes:
@@ -207,16 +201,11 @@ class _FusedStep:
         w = self.world
         world_args = w.step_arguments()
         if world_args is not self._world_args:
-            c = w.config
             before, before_args, after, after_args = self._task_calls()
-            observe = w.observe_update_arguments()
-            unmark = (
-                _ONE, c.ego_half_size, c.mark_drone, w.pos, w.ego_center, w.local_target,
-                w.known, self.ego,
-            )  # fmt: skip
+            observe = w.observe_update_arguments(self.show_target)  # T_L marked or not
             kernels = (
                 *before, _STEP, *after, sim_kernels.aoi_coverage, action_masks, _OBSERVE,
-                _copy_observation, _nothing if self.show_target else unmark_target,
+                _copy_observation,
             )  # fmt: skip
             parts = [
                 *before_args,
@@ -226,7 +215,6 @@ class _FusedStep:
                 (w.flyable, w.map_index, w.pos, self.mask),
                 observe,
                 (*observe[-2:], self.state, self.ego),  # the world's own state and ego
-                () if self.show_target else unmark,
             ]
             counts = tuple(len(p) for p in parts)
             proxy, self._fused = _fused(kernels, counts, result=len(before) + 1)

@@ -67,12 +67,13 @@ def _observe_state(
 
 @nb.njit(**_JIT)
 def _write_marks(
-    row, b, r0, c0, side, mark_drone, pos, local_target, out_ego
+    row, b, r0, c0, side, mark_target, mark_drone, pos, local_target, out_ego
 ):  # pragma: no cover - jitted
-    """Mark T_L, then the drone on top of it, in row ``row`` of out_ego (window corner r0, c0)."""
+    """Mark T_L (``mark_target``), then the drone on top of it (``mark_drone``), in row ``row``
+    of out_ego (window corner r0, c0). Without a mark a cell shows what the cell rule gives it."""
     ti = local_target[b, 0] - r0
     tj = local_target[b, 1] - c0
-    if 0 <= ti < side and 0 <= tj < side:
+    if mark_target and 0 <= ti < side and 0 <= tj < side:
         out_ego[row, ti, tj] = _TARGET
     di = pos[b, 0] - r0
     dj = pos[b, 1] - c0
@@ -82,8 +83,8 @@ def _write_marks(
 
 @nb.njit(**_JIT)
 def _ego_full(
-    row, b, m, ego_half, with_zones, mark_drone, pos, ego_center, local_target, nofly, known,
-    out_ego,
+    row, b, m, ego_half, with_zones, mark_target, mark_drone, pos, ego_center, local_target,
+    nofly, known, out_ego,
 ):  # pragma: no cover - jitted  # fmt: skip
     """Row ``row`` of out_ego, mission b's whole window written from scratch."""
     height = known.shape[1]
@@ -105,7 +106,7 @@ def _ego_full(
                 out_ego[row, i, j] = _NOFLY
             else:
                 out_ego[row, i, j] = known[b, rr, cc]
-    _write_marks(row, b, r0, c0, side, mark_drone, pos, local_target, out_ego)
+    _write_marks(row, b, r0, c0, side, mark_target, mark_drone, pos, local_target, out_ego)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -118,6 +119,7 @@ def observe_kernel(
     s,
     ego_half,
     binary_visits,
+    mark_target,
     mark_drone,
     detector,
     pos,
@@ -139,15 +141,15 @@ def observe_kernel(
             row, b, m, s, binary_visits, flyable, detector, pos, visits, local_target, out_state
         )
         _ego_full(
-            row, b, m, ego_half, zoned[m], mark_drone, pos, ego_center, local_target, nofly,
-            known, out_ego,
+            row, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
+            local_target, nofly, known, out_ego,
         )  # fmt: skip
 
 
 @nb.njit(**_JIT)
 def _ego_update(
-    b, m, s, ego_half, with_zones, mark_drone, pos, ego_center, local_target, nofly, known,
-    last_pos, last_target, out_ego,
+    b, m, s, ego_half, with_zones, mark_target, mark_drone, pos, ego_center, local_target,
+    nofly, known, last_pos, last_target, out_ego,
 ):  # pragma: no cover - jitted  # fmt: skip
     """Bring row b of out_ego (mission b's m_t as last observed) up to date.
 
@@ -181,7 +183,7 @@ def _ego_update(
                 out_ego[b, i, j] = _NOFLY
             else:
                 out_ego[b, i, j] = known[b, rr, cc]
-    _write_marks(b, b, r0, c0, side, mark_drone, pos, local_target, out_ego)
+    _write_marks(b, b, r0, c0, side, mark_target, mark_drone, pos, local_target, out_ego)
 
 
 @nb.njit(parallel=True, **_JIT)
@@ -193,6 +195,7 @@ def observe_update_kernel(
     s,
     ego_half,
     binary_visits,
+    mark_target,
     mark_drone,
     detector,
     pos,
@@ -215,7 +218,9 @@ def observe_update_kernel(
     A row is updated in place when it holds an observation of the same mission that is at most
     one step old (``steps`` up by 0 or 1, the drone at most one cell away: then M changed only
     inside the current footprint) and its window did not move; otherwise it is written from
-    scratch.
+    scratch. The cells of the old marks are written again whatever ``mark_target`` was then, so
+    a call may show T_L's mark or not regardless of the last one (a task without a target, the
+    environments' ``show_target=False``, asks for none: no copy to take it out).
     """
     for b in nb.prange(pos.shape[0]):
         m = map_index[b]
@@ -229,13 +234,13 @@ def observe_update_kernel(
         )
         if last_valid[b] and 0 <= gap <= 1 and moved <= gap and same_window:
             _ego_update(
-                b, m, s, ego_half, zoned[m], mark_drone, pos, ego_center, local_target, nofly,
-                known, last_pos, last_target, out_ego,
+                b, m, s, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
+                local_target, nofly, known, last_pos, last_target, out_ego,
             )  # fmt: skip
         else:
             _ego_full(
-                b, b, m, ego_half, zoned[m], mark_drone, pos, ego_center, local_target, nofly,
-                known, out_ego,
+                b, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
+                local_target, nofly, known, out_ego,
             )  # fmt: skip
         last_valid[b] = True
         last_steps[b] = steps[b]

@@ -118,14 +118,14 @@ def distance_field(flyable: np.ndarray, source: tuple[int, int]) -> np.ndarray:
     return dist
 
 
-def observation(world: World, row: int) -> tuple[np.ndarray, np.ndarray]:
+def observation(world: World, row: int, show_target: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Row ``row``'s state vector and egocentric map m_t, built afresh from the world's arrays.
 
     The state: o_t (the detector over the footprint, row-major), V of the left, right, top and
     bottom neighbours (``BLOCKED_NEIGHBOUR_V`` where the drone may not go), the offset to T_L.
     m_t: the window of M around ``ego_center``, padded with ``OFF_MAP_VALUE``, no-fly cells as
-    ``NOFLY_VALUE`` (maps with zones), T_L marked, then the drone (``mark_drone``). Whole-array
-    slicing, not the kernels' per-row loops.
+    ``NOFLY_VALUE`` (maps with zones), T_L marked (``show_target``), then the drone
+    (``mark_drone``). Whole-array slicing, not the kernels' per-row loops.
     """
     c = world.config
     s, half = c.camera_half_size, c.ego_half_size
@@ -151,7 +151,7 @@ def observation(world: World, row: int) -> tuple[np.ndarray, np.ndarray]:
     cr, cc = (int(x) for x in world.ego_center[row])  # padded[cr, cc] is M's (cr - half, ...)
     ego = padded[cr : cr + 2 * half + 1, cc : cc + 2 * half + 1].copy()
     for (mr, mc), value, on in (
-        (target, TARGET_VALUE, True),
+        (target, TARGET_VALUE, show_target),
         ((r, col), DRONE_VALUE, c.mark_drone),
     ):
         i, j = int(mr) - cr + half, int(mc) - cc + half

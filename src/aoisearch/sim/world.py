@@ -592,7 +592,7 @@ class World:
         self.__dict__["_step_args"] = args
         return args
 
-    def observe_update_arguments(self) -> tuple[Any, ...]:
+    def observe_update_arguments(self, show_target: bool = True) -> tuple[Any, ...]:
         """The arguments of :func:`~aoisearch.sim.observe_kernels.observe_update_kernel` that
         :meth:`observe` (no ``out``, no ``missions``, one drone per mission) brings the world's
         own buffers up to date with: the world's arrays and constants (a caller that runs the
@@ -600,7 +600,7 @@ class World:
         c, o = self.config, self._obs
         return (
             self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
-            c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
+            c.ego_half_size, c.visit_encoding == "binary", show_target, c.mark_drone,
             self.detector, self.pos, self.steps, self.visits, self.known,
             self.ego_center, self.local_target, self._last_valid, self._last_steps,
             self._last_pos, self._last_center, self._last_target, o.state, o.ego,
@@ -629,7 +629,11 @@ class World:
 
     # ------------------------------------------------------------------ observations
     def observe(
-        self, out: Observation | None = None, missions: ArrayLike | None = None
+        self,
+        out: Observation | None = None,
+        missions: ArrayLike | None = None,
+        *,
+        show_target: bool = True,
     ) -> Observation:
         """Fill and return both sub-policies' observations (BRIEF §2-§3).
 
@@ -641,6 +645,8 @@ class World:
                 ``missions[i]``; default all. Without ``out``, all missions fill the world's own
                 buffers, a list of missions new arrays.
                 A controller whose sub-policies act on a few missions each observes only those.
+            show_target: mark T_L in m_t (``TARGET_VALUE``); False: the cell shows what the cell
+                rule gives it (the exploiter's and the mission's m_t, which have no target).
 
         The world's own buffers (no ``out``, no ``missions``) are read-only views, overwritten by
         the next call: while a mission's m_t stays put, each call brings its last observation up
@@ -651,10 +657,13 @@ class World:
         c = self.config
         if out is None and missions is None:
             if self._first.shape[0] == self.num_missions + 1:  # one drone per mission
-                self._run(observe_kernels.observe_update_kernel, *self.observe_update_arguments())
+                self._run(
+                    observe_kernels.observe_update_kernel,
+                    *self.observe_update_arguments(show_target),
+                )
                 return self._obs_view
             # a fleet's drones image into one shared M: a row changes outside its own footprint
-            self._observe_into(self._obs, self._all)
+            self._observe_into(self._obs, self._all, show_target)
             return self._obs_view
         if missions is None:
             idx = self._all
@@ -687,16 +696,16 @@ class World:
             )
         else:
             o = out
-        self._observe_into(o, idx)
+        self._observe_into(o, idx, show_target)
         return o
 
-    def _observe_into(self, o: Observation, idx: IntArray) -> None:
+    def _observe_into(self, o: Observation, idx: IntArray, show_target: bool) -> None:
         """Write the observations of missions ``idx`` from scratch into the rows of ``o``."""
         c = self.config
         self._run(
             observe_kernels.observe_kernel,
             idx, self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
-            c.ego_half_size, c.visit_encoding == "binary", c.mark_drone,
+            c.ego_half_size, c.visit_encoding == "binary", show_target, c.mark_drone,
             self.detector, self.pos, self.visits, self.known, self.ego_center,
             self.local_target, o.state, o.ego, work=idx.size,
         )  # fmt: skip
