@@ -196,6 +196,67 @@ def test_fleet_observations_equal_the_reference(
         world_module.PARALLEL_MIN_MISSIONS = original
 
 
+@pytest.mark.parametrize("parallel", [False, True])
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    missions=st.integers(1, 3),
+    drones=st.integers(1, 3),
+    seed=st.integers(0, 10_000),
+    s=st.sampled_from([1, 2]),
+    share_cells=st.booleans(),
+    # as above: 0 step + observe, 1 step twice then observe, 2 retarget some drones, 3 reset
+    # some missions, 4 observe twice, 5 observe listed rows only
+    events=st.lists(st.integers(0, 5), min_size=1, max_size=50),
+    marks=st.lists(st.booleans(), min_size=1, max_size=8),
+)
+def test_fleet_rows_brought_up_to_date_equal_the_reference(
+    missions: int,
+    drones: int,
+    seed: int,
+    s: int,
+    share_cells: bool,
+    events: list[int],
+    marks: list[bool],
+    monkeypatch: pytest.MonkeyPatch,
+    parallel: bool,
+) -> None:
+    # windows that stay put (navigate mode) are updated in place with the footprints of every
+    # drone of the mission; a row whose mission took two steps since is written afresh
+    if parallel:
+        monkeypatch.setattr(world_module, "PARALLEL_MIN_MISSIONS", 0)
+    world = FleetWorld(
+        _maps(seed), missions, _config(True, False, s), drones=drones, share_cells=share_cells
+    )
+    rows = world.num_missions
+    rng = np.random.default_rng(seed)
+    world.reset(np.arange(missions) + seed)
+    world.set_targets(rng.integers(0, 9, rows), rng.integers(0, 3, rows))
+    for k, event in enumerate(events):
+        show = marks[k % len(marks)]
+        if event in (0, 1):
+            for _ in range(event + 1):
+                world.step(rng.integers(0, 5, rows))
+        elif event == 2:
+            some = np.flatnonzero(rng.random(rows) < 0.5)
+            world.set_targets(
+                rng.integers(0, 9, some.size), rng.integers(0, 3, some.size), missions=some
+            )
+        elif event == 3:
+            some = np.flatnonzero(rng.random(missions) < 0.5)
+            world.reset(rng.integers(0, 1000, some.size), missions=some)
+        elif event == 4:
+            world.observe(show_target=not show)
+        else:
+            world.observe(missions=rng.integers(0, rows, 3))
+        own = world.observe(show_target=show)
+        fresh = _from_scratch(world, show)
+        np.testing.assert_array_equal(own.state, fresh.state)
+        np.testing.assert_array_equal(own.ego, fresh.ego)
+        _assert_reference(world, own, show)
+
+
 def test_a_window_following_the_drone_along_the_edges_equals_the_reference() -> None:
     # m_t follows the drone one cell a step in each of the four directions, along the map's edges
     # (off-map rows and columns come in and go out) and into its middle, with no-fly cells

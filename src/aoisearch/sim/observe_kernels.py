@@ -148,31 +148,33 @@ def observe_kernel(
 
 @nb.njit(**_JIT)
 def _ego_update(
-    b, m, s, ego_half, with_zones, mark_target, mark_drone, pos, ego_center, local_target,
-    nofly, known, last_pos, last_target, out_ego,
+    b, lo, hi, m, s, ego_half, with_zones, mark_target, mark_drone, pos, ego_center,
+    local_target, nofly, known, last_pos, last_target, out_ego,
 ):  # pragma: no cover - jitted  # fmt: skip
-    """Bring row b of out_ego (mission b's m_t as last observed) up to date.
+    """Bring row b of out_ego (its m_t as last observed) up to date.
 
-    Valid when M changed since then only inside the footprint around ``pos[b]`` and the window
-    stayed where it was; the caller checks that.
+    Valid when M changed since then only inside the footprints around ``pos[lo:hi]`` (the
+    drones of b's mission, which image into its M) and the window stayed where it was; the
+    caller checks that.
     """
     side = 2 * ego_half + 1
     r0 = ego_center[b, 0] - ego_half
     c0 = ego_center[b, 1] - ego_half
-    pr = pos[b, 0]
-    pc = pos[b, 1]
-    # what changed inside the window: the footprint (M; on the map), the old marks' cells, then
+    # what changed inside the window: the footprints (M; on the map), the old marks' cells, then
     # the new marks (the drone's on top of T_L's, as _ego_full writes them)
-    for rr in range(pr - s, pr + s + 1):
-        i = rr - r0
-        if 0 <= i < side:
-            for cc in range(pc - s, pc + s + 1):
-                j = cc - c0
-                if 0 <= j < side:
-                    if with_zones and nofly[m, rr, cc]:
-                        out_ego[b, i, j] = _NOFLY
-                    else:
-                        out_ego[b, i, j] = known[b, rr, cc]
+    for k in range(lo, hi):
+        pr = pos[k, 0]
+        pc = pos[k, 1]
+        for rr in range(pr - s, pr + s + 1):
+            i = rr - r0
+            if 0 <= i < side:
+                for cc in range(pc - s, pc + s + 1):
+                    j = cc - c0
+                    if 0 <= j < side:
+                        if with_zones and nofly[m, rr, cc]:
+                            out_ego[b, i, j] = _NOFLY
+                        else:
+                            out_ego[b, i, j] = known[b, rr, cc]
     for k in range(2):
         rr = last_target[b, 0] if k == 0 else last_pos[b, 0]
         cc = last_target[b, 1] if k == 0 else last_pos[b, 1]
@@ -188,6 +190,7 @@ def _ego_update(
 
 @nb.njit(parallel=True, **_JIT)
 def observe_update_kernel(
+    first,
     map_index,
     flyable,
     nofly,
@@ -212,44 +215,54 @@ def observe_update_kernel(
     out_state,
     out_ego,
 ):  # pragma: no cover - jitted
-    """Bring the world's own observation buffers (row b = mission b, one drone per mission) up
-    to date, and record what each row now shows (``last_*``).
+    """Bring the world's own observation buffers (one row per drone; mission q's drones are rows
+    ``first[q] .. first[q + 1] - 1`` and share its M) up to date, and record what each row now
+    shows (``last_*``).
 
-    A row is updated in place when it holds an observation of the same mission that is at most
-    one step old (``steps`` up by 0 or 1, the drone at most one cell away: then M changed only
-    inside the current footprint) and its window did not move; otherwise it is written from
-    scratch. The cells of the old marks are written again whatever ``mark_target`` was then, so
-    a call may show T_L's mark or not regardless of the last one (a task without a target, the
-    environments' ``show_target=False``, asks for none: no copy to take it out).
+    A row is updated in place when its window did not move and every drone of its mission is at
+    most one step on from the row's last observation (``steps`` up by 0 or 1, the drone at most
+    one cell away: then M changed only inside the drones' current footprints); otherwise it is
+    written from scratch. The cells of the old marks are written again whatever ``mark_target``
+    was then, so a call may show T_L's mark or not regardless of the last one (a task without a
+    target, the environments' ``show_target=False``, asks for none: no copy to take it out).
     """
-    for b in nb.prange(pos.shape[0]):
-        m = map_index[b]
-        _observe_state(
-            b, b, m, s, binary_visits, flyable, detector, pos, visits, local_target, out_state
-        )
-        gap = steps[b] - last_steps[b]
-        moved = abs(pos[b, 0] - last_pos[b, 0]) + abs(pos[b, 1] - last_pos[b, 1])
-        same_window = (
-            ego_center[b, 0] == last_center[b, 0] and ego_center[b, 1] == last_center[b, 1]
-        )
-        if last_valid[b] and 0 <= gap <= 1 and moved <= gap and same_window:
-            _ego_update(
-                b, m, s, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
-                local_target, nofly, known, last_pos, last_target, out_ego,
+    for q in nb.prange(first.shape[0] - 1):
+        lo = first[q]
+        hi = first[q + 1]
+        recent = True  # every drone of the mission at most one step on (checked before writing)
+        for k in range(lo, hi):
+            gap = steps[k] - last_steps[k]
+            moved = abs(pos[k, 0] - last_pos[k, 0]) + abs(pos[k, 1] - last_pos[k, 1])
+            if not (last_valid[k] and 0 <= gap <= 1 and moved <= gap):
+                recent = False
+        for b in range(lo, hi):
+            m = map_index[b]
+            _observe_state(
+                b, b, m, s, binary_visits, flyable, detector, pos, visits, local_target,
+                out_state,
             )  # fmt: skip
-        else:
-            _ego_full(
-                b, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
-                local_target, nofly, known, out_ego,
-            )  # fmt: skip
-        last_valid[b] = True
-        last_steps[b] = steps[b]
-        last_pos[b, 0] = pos[b, 0]
-        last_pos[b, 1] = pos[b, 1]
-        last_center[b, 0] = ego_center[b, 0]
-        last_center[b, 1] = ego_center[b, 1]
-        last_target[b, 0] = local_target[b, 0]
-        last_target[b, 1] = local_target[b, 1]
+            same_window = (
+                ego_center[b, 0] == last_center[b, 0] and ego_center[b, 1] == last_center[b, 1]
+            )
+            if recent and same_window:
+                _ego_update(
+                    b, lo, hi, m, s, ego_half, zoned[m], mark_target, mark_drone, pos,
+                    ego_center, local_target, nofly, known, last_pos, last_target, out_ego,
+                )  # fmt: skip
+            else:
+                _ego_full(
+                    b, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
+                    local_target, nofly, known, out_ego,
+                )  # fmt: skip
+        for b in range(lo, hi):  # after every row of the mission is written (they read last_*)
+            last_valid[b] = True
+            last_steps[b] = steps[b]
+            last_pos[b, 0] = pos[b, 0]
+            last_pos[b, 1] = pos[b, 1]
+            last_center[b, 0] = ego_center[b, 0]
+            last_center[b, 1] = ego_center[b, 1]
+            last_target[b, 0] = local_target[b, 0]
+            last_target[b, 1] = local_target[b, 1]
 
 
 SERIAL.update({kernel: _serial_twin(kernel) for kernel in (observe_kernel, observe_update_kernel)})

@@ -594,12 +594,12 @@ class World:
 
     def observe_update_arguments(self, show_target: bool = True) -> tuple[Any, ...]:
         """The arguments of :func:`~aoisearch.sim.observe_kernels.observe_update_kernel` that
-        :meth:`observe` (no ``out``, no ``missions``, one drone per mission) brings the world's
-        own buffers up to date with: the world's arrays and constants (a caller that runs the
-        kernel inside its own compiled call, the single environment, passes them on)."""
+        :meth:`observe` (no ``out``, no ``missions``) brings the world's own buffers up to date
+        with: the world's arrays and constants (a caller that runs the kernel inside its own
+        compiled call, the single environment, passes them on)."""
         c, o = self.config, self._obs
         return (
-            self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
+            self._first, self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
             c.ego_half_size, c.visit_encoding == "binary", show_target, c.mark_drone,
             self.detector, self.pos, self.steps, self.visits, self.known,
             self.ego_center, self.local_target, self._last_valid, self._last_steps,
@@ -650,20 +650,17 @@ class World:
 
         The world's own buffers (no ``out``, no ``missions``) are read-only views, overwritten by
         the next call: while a mission's m_t stays put, each call brings its last observation up
-        to date (the footprint and the mark cells) instead of writing every window cell again; a
-        moved window is written again (:mod:`aoisearch.sim.observe_kernels`). Copy them to keep
-        them.
+        to date (the footprints of its mission's drones and the mark cells) instead of writing
+        every window cell again; a moved window is written again
+        (:mod:`aoisearch.sim.observe_kernels`). Copy them to keep them.
         """
         c = self.config
         if out is None and missions is None:
-            if self._first.shape[0] == self.num_missions + 1:  # one drone per mission
-                self._run(
-                    observe_kernels.observe_update_kernel,
-                    *self.observe_update_arguments(show_target),
-                )
-                return self._obs_view
-            # a fleet's drones image into one shared M: a row changes outside its own footprint
-            self._observe_into(self._obs, self._all, show_target)
+            # a fleet's drones image into their mission's M: a row is brought up to date with
+            # the footprints of all of them
+            self._run(
+                observe_kernels.observe_update_kernel, *self.observe_update_arguments(show_target)
+            )
             return self._obs_view
         if missions is None:
             idx = self._all
