@@ -3,7 +3,8 @@
 Times stepping alone and stepping with both sub-policies' observations for B = 1, 64, 1024 (the
 missions' m_t follows the drone, as after a reset; then B = 1024 on navigation legs, where m_t
 stays put and the world updates its observations in place; with no-fly zones; with
-return-to-home; and 1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``),
+return-to-home; and 1,024 drones as 256 missions x 4 drones sharing their maps, a ``FleetWorld``,
+against 1,024 single drones in interleaved chunks, m_t following the drones and on legs),
 after a warm-up so Numba compilation is not counted. Prints a table whose last line reads
 ``B=1024 with observations: N env-steps/s`` and writes ``benchmarks/results/world_step.json``
 stamped with the git revision and the load average.
@@ -53,6 +54,22 @@ def _rate(world: World, actions: np.ndarray, observe: bool, seconds: float) -> f
         elapsed = CLOCK() - start
         if elapsed >= seconds:
             return steps / elapsed
+
+
+def _interleaved(worlds: dict[str, World], actions: np.ndarray, seconds: float) -> dict[str, float]:
+    """Median env-steps/s of each world over short chunks taken in turn for ``seconds`` in all.
+
+    Each chunk steps and observes every row of ``actions``. Taking the worlds in turn exposes
+    them to the same load (on a shared machine the memory bandwidth a B = 1,024 world needs
+    varies from second to second), so their ratio holds where figures measured one after the
+    other do not.
+    """
+    rates: dict[str, list[float]] = {name: [] for name in worlds}
+    start = time.perf_counter()
+    while time.perf_counter() - start < seconds or not all(rates.values()):
+        for name, world in worlds.items():
+            rates[name].append(_rate(world, actions, True, 0.0))
+    return {name: float(np.median(r)) for name, r in rates.items()}
 
 
 def main() -> None:
@@ -106,12 +123,23 @@ def main() -> None:
     homing.step(actions[0])
     homing.observe()
     homing_rate = _rate(homing, actions, True, args.seconds)
-    # 1,024 drones as 256 missions x 4 drones sharing each mission's map (sim/fleet.py)
-    fleet = FleetWorld(maps, 256, config, drones=4)
-    fleet.reset(np.arange(256))
-    fleet.step(actions[0])
-    fleet.observe()
-    fleet_rate = _rate(fleet, actions, True, args.seconds)
+    # 1,024 drones as 256 missions x 4 drones sharing each mission's map (sim/fleet.py), against
+    # 1,024 single drones, m_t following the drones and on navigation legs, in interleaved chunks
+    pair: dict[str, World] = {}
+    for name in ("single", "fleet", "single legs", "fleet legs"):
+        w = (
+            FleetWorld(maps, 256, config, drones=4)
+            if "fleet" in name
+            else World(maps, 1024, config)
+        )
+        w.reset(np.arange(256 if "fleet" in name else 1024))
+        if "legs" in name:
+            w.set_targets(rng.integers(0, w.segmentation.num_regions, 1024), EgoMode.NAVIGATE)
+        w.step(actions[0])
+        w.observe()
+        pair[name] = w
+    paired = _interleaved(pair, actions, 4 * args.seconds)
+    fleet_rate, fleet_legs_rate = paired["fleet"], paired["fleet legs"]
     unit = "env-steps/s" if args.clock == "wall" else "env-steps/CPU-s"
     print(f"{'B':>6} {'observations':>13} {unit:>16}")
     for row in rows:
@@ -128,12 +156,18 @@ def main() -> None:
     record["nofly_1024_observations"] = zones_rate
     record["fleet_256x4_observations"] = fleet_rate
     record["return_home_1024_observations"] = homing_rate
+    record["fleet_vs_single_interleaved"] = paired
     write_json(out, record)
     last = next(r for r in rows if r["batch"] == 1024 and r["observations"])
     drone_unit = unit.replace("env", "drone")
     print(
         f"256 missions x 4 drones with observations: {int(fleet_rate)} {drone_unit} "
-        f"({last['rate'] / fleet_rate:.2f}x slower than B=1024 single drones)"
+        f"({paired['single'] / fleet_rate:.2f}x slower than B=1024 single drones, interleaved)"
+    )
+    print(
+        f"256 missions x 4 drones with observations, navigation legs: {int(fleet_legs_rate)} "
+        f"{drone_unit} ({paired['single legs'] / fleet_legs_rate:.2f}x slower than B=1024 "
+        "single drones, interleaved)"
     )
     print(f"B=1024 with observations, navigation legs: {int(legs_rate)} {unit}")
     print(f"B=1024 with observations, nofly maps (zones): {int(zones_rate)} {unit}")
