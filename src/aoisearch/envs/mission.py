@@ -158,8 +158,10 @@ class MissionTask:
 
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1): fresh
-        float32 arrays (``copy=False``: state and global are the world's and the task's own
-        buffers, read-only, overwritten by the next step; :func:`observe_fresh`)."""
+        float32 arrays (``copy=False``: state, ego and global are the world's and the task's own
+        buffers, read-only, overwritten by the next step -- state and ego only where the world
+        brings its own up to date, not in the large batches that :func:`observe_fresh` writes
+        afresh)."""
         w = self.world
         state, ego = observe_fresh(
             w, self.config.ablation, with_offset=False, show_target=False, window_moves=True,
