@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from aoisearch.errors import ConfigError
 from aoisearch.policies import make_policy
+from aoisearch.policies.kernels import rde_window_tables
 from aoisearch.policies.rde import (
     RdeConfig,
     RdePolicy,
@@ -34,6 +37,38 @@ def test_belief_of_unimaged_cells_is_the_shrunk_neighbourhood_mean() -> None:
     assert belief[0, 1, 1] == pytest.approx((0.9 + 0.1 + 2 * 0.2) / (2 + 2))
     assert belief[0, 2, 3] == pytest.approx((0.9 + 2 * 0.2) / (1 + 2))
     assert belief[0, 4, 4] == pytest.approx(0.2)  # nothing imaged nearby: the prior
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    side_r=st.integers(1, 12),
+    side_c=st.integers(1, 12),
+    radius=st.integers(0, 5),
+    prior_count=st.floats(0.1, 10.0),
+    density=st.floats(0.0, 1.0),
+)
+def test_the_compiled_window_tables_equal_numpy_bit_for_bit(
+    seed: int, side_r: int, side_c: int, radius: int, prior_count: float, density: float
+) -> None:
+    # the planner's compiled belief table of each window against summed_area(new_aoi_belief(.))
+    rng = np.random.default_rng(seed)
+    seen = rng.random((3, 14, 15)) < density
+    known = rng.random((3, 14, 15)).astype(np.float32)
+    missions = rng.integers(0, 3, 4)
+    corner = np.stack(
+        [rng.integers(0, 14 - side_r + 1, 4), rng.integers(0, 15 - side_c + 1, 4)], axis=1
+    )
+    prior = rng.random(4)
+    out = np.empty((4, side_r + 1, side_c + 1))
+    rde_window_tables(
+        seen, known, missions, corner, side_r, side_c, prior, radius, prior_count, out
+    )
+    rows = corner[:, :1] + np.arange(side_r)
+    cols = corner[:, 1:] + np.arange(side_c)
+    index = (missions[:, None, None], rows[:, :, None], cols[:, None, :])
+    expected = summed_area(new_aoi_belief(seen[index], known[index], prior, radius, prior_count))
+    np.testing.assert_array_equal(out, expected)
 
 
 def _footprint_grid(value: float, s: int = 1) -> np.ndarray:

@@ -175,3 +175,75 @@ def label_components(mask):  # pragma: no cover - jitted
                             tail += 1
             count += 1
     return labels, count
+
+
+@nb.njit(cache=True, nogil=True)
+def _cumulate(grid, out):  # pragma: no cover - jitted
+    """out[1:, 1:] = the cumulative sums of ``grid`` down its rows, then along its columns, in
+    the order ``np.cumsum(np.cumsum(grid, axis=0), axis=1)`` adds them (so the same bits);
+    out's first row and column 0."""
+    h, w = grid.shape
+    out[0, :] = 0.0
+    out[:, 0] = 0.0
+    for x in range(w):
+        acc = grid[0, x]
+        out[1, x + 1] = acc
+        for y in range(1, h):
+            acc = acc + grid[y, x]
+            out[y + 1, x + 1] = acc
+    for y in range(h):
+        acc = out[y + 1, 1]
+        for x in range(1, w):
+            acc = acc + out[y + 1, x + 1]
+            out[y + 1, x + 1] = acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _box(t, r0, r1, c0, c1):  # pragma: no cover - jitted
+    return t[r1, c1] - t[r0, c1] - t[r1, c0] + t[r0, c0]
+
+
+@nb.njit(cache=True, nogil=True)
+def rde_window_tables(
+    seen, known, missions, corner, side_r, side_c, prior, radius, prior_count, out
+):  # pragma: no cover - jitted
+    """out[i]: the summed-area table of RDE's belief over mission ``missions[i]``'s window.
+
+    The window is the (side_r, side_c) block of its grids at ``corner[i]``; the belief is
+    :func:`aoisearch.policies.rde.new_aoi_belief` (prior ``prior[i]``), its table
+    :func:`aoisearch.policies.rde.summed_area`: the same additions in the same order, so the same
+    bits, without the NumPy temporaries of a few small windows per step.
+    """
+    count = np.empty((side_r, side_c), dtype=np.float64)
+    mass = np.empty((side_r, side_c), dtype=np.float64)
+    count_t = np.empty((side_r + 1, side_c + 1), dtype=np.float64)
+    mass_t = np.empty((side_r + 1, side_c + 1), dtype=np.float64)
+    belief = np.empty((side_r, side_c), dtype=np.float64)
+    for i in range(missions.shape[0]):
+        b = missions[i]
+        r_at = corner[i, 0]
+        c_at = corner[i, 1]
+        for y in range(side_r):
+            for x in range(side_c):
+                if seen[b, r_at + y, c_at + x]:
+                    count[y, x] = 1.0
+                    mass[y, x] = np.float64(known[b, r_at + y, c_at + x])
+                else:
+                    count[y, x] = 0.0
+                    mass[y, x] = 0.0
+        _cumulate(count, count_t)
+        _cumulate(mass, mass_t)
+        k_p0 = prior_count * prior[i]
+        for y in range(side_r):
+            r0 = min(max(y - radius, 0), side_r)
+            r1 = min(max(y + radius + 1, 0), side_r)
+            for x in range(side_c):
+                if count[y, x] != 0.0:
+                    belief[y, x] = 0.0
+                    continue
+                c0 = min(max(x - radius, 0), side_c)
+                c1 = min(max(x + radius + 1, 0), side_c)
+                belief[y, x] = (_box(mass_t, r0, r1, c0, c1) + k_p0) / (
+                    _box(count_t, r0, r1, c0, c1) + prior_count
+                )
+        _cumulate(belief, out[i])

@@ -307,14 +307,12 @@ class RdePolicy:
         half = c.horizon + s + c.smoothing_radius
         side = np.minimum(2 * half + 1, [world.height, world.width])
         corner = np.clip(world.pos[missions] - half, 0, [world.height, world.width] - side)
-        rows = corner[:, :1] + np.arange(side[0])  # (M, side_r)
-        cols = corner[:, 1:] + np.arange(side[1])  # (M, side_c)
-        index = (missions[:, None, None], rows[:, :, None], cols[:, None, :])
-        belief = new_aoi_belief(
-            world.seen[index], world.known[index], self._prior(world, missions),
-            c.smoothing_radius, c.prior_count,
-        )  # fmt: skip
-        return summed_area(belief), corner
+        tables = np.empty((missions.size, side[0] + 1, side[1] + 1), dtype=np.float64)
+        kernels.rde_window_tables(
+            world.seen, world.known, missions, corner, int(side[0]), int(side[1]),
+            self._prior(world, missions), c.smoothing_radius, float(c.prior_count), tables,
+        )  # fmt: skip  # == summed_area(new_aoi_belief(window)) bit for bit (tests)
+        return tables, corner
 
     def _plan(self, world: World, missions: IntArray) -> None:
         # a fleet's drones plan in drone order, each skipping the views the others claim
