@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
+import pytest
 from gymnasium.utils.env_checker import data_equivalence
 from gymnasium.vector import SyncVectorEnv
 
@@ -104,10 +105,12 @@ def test_seeded_vector_resets_repeat(env_id: str) -> None:
     assert data_equivalence(out[0], out[1], exact=True)
 
 
-def test_copy_false_gives_the_same_data_in_the_envs_own_buffers(env_id: str) -> None:
+@pytest.mark.parametrize("n", [4, 70])
+def test_copy_false_gives_the_same_data_in_the_envs_own_buffers(env_id: str, n: int) -> None:
     """copy=False (SyncVectorEnv's convention): the same observations, read-only, in buffers the
-    next step overwrites; Mission's global view is the task's own, never copied."""
-    n = 4
+    next step overwrites; Mission's global view is the task's own, never copied. n = 70: a batch
+    whose moving windows are written afresh where they are copied (observations._WRITE_FRESH_FROM)
+    and into the world's own buffers where they are not."""
     fresh = natives(env_id, n)
     own = gym.make_vec(
         env_id,

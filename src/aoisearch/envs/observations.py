@@ -76,15 +76,17 @@ def observe_fresh(
         window_moves: m_t moves with the drone every step (a task that never sets a target:
             its missions keep :attr:`EgoMode.FOLLOW`); large batches then have the world write
             the new arrays directly, as bringing its own buffers up to date would rewrite every
-            window anyway.
+            window anyway (with ``copy=False`` the world's own buffers, written in place).
         copy: False: where the world's own (read-only) buffers need no change -- no ablation
             -- hand them out as they are instead of a copy
             (overwritten by the world's next observation; a vector env's ``copy=False``).
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
-    if missions is None and not (window_moves and world.num_missions >= _WRITE_FRESH_FROM):
-        # the world brings its own buffers up to date (a few cells per mission); one copy each
+    fresh = window_moves and world.num_missions >= _WRITE_FRESH_FROM and copy
+    if missions is None and not fresh:
+        # the world brings its own buffers up to date (a few cells per mission; a moved window
+        # written again, into the same buffer: no new arrays where nothing is copied)
         own = world.observe(show_target=show_target)  # T_L's mark written or not
         binary = ablation.binary_visits and c.visit_encoding != "binary"
         state = own.state if with_offset else own.state[:, : layout.size]
