@@ -99,26 +99,6 @@ def block_inverse_cells(height: int, width: int, block: int) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def unmark_target(
-    missions, ego_half, mark_drone, pos, ego_center, local_target, known, ego
-):  # pragma: no cover - jitted
-    """Replace the T_L mark in m_t by the allocentric value under it (tasks without a target).
-
-    Row i of ``ego`` is mission ``missions[i]``.
-    """
-    for row in range(missions.shape[0]):
-        b = missions[row]
-        tr = local_target[b, 0]
-        tc = local_target[b, 1]
-        if mark_drone and tr == pos[b, 0] and tc == pos[b, 1]:
-            continue  # the drone's own mark (when enabled) sits on top of it
-        i = tr - ego_center[b, 0] + ego_half
-        j = tc - ego_center[b, 1] + ego_half
-        if 0 <= i < ego.shape[1] and 0 <= j < ego.shape[2]:
-            ego[row, i, j] = known[b, tr, tc]
-
-
-@nb.njit(cache=True, nogil=True)
 def mission_ends(done, active, out):  # pragma: no cover - jitted
     """out[b]: Mission-v1's episode b ends on this step (it acted and its budget is spent, or
     it landed home)."""

@@ -12,7 +12,7 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import Shaping
-from aoisearch.envs.single import LegStep, SingleStep, leg_step_applies
+from aoisearch.envs.single import SingleStep, leg_step
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -57,11 +57,7 @@ class NavigateTask:
         self.reward, self.world, self.starter, self.legs = build_leg_task(
             config, maps, num_missions, shaping, drones, share_cells
         )
-        self._single = (
-            LegStep(self.world, self.legs, self.reward, with_offset=True, show_target=True)
-            if leg_step_applies(self.world, self.reward, config.ablation)
-            else None
-        )
+        self._single = leg_step(self.world, self.legs, self.reward, config.ablation, exploit=False)
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -104,11 +100,9 @@ class NavigateTask:
     def step_single(self, action: int) -> SingleStep | None:
         """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one
         compiled call (:meth:`aoisearch.envs.single.LegStep.step_single`); None where that path
-        does not apply (shaping, return-to-home, an ablation, a fleet: the batched methods)."""
-        single = self._single
-        if single is None or not single.ready():
-            return None
-        return single.step_single(action, exploit=False)
+        does not apply (shaping, return-to-home, an ablation, a fleet) or not yet (the first
+        steps): the batched methods."""
+        return None if self._single is None else self._single.step_single(action)
 
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the

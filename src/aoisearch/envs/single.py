@@ -241,6 +241,16 @@ class _FusedStep:
         }
 
 
+def leg_step(
+    world: World, legs: LegTracker, reward: LegReward, ablation: AblationConfig, *, exploit: bool
+) -> LegStep | None:
+    """The fused single step of a leg task, or None where it does not apply
+    (:func:`leg_step_applies`: the task then steps through its batched methods)."""
+    if not leg_step_applies(world, reward, ablation):
+        return None
+    return LegStep(world, legs, reward, exploit=exploit)
+
+
 class LegStep(_FusedStep):
     """One step of a leg task (Navigate-v1, Exploit-v1) over a world of one mission.
 
@@ -248,21 +258,13 @@ class LegStep(_FusedStep):
         world: the task's world (see :func:`leg_step_applies`).
         legs: the task's leg tracker.
         reward: the task's reward.
-        with_offset: the state keeps the offset to T_L (navigation).
-        show_target: m_t keeps the T_L mark (navigation).
+        exploit: Exploit-v1 (no offset to T_L in the state, no T_L mark in m_t, R_e's end
+            bonus, the kappa_2 gain in the info); else Navigate-v1.
     """
 
-    def __init__(
-        self,
-        world: World,
-        legs: LegTracker,
-        reward: LegReward,
-        *,
-        with_offset: bool,
-        show_target: bool,
-    ) -> None:
-        super().__init__(world, with_offset=with_offset, show_target=show_target)
-        self.legs, self.reward = legs, reward
+    def __init__(self, world: World, legs: LegTracker, reward: LegReward, *, exploit: bool) -> None:
+        super().__init__(world, with_offset=not exploit, show_target=not exploit)
+        self.legs, self.reward, self.exploit = legs, reward, exploit
         self.check = np.zeros(1, dtype=np.bool_)
 
     def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
@@ -278,16 +280,18 @@ class LegStep(_FusedStep):
             [rules, self.reward.kernel_arguments(w, info, self.rewards)],
         )
 
-    def step_single(self, action: int, *, exploit: bool) -> SingleStep:
+    def step_single(self, action: int) -> SingleStep | None:
         """The single env's step of ``action`` (checked by the caller): observation, reward,
-        terminated, truncated and info (the task's ``info`` keys, one value each). ``exploit``:
-        Exploit-v1 (R_e's end bonus, the kappa_2 gain in the info)."""
-        reward, terminated, truncated = self.step(action, end_bonus=exploit)
+        terminated, truncated and info (the task's ``info`` keys, one value each); None while the
+        task's first steps still go through its batched methods (:meth:`ready`)."""
+        if not self.ready():
+            return None
+        reward, terminated, truncated = self.step(action, end_bonus=self.exploit)
         w, legs = self.world, self.legs
         info = self.metrics()
         info["episode_step"] = legs.steps[0]
         info["target_region"] = w.target_region[0]
-        if exploit:
+        if self.exploit:
             info["gain"] = legs.gain[0]
         obs = {"state": self.state[0].copy(), "ego": self.ego[0].copy()}
         return obs, reward, terminated, truncated, info

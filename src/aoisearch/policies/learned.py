@@ -32,7 +32,6 @@ from aoisearch.agents.checkpoint import Checkpoint, load_checkpoint
 from aoisearch.agents.inference import FusedActor
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig
-from aoisearch.envs.kernels import unmark_target
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
 from aoisearch.policies.claims import drones_of
@@ -231,24 +230,17 @@ class LearnedSubPolicy:
         them (:func:`observe_fresh`); ``rows`` says which row is which mission (None: row r).
 
         A single-drone world with the full observation hands its own buffers (brought up to date
-        in place, :meth:`World.observe`; no copy but of the exploiter's maps, whose T_L mark is
-        taken off): the same values as observing the listed missions afresh, bit for bit.
+        in place, :meth:`World.observe`, with T_L's mark for the navigator and without it for the
+        exploiter; the network reads the state's prefix it needs): the same values as observing
+        the listed missions afresh, bit for bit.
         """
         if self.ablation != AblationConfig() or drones_of(world) != 1:
             state, ego = observe_fresh(
                 world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
             )
             return state, ego, None
-        own = world.observe()
-        if navigate:  # with_offset and show_target: the world's observation as it stands
-            return own.state, own.ego, idx
-        ego = own.ego[idx]
-        c = world.config
-        unmark_target(
-            idx, c.ego_half_size, c.mark_drone, world.pos, world.ego_center, world.local_target,
-            world.known, ego,
-        )  # fmt: skip
-        return own.state[idx], ego, None  # the state's prefix without the offset: the network's
+        own = world.observe(show_target=navigate)
+        return own.state, own.ego, idx
 
     @staticmethod
     def _sample(logits: FloatArray, world: World, idx: IntArray) -> IntArray:

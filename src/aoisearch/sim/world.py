@@ -735,12 +735,17 @@ class World:
         self.region_aoi_seen = out["aoi"]
         self.target_region = self.current_region.copy()
 
-    def region_features(self) -> tuple[Float64Array, Float64Array, Float64Array]:
-        """alpha, beta, zeta (each (B, N)) of every region for every mission."""
+    def region_features(
+        self, missions: ArrayLike | None = None
+    ) -> tuple[Float64Array, Float64Array, Float64Array]:
+        """alpha, beta, zeta (each (B, N)) of every region for every mission (or (K, N) for the
+        listed ``missions``, row k mission ``missions[k]``)."""
+        rows = slice(None) if missions is None else self._missions(missions)
         seg = self.segmentation
         return region_features(
-            self.region_flown, self.region_aoi_seen, seg.num_cells, seg.centroids, self.pos
-        )
+            self.region_flown[rows], self.region_aoi_seen[rows], seg.num_cells, seg.centroids,
+            self.pos[rows],
+        )  # fmt: skip
 
     def selector_scores(
         self, config: SelectorConfig | None = None, missions: ArrayLike | None = None
@@ -752,15 +757,12 @@ class World:
         """
         config = config if config is not None else SelectorConfig()
         rows = slice(None) if missions is None else self._missions(missions)
-        seg = self.segmentation
-        seen = self.region_aoi_seen[rows]
-        alpha, beta, zeta = region_features(
-            self.region_flown[rows], seen, seg.num_cells, seg.centroids, self.pos[rows]
-        )
+        alpha, beta, zeta = self.region_features(missions)
         if not config.is_paper:
             alpha, beta = measured_features(
-                config, alpha, beta, self.region_imaged[rows], seen, seg.num_cells
-            )
+                config, alpha, beta, self.region_imaged[rows], self.region_aoi_seen[rows],
+                self.segmentation.num_cells,
+            )  # fmt: skip
         return region_scores(alpha, beta, zeta, self.current_region[rows], config)
 
     def select_regions(self, config: SelectorConfig | None = None) -> IntArray:
