@@ -116,46 +116,37 @@ def leg_reward_kernel(
         out[b] = r
 
 
-def _leg_constants(
-    *,
-    aoi_scale: float,
-    revisit_penalty: float,
-    flat_revisits: bool,
-    hover_penalty: float,
-    target_bonus: float,
-    region_bonus: float,
-    aoi_threshold: float,
-) -> tuple[float, float, bool, float, float, float, float]:
-    """The constants of :func:`leg_reward_kernel`, in its argument order."""
+def _constants(
+    config: NavigateRewardConfig | ExploitRewardConfig, aoi_threshold: float, binary_visits: bool
+) -> tuple[Any, ...]:
+    """R_n's constants of :func:`leg_reward_kernel`, or R_e's (no target or region bonus), in
+    its argument order."""
+    navigate = isinstance(config, NavigateRewardConfig)
     return (
-        float(aoi_scale), float(revisit_penalty), bool(flat_revisits), float(hover_penalty),
-        float(target_bonus), float(region_bonus), float(aoi_threshold),
+        float(config.aoi_scale),
+        float(config.revisit_penalty),
+        config.revisit_scaling == "flat" or bool(binary_visits),
+        float(config.hover_penalty),
+        float(config.local_target_bonus) if navigate else 0.0,  # type: ignore[union-attr]
+        float(config.region_bonus) if navigate else 0.0,  # type: ignore[union-attr]
+        float(aoi_threshold),
+    )
+
+
+def _kernel_arguments(
+    info: StepInfo, p: FloatArray, constants: tuple[Any, ...], out: Float64Array
+) -> tuple[Any, ...]:
+    """The arguments of :func:`leg_reward_kernel` for one step of ``info`` scored with ``p``."""
+    return (
+        info.active, info.moved, info.prev_visits, np.asarray(p, dtype=np.float32),
+        info.reached_target, info.in_target_region, *constants, out,
     )  # fmt: skip
 
 
 def _leg_reward(info: StepInfo, p: FloatArray, constants: tuple[Any, ...]) -> Float64Array:
     out = np.empty(info.active.shape[0], dtype=np.float64)
-    leg_reward_kernel(
-        info.active, info.moved, info.prev_visits, np.asarray(p, dtype=np.float32),
-        info.reached_target, info.in_target_region, *constants, out,
-    )  # fmt: skip
+    leg_reward_kernel(*_kernel_arguments(info, p, constants, out))
     return out
-
-
-def _constants(
-    config: NavigateRewardConfig | ExploitRewardConfig, aoi_threshold: float, binary_visits: bool
-) -> tuple[Any, ...]:
-    """R_n's constants, or R_e's (no target or region bonus)."""
-    navigate = isinstance(config, NavigateRewardConfig)
-    return _leg_constants(
-        aoi_scale=config.aoi_scale,
-        revisit_penalty=config.revisit_penalty,
-        flat_revisits=config.revisit_scaling == "flat" or binary_visits,
-        hover_penalty=config.hover_penalty,
-        target_bonus=config.local_target_bonus if navigate else 0.0,  # type: ignore[union-attr]
-        region_bonus=config.region_bonus if navigate else 0.0,  # type: ignore[union-attr]
-        aoi_threshold=aoi_threshold,
-    )
 
 
 def navigate_reward(
@@ -389,11 +380,7 @@ class LegReward:
             binary = wc.visit_encoding == "binary" or self.binary_visits
             self._constants = _constants(c, wc.aoi_threshold, binary)
             self._config = wc
-        p = np.asarray(cell_values(world, info, self.source), dtype=np.float32)
-        return (
-            info.active, info.moved, info.prev_visits, p, info.reached_target,
-            info.in_target_region, *self._constants, out,
-        )  # fmt: skip
+        return _kernel_arguments(info, cell_values(world, info, self.source), self._constants, out)
 
     def end_bonus(self, world: World, missions: IntArray, regions: IntArray) -> Float64Array:
         """(M,) R_e's bonus of the listed missions whose exploitation of ``regions`` ends."""
