@@ -34,7 +34,6 @@ from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
-from aoisearch.policies.claims import drones_of
 from aoisearch.policies.moves import mission_random_ints
 from aoisearch.sim import NUM_ACTIONS, World
 from aoisearch.types import BoolArray, FloatArray, IntArray
@@ -229,12 +228,12 @@ class LearnedSubPolicy:
         """(state, ego, rows): the observations of the missions ``idx`` as the task's env sees
         them (:func:`observe_fresh`); ``rows`` says which row is which mission (None: row r).
 
-        A single-drone world with the full observation hands its own buffers (brought up to date
-        in place, :meth:`World.observe`, with T_L's mark for the navigator and without it for the
-        exploiter; the network reads the state's prefix it needs): the same values as observing
-        the listed missions afresh, bit for bit.
+        Without an ablation the world hands its own buffers (brought up to date in place, a
+        fleet's rows with every drone's footprint, :meth:`World.observe`, with T_L's mark for the
+        navigator and without it for the exploiter; the network reads the state's prefix it
+        needs): the same values as observing the listed missions afresh, bit for bit.
         """
-        if self.ablation != AblationConfig() or drones_of(world) != 1:
+        if self.ablation != AblationConfig():
             state, ego = observe_fresh(
                 world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
             )
