@@ -35,7 +35,7 @@ import numpy as np
 from aoisearch.config import check_choice, check_int, check_range
 from aoisearch.policies import greedy_kernels, viewplan_kernels, viewplan_lookahead
 from aoisearch.policies.base import Policy, from_options
-from aoisearch.policies.claims import claim_reach, claims_of, drones_of
+from aoisearch.policies.claims import drones_of
 from aoisearch.policies.fleet_viewplan import MissionViewPlan
 from aoisearch.policies.moves import at_target
 from aoisearch.sim import World
@@ -256,7 +256,7 @@ class ViewPlanPolicy:
         c = self.config
         remaining = world.config.budget_steps - world.steps
         slot, fields = world.travel_fields(missions)
-        claims, reach = claims_of(world, missions, self.targets), claim_reach(world)
+        claims, reach = np.zeros((missions.size, 0, 4), dtype=np.int64), 0  # one drone: none
         viewplan_kernels.plan_on_values(
             missions, world.pos, self.values, self.row_max, remaining, c.travel_exponent, slot,
             fields, claims, reach, self.targets, self.gains,
