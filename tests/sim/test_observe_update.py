@@ -129,6 +129,54 @@ def test_updated_observations_equal_observations_from_scratch(
         _assert_reference(world, own, show)
 
 
+@pytest.mark.parametrize("parallel", [False, True])
+@settings(max_examples=20, deadline=None)
+@given(
+    missions=st.integers(1, 5),
+    drones=st.integers(1, 3),
+    seed=st.integers(0, 10_000),
+    s=st.sampled_from([1, 2]),
+    # per step: which rows to bring up to date (a controller's sub-policies each read their own
+    # missions' rows, T_L's mark shown or not), the others falling behind by one step or more
+    picks=st.lists(st.tuples(st.integers(0, 2**6 - 1), st.booleans()), min_size=1, max_size=40),
+)
+def test_rows_brought_up_to_date_equal_observations_from_scratch(
+    missions: int, drones: int, seed: int, s: int, picks: list, parallel: bool
+) -> None:
+    original = world_module.PARALLEL_MIN_MISSIONS
+    world_module.PARALLEL_MIN_MISSIONS = 0 if parallel else original
+    try:
+        config = _config(True, False, s)
+        if drones == 1:
+            world: World = World(_maps(seed), missions, config)
+        else:
+            world = FleetWorld(_maps(seed), missions, config, drones=drones)
+        B = world.num_missions
+        world.reset(np.arange(missions) + seed)
+        rng = np.random.default_rng(seed)
+        world.set_targets(rng.integers(0, 9, B), rng.integers(0, 3, B))
+        first = np.arange(missions + 1) * drones  # a mission's rows: all brought up to date
+        for bits, show in picks:
+            world.step(rng.integers(0, 5, B))
+            rows = np.flatnonzero([(bits >> (r % 6)) & 1 for r in range(B)])
+            own = world.observe(show_target=show, update_only=rows)
+            fresh = _from_scratch(world, show)
+            groups = np.unique(np.searchsorted(first, rows, side="right") - 1)
+            up = np.concatenate([np.arange(first[q], first[q + 1]) for q in groups] + [rows])
+            np.testing.assert_array_equal(own.state[up], fresh.state[up])
+            np.testing.assert_array_equal(own.ego[up], fresh.ego[up])
+        _assert_reference(world, world.observe())  # every row, however far behind
+    finally:
+        world_module.PARALLEL_MIN_MISSIONS = original
+
+
+def test_update_only_refuses_rows_outside_the_batch() -> None:
+    world = _world(2, 0, True, False)
+    world.reset([0, 1])
+    with pytest.raises(ConfigError, match="update_only"):
+        world.observe(update_only=[2])
+
+
 def test_own_buffers_are_read_only_and_out_must_be_writeable() -> None:
     world = _world(2, 0, True, False)
     world.reset([0, 1])

@@ -228,17 +228,18 @@ class LearnedSubPolicy:
         """(state, ego, rows): the observations of the missions ``idx`` as the task's env sees
         them (:func:`observe_fresh`); ``rows`` says which row is which mission (None: row r).
 
-        Without an ablation the world hands its own buffers (brought up to date in place, a
-        fleet's rows with every drone's footprint, :meth:`World.observe`, with T_L's mark for the
-        navigator and without it for the exploiter; the network reads the state's prefix it
-        needs): the same values as observing the listed missions afresh, bit for bit.
+        Without an ablation the world hands its own buffers (brought up to date in place for the
+        missions ``idx`` only, a fleet's rows with every drone's footprint, :meth:`World.observe`,
+        with T_L's mark for the navigator and without it for the exploiter; the network reads
+        the state's prefix it needs): the same values as observing the listed missions afresh,
+        bit for bit.
         """
         if self.ablation != AblationConfig():
             state, ego = observe_fresh(
                 world, self.ablation, with_offset=navigate, show_target=navigate, missions=idx
             )
             return state, ego, None
-        own = world.observe(show_target=navigate)
+        own = world.observe(show_target=navigate, update_only=idx)
         return own.state, own.ego, idx
 
     @staticmethod

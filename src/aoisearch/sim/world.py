@@ -634,6 +634,7 @@ class World:
         missions: ArrayLike | None = None,
         *,
         show_target: bool = True,
+        update_only: ArrayLike | None = None,
     ) -> Observation:
         """Fill and return both sub-policies' observations (BRIEF §2-§3).
 
@@ -647,6 +648,10 @@ class World:
                 A controller whose sub-policies act on a few missions each observes only those.
             show_target: mark T_L in m_t (``TARGET_VALUE``); False: the cell shows what the cell
                 rule gives it (the exploiter's and the mission's m_t, which have no target).
+            update_only: with neither ``out`` nor ``missions``: the rows whose missions the
+                world's own buffers are brought up to date for (a controller whose sub-policies
+                each read their own missions' rows); the other rows keep what they showed, and
+                a later call brings them up to date all the same. None: every row.
 
         The world's own buffers (no ``out``, no ``missions``) are read-only views, overwritten by
         the next call: while a mission's m_t stays put, each call brings its last observation up
@@ -658,9 +663,17 @@ class World:
         if out is None and missions is None:
             # a fleet's drones image into their mission's M: a row is brought up to date with
             # the footprints of all of them
-            self._run(
-                observe_kernels.observe_update_kernel, *self.observe_update_arguments(show_target)
-            )
+            arguments = self.observe_update_arguments(show_target)
+            if update_only is None:
+                self._run(observe_kernels.observe_update_kernel, *arguments)
+                return self._obs_view
+            rows = np.ascontiguousarray(update_only, dtype=np.int64).reshape(-1)
+            if not kernels.all_below(rows, self.num_missions):
+                raise ConfigError(
+                    f"observe(update_only=...) rows must lie in [0, {self.num_missions}); got "
+                    f"{rows}"
+                )
+            self._run(observe_kernels.observe_update_rows_kernel, rows, *arguments, work=rows.size)
             return self._obs_view
         if missions is None:
             idx = self._all
