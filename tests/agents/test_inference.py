@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import torch
 
+from aoisearch.agents import inference
 from aoisearch.agents.algorithms.a2c import EXPLOIT_NETWORK, ActorCritic
-from aoisearch.agents.inference import FusedActor
+from aoisearch.agents.inference import DENSE_MIN_ROWS, FusedActor
 from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.sim.constants import DRONE_VALUE, OFF_MAP_VALUE, UNSEEN_VALUE
 
@@ -32,19 +33,20 @@ def observations(rng: np.random.Generator, batch: int, config: NetworkConfig) ->
     return state, ego
 
 
+@pytest.mark.parametrize("rows", [6, 30])  # below and above DENSE_MIN_ROWS
 @pytest.mark.parametrize("case", sorted(CASES))
-def test_fused_equals_torch_over_a_sequence(case: str) -> None:
+def test_fused_equals_torch_over_a_sequence(case: str, rows: int) -> None:
     torch.manual_seed(3)
     model = CASES[case]().eval()
     actor = FusedActor(model)
     rng = np.random.default_rng(5)
-    batch = 9
+    batch = rows + 3
     h, c = actor.initial_state(batch)
     hidden = model.initial_state(batch)
     for step in range(6):
         state, ego = observations(rng, batch, model.config)
-        idx = np.sort(rng.choice(batch, 6, replace=False))
-        starts = rng.random(6) < 0.3 if step else np.ones(6, bool)
+        idx = np.sort(rng.choice(batch, rows, replace=False))
+        starts = rng.random(rows) < 0.3 if step else np.ones(rows, bool)
         before = h.copy()
         logits = actor(state[idx], ego[idx], idx, starts, (h, c))
         with torch.inference_mode():
@@ -61,6 +63,27 @@ def test_fused_equals_torch_over_a_sequence(case: str) -> None:
         np.testing.assert_allclose(c[idx], new_c[0, :, :n].numpy(), atol=1e-5, rtol=0)
         others = np.setdiff1d(np.arange(batch), idx)
         np.testing.assert_array_equal(h[others], before[others])  # only idx advance
+
+
+def test_contiguous_weights_give_the_bits_of_the_views_from_dense_min_rows() -> None:
+    # the claim DENSE_MIN_ROWS rests on (MKL's sgemm on this machine): a forward's results do not
+    # depend on which layout its row count picks
+    torch.manual_seed(4)
+    model = CASES["exploit_shared"]().eval()
+    rng = np.random.default_rng(2)
+    for rows in (DENSE_MIN_ROWS, 33, 64):
+        state, ego = observations(rng, rows, model.config)
+        out = []
+        for dense_from in (DENSE_MIN_ROWS, rows + 1):
+            actor = FusedActor(model)
+            h, c = actor.initial_state(rows)
+            with pytest.MonkeyPatch.context() as patch:
+                patch.setattr(inference, "DENSE_MIN_ROWS", dense_from)
+                for _ in range(3):
+                    logits = actor(state, ego, np.arange(rows), np.zeros(rows, bool), (h, c))
+            out.append((logits.copy(), h.copy(), c.copy()))
+        for dense, views in zip(out[0], out[1], strict=True):
+            np.testing.assert_array_equal(dense, views)
 
 
 def test_thread_count_untouched_and_buffers_grow() -> None:

@@ -125,6 +125,7 @@ class FusedActor:
         self.head = _weights(head)
         self.hidden_width = self.head[0].shape[0]
         self._capacity = 0
+        self._dense: dict[int, tuple[Tensor, Tensor]] = {}  # id of a W^T view -> (it, its copy)
 
     def initial_state(self, num_missions: int) -> tuple[FloatArray, FloatArray]:
         """Zero (h, c), each (num_missions, hidden_size) float32."""
@@ -145,6 +146,16 @@ class FusedActor:
         self._rows = np.arange(rows, dtype=np.int64)  # row r of compact inputs
         self._plans: dict[int, _Plan] = {}  # row count -> the calls on the buffers' first rows
 
+    def _layout(self, w: Tensor, dense: bool) -> Tensor:
+        """W^T as the transposed view of the layer's weight, or (``dense``) its contiguous copy,
+        made once per weight."""
+        if not dense:
+            return w
+        entry = self._dense.get(id(w))
+        if entry is None or entry[0] is not w:  # (an unpickled actor's views are new objects)
+            entry = self._dense[id(w)] = (w, w.contiguous())
+        return entry[1]
+
     def _plan(self, n: int) -> _Plan:
         """The torch calls of one forward over ``n`` rows, with every view made once."""
         t = {k: v[:n] for k, v in self._t.items()}
@@ -152,16 +163,21 @@ class FusedActor:
         width = self.state_layers[-1][0].shape[1]
         ends = {"state": t["features"][:, :width], "ego": t["features"][:, width:]}
         calls: list[tuple[Tensor, Tensor, Tensor, Tensor]] = []
+        dense = n >= DENSE_MIN_ROWS
         for name, layers in (("state", self.state_layers), ("ego", self.map_layers)):
             x = t[name]
             for i, (w, b) in enumerate(layers):
                 out = ends[name] if i == len(layers) - 1 else t[f"{name}{i}"]
-                calls.append((b, x, w, out))
+                calls.append((b, x, self._layout(w, dense), out))
                 x = out
         H = self.hidden_size
         g = t["gates"]  # gate order i, f, g, o (torch.nn.LSTM)
+        lstm = None if self.lstm is None else tuple(self._layout(w, dense) for w in self.lstm[:2])
         return _Plan(
-            streams=calls, features=t["features"], h=t["h"], c=t["c"], gates=g,
+            streams=calls, lstm=lstm,
+            fc=None if self.fc is None else self._layout(self.fc[0], dense),
+            head=self._layout(self.head[0], dense),
+            features=t["features"], h=t["h"], c=t["c"], gates=g,
             sig_if=g[:, : 2 * H], sig_o=g[:, 3 * H :], tanh_g=g[:, 2 * H : 3 * H],
             gate_i=g[:, :H], gate_f=g[:, H : 2 * H], hidden=t["hidden"], logits=t["logits"],
         )  # fmt: skip
@@ -227,7 +243,9 @@ class FusedActor:
         for b, x, w, out in plan.streams:
             torch.addmm(b, x, w, out=out).relu_()
         if self.lstm is not None:
-            w_ih, w_hh, b_ih, b_hh = self.lstm
+            assert plan.lstm is not None
+            w_ih, w_hh = plan.lstm
+            b_ih, b_hh = self.lstm[2:]
             torch.addmm(b_ih, plan.features, w_ih, out=plan.gates)
             plan.gates.addmm_(plan.h, w_hh).add_(b_hh)
             plan.sig_if.sigmoid_()
@@ -237,10 +255,9 @@ class FusedActor:
             torch.tanh(plan.c, out=plan.hidden).mul_(plan.sig_o)
             scatter_rows(idx, a["hidden"], a["c"], h, c)
         else:
-            assert self.fc is not None
-            torch.addmm(self.fc[1], plan.features, self.fc[0], out=plan.hidden).relu_()
-        w, b = self.head
-        torch.addmm(b, plan.hidden, w, out=plan.logits)
+            assert self.fc is not None and plan.fc is not None
+            torch.addmm(self.fc[1], plan.features, plan.fc, out=plan.hidden).relu_()
+        torch.addmm(self.head[1], plan.hidden, plan.head, out=plan.logits)
         return a["logits"][:n]
 
 
@@ -249,6 +266,9 @@ class _Plan:
     """The views one forward over n rows runs on (see :meth:`FusedActor._plan`)."""
 
     streams: list[tuple[Tensor, Tensor, Tensor, Tensor]]  # (bias, input, W^T, output) per layer
+    lstm: tuple[Tensor, ...] | None  # W_ih^T, W_hh^T (None: the no-LSTM ablation)
+    fc: Tensor | None  # W^T of the no-LSTM ablation's layer
+    head: Tensor  # W^T of the head
     features: Tensor
     h: Tensor
     c: Tensor
@@ -270,6 +290,14 @@ def scatter_rows(idx, h_rows, c_rows, h, c):  # pragma: no cover - jitted
         for k in range(h.shape[1]):
             h[b, k] = h_rows[r, k]
             c[b, k] = c_rows[r, k]
+
+
+DENSE_MIN_ROWS = 16
+"""Fewest rows for which a forward multiplies by contiguous copies of the W^T (the weights'
+transposed views below it). From 16 rows MKL's sgemm gives the same bits either way and the
+copies are faster (28 rows x 625 x 100: 42 -> 31 us, out of cache 110 -> 79 us); below it its
+small-matrix kernels sum in an order that depends on the layout, and the views keep the results
+the forward always gave."""
 
 
 def _weights(linear: nn.Linear) -> tuple[Tensor, Tensor]:
