@@ -123,6 +123,8 @@ class RegionController:
         legs = self.legs
         terminated, truncated = legs.update(world, active)
         ended = terminated | truncated
+        if not ended.any():
+            return  # most steps: no leg ends, nothing to hand over
         was_navigating = legs.phase == int(Phase.NAVIGATE)
         restart = np.flatnonzero(ended & ~was_navigating)
         # navigation starts before arrivals are tested, so a mission whose new target is the
