@@ -71,8 +71,8 @@ def _pair(name: str, maps: list, steps_left: int = 0) -> tuple[gym.Env, gym.Env]
     env_id = ENV_ID[name.split("-")[0]]
     fast = gym.make(env_id, config=config, maps=maps).unwrapped
     slow = gym.make(env_id, config=config, maps=maps).unwrapped
-    assert fast.task._single is not None
-    fast.task._single.steps_left = steps_left
+    assert fast.task.fused_step is not None
+    fast.task.fused_step.steps_left = steps_left
     slow._single = None  # the batched task's step, observe and info
     return fast, slow
 
@@ -126,10 +126,10 @@ def test_single_step_equals_the_batched_task(name: str, zoned: bool) -> None:
 def test_the_single_path_takes_over_after_its_batched_steps() -> None:
     fast, slow = _pair("exploit", blob_maps(2, size=40), steps_left=250)
     _roll(fast, slow, 600, seed=4)  # 250 batched steps, then the fused call, mid-episode
-    assert fast.task._single.steps_left == 0 and fast.task._single._fused is not None
+    assert fast.task.fused_step.steps_left == 0 and fast.task.fused_step._fused is not None
     assert single.FUSE_AFTER_STEPS > 0  # gym.make's env starts on the batched path
     env = gym.make("aoisearch/Exploit-v1", maps=blob_maps(2, size=40)).unwrapped
-    assert env.task._single.steps_left == single.FUSE_AFTER_STEPS
+    assert env.task.fused_step.steps_left == single.FUSE_AFTER_STEPS
 
 
 def test_exploit_checks_end_legs_on_the_single_path() -> None:
@@ -157,9 +157,9 @@ def test_copied_single_env_goes_on_identically() -> None:
 def test_the_batched_step_runs_where_the_single_path_does_not_apply(change: dict) -> None:
     kwargs = {"config": NavigateEnvConfig(world=SMALL_WORLD), **change}
     env = gym.make("aoisearch/Navigate-v1", maps=blob_maps(2, size=40), **kwargs).unwrapped
-    assert env.task._single is None
+    assert env.task.fused_step is None
     env.reset(seed=0)
     env.step(0)
     config = MissionEnvConfig(world=replace(SMALL_WORLD, return_home=True))
     mission = gym.make("aoisearch/Mission-v1", config=config, maps=blob_maps(2, size=40))
-    assert mission.unwrapped.task._single is None
+    assert mission.unwrapped.task.fused_step is None

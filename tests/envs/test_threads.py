@@ -18,7 +18,7 @@ def test_thread_counts_unchanged(env_id: str, num_envs: int | None) -> None:
     kwargs = {"config": small_configs()[env_id], "maps": blob_maps(2, size=40)}
     if num_envs is None:
         env = gym.make(env_id, **kwargs)
-        env.unwrapped.task._single.steps_left = 0  # the one-call step (envs/single.py) at once
+        env.unwrapped.task.fused_step.steps_left = 0  # the one-call step (envs/single.py) at once
         env.reset(seed=0)
         for a in np.random.default_rng(0).integers(0, 5, 30):
             env.step(int(a))

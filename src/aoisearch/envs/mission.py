@@ -11,9 +11,15 @@ from gymnasium import spaces
 from aoisearch.envs import kernels
 from aoisearch.envs.config import MissionEnvConfig, StartConfig
 from aoisearch.envs.fleet_start import build_starter, build_world, fleet_rows, update_fleet_view
-from aoisearch.envs.observations import ego_space, observe_fresh, state_space
+from aoisearch.envs.observations import ego_space, observe_fresh, state_space, writes_fresh
 from aoisearch.envs.rewards import mission_reward
-from aoisearch.envs.single import MissionStep, SingleStep, mission_step_applies
+from aoisearch.envs.single import (
+    BatchStep,
+    MissionStep,
+    SingleStep,
+    mission_step_applies,
+    read_only,
+)
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -28,12 +34,6 @@ from aoisearch.sim import World
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
 _NEW_MISSION = StartConfig(carry_knowledge=False)
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.flags.writeable = False
-    return view
 
 
 def budget_left(world: World) -> np.ndarray:
@@ -83,7 +83,7 @@ class MissionTask:
         s = w.config.camera_half_size
         self._edges = np.zeros((B, 2 * s + 1), dtype=np.bool_)  # (B, 2s+1)
         self._aoi_total = np.zeros(B, dtype=np.float64)  # (B,) truth mass of the map
-        self._single = MissionStep(self) if mission_step_applies(self) else None
+        self.fused_step = MissionStep(self) if mission_step_applies(self) else None
         self.observation_space = spaces.Dict(
             {
                 "state": state_space(w, with_offset=False),
@@ -144,17 +144,38 @@ class MissionTask:
         call (:mod:`aoisearch.envs.single`): observation, reward, terminated, truncated and info
         of ``action`` (checked by the caller), one value per key; None where that path does not
         apply (return-to-home, an ablation, a fleet: call the batched methods)."""
-        single = self._single
-        if single is None or not single.ready():
+        fused = self.fused_step
+        if fused is None or not fused.ready():
             return None
-        reward, terminated = single.step(action)
+        reward, terminated = fused.step(action)
         obs = {
-            "state": single.state[0].copy(),
-            "ego": single.ego[0].copy(),
+            "state": fused.state[0].copy(),
+            "ego": fused.ego[0].copy(),
             "global": self.view[0].copy(),
             "budget": budget_left(self.world),
         }
-        return obs, reward, terminated, False, single.metrics()
+        return obs, reward, terminated, False, fused.metrics()
+
+    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
+        """:meth:`step` (``actions`` checked, (B,) int64), :meth:`observe` and :meth:`info` in
+        one compiled call (:class:`aoisearch.envs.single.MissionStep`); None where that path
+        does not apply or not yet: the batched methods (also where the world writes fresh
+        observation arrays, :func:`writes_fresh`: cheaper than updating its buffers and copying
+        them, so the compiled call would lose: B = 1,024 0.68 -> 0.63 of the raw world)."""
+        fused = self.fused_step
+        w = self.world
+        if fused is None or writes_fresh(w, window_moves=True, copy=copy) or not fused.ready():
+            return None
+        reward, terminated = fused.step_batch(actions, hold)
+        state, ego = fused.observation(copy)
+        obs = {
+            "state": state,
+            "ego": ego,
+            "global": self.view.copy() if copy else read_only(self.view),
+            "budget": budget_left(w)[:, None],
+        }
+        truncated = np.zeros(w.num_missions, dtype=np.bool_)
+        return obs, reward, terminated, truncated, fused.metrics_batch()
 
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 4), ego (B, E, E), global (B, 3, rows, cols), budget (B, 1): fresh
@@ -170,7 +191,7 @@ class MissionTask:
         return {
             "state": state,
             "ego": ego,
-            "global": self.view.copy() if copy else _read_only(self.view),
+            "global": self.view.copy() if copy else read_only(self.view),
             "budget": budget_left(w)[:, None],
         }
 

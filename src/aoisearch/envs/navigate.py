@@ -12,7 +12,7 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import Shaping
-from aoisearch.envs.single import SingleStep, leg_step
+from aoisearch.envs.single import BatchStep, SingleStep, leg_step
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
@@ -57,7 +57,9 @@ class NavigateTask:
         self.reward, self.world, self.starter, self.legs = build_leg_task(
             config, maps, num_missions, shaping, drones, share_cells
         )
-        self._single = leg_step(self.world, self.legs, self.reward, config.ablation, exploit=False)
+        self.fused_step = leg_step(
+            self.world, self.legs, self.reward, config.ablation, exploit=False
+        )
         self.observation_space = spaces.Dict(
             {"state": state_space(self.world, with_offset=True), "ego": ego_space(self.world)}
         )
@@ -102,7 +104,13 @@ class NavigateTask:
         compiled call (:meth:`aoisearch.envs.single.LegStep.step_single`); None where that path
         does not apply (shaping, return-to-home, an ablation, a fleet) or not yet (the first
         steps): the batched methods."""
-        return None if self._single is None else self._single.step_single(action)
+        return None if self.fused_step is None else self.fused_step.step_single(action)
+
+    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
+        """:meth:`step` (``actions`` checked, (B,) int64), :meth:`observe` and :meth:`info` in
+        one compiled call (:meth:`aoisearch.envs.single.LegStep.step_batch`); None where that
+        path does not apply or not yet: the batched methods."""
+        return None if self.fused_step is None else self.fused_step.step_batch(actions, hold, copy)
 
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the

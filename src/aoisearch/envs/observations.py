@@ -47,6 +47,12 @@ its buffers would cost more than updating them saves. Smaller batches still copy
 cheaper than the Python of handing the world fresh arrays)."""
 
 
+def writes_fresh(world: World, *, window_moves: bool, copy: bool) -> bool:
+    """Whether :func:`observe_fresh` has the world write new arrays instead of bringing its own
+    buffers up to date and copying them (``window_moves`` and ``copy`` at large batches)."""
+    return window_moves and copy and world.num_missions >= _WRITE_FRESH_FROM
+
+
 def observe_fresh(
     world: World,
     ablation: AblationConfig,
@@ -83,7 +89,7 @@ def observe_fresh(
     """
     c = world.config
     layout = c.state_layout(with_offset=with_offset)
-    fresh = window_moves and world.num_missions >= _WRITE_FRESH_FROM and copy
+    fresh = writes_fresh(world, window_moves=window_moves, copy=copy)
     if missions is None and not fresh:
         # the world brings its own buffers up to date (a few cells per mission; a moved window
         # written again, into the same buffer: no new arrays where nothing is copied)

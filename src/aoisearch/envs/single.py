@@ -1,9 +1,11 @@
-"""The step of a single environment (B = 1) as one compiled call.
+"""The step of an environment -- single (B = 1) or native vector (any B) -- as one compiled call.
 
 A Gymnasium env stepped one action at a time pays for every Python call, every NumPy temporary
-and every argument Numba unboxes (80 ns each); at B = 1 those cost several times the work.
-:class:`LegStep` runs the kernels the batched leg tasks run -- the world's step
-(:func:`~aoisearch.sim.kernels.step_kernel`, serial), the leg rules
+and every argument Numba unboxes (80 ns each); at B = 1 those cost several times the work, and a
+vector env pays them once per batch step (about 0.4 ms of a B = 1,024 step, 60 us of a B = 64
+one). :class:`LegStep` runs the kernels the batched leg tasks run -- the world's step
+(:func:`~aoisearch.sim.kernels.step_kernel`, its serial twin below
+:data:`~aoisearch.sim.world.PARALLEL_MIN_MISSIONS` missions, as the world picks), the leg rules
 (:func:`~aoisearch.sim.handover.leg_rules`), R_n / R_e
 (:func:`~aoisearch.envs.rewards.leg_reward_kernel`), the AoI coverage, the action mask and the
 update of the world's own observation buffers
@@ -12,13 +14,15 @@ arguments come from their owners (:meth:`World.step_arguments`,
 :meth:`LegTracker.rule_arguments`, :meth:`LegReward.kernel_arguments`,
 :meth:`World.observe_update_arguments`) and travel as one struct holding the arrays
 themselves, kept between steps. What stays in Python is rare: the kappa_2 checks
-(:meth:`LegTracker.run_checks`) and R_e's end bonus. ``tests/envs/test_single.py`` checks the
-single env equals the batched task bit for bit on random rollouts.
+(:meth:`LegTracker.run_checks`) and R_e's end bonus (and, in a vector env, the autoreset of the
+missions that ended). ``tests/envs/test_single.py`` checks the single env, and
+``tests/envs/test_vector_fused.py`` the vector envs, equal the batched task's methods bit for bit
+on random rollouts.
 
-The fused function is compiled once per process (5-7 s of CPU; no disk cache: Numba's would not
-see a change of the kernels it calls, which live in other files), so an env takes its first
-:data:`FUSE_AFTER_STEPS` steps through the batched task -- the same results -- and a script that
-steps an env a few times (a checker, a test) never compiles it.
+The fused function is compiled once per process and kernel set (5-7 s of CPU; no disk cache:
+Numba's would not see a change of the kernels it calls, which live in other files), so an env
+takes its first :data:`FUSE_AFTER_STEPS` env-steps through the batched task -- the same results --
+and a script that steps an env a few times (a checker, a test) never compiles it.
 """
 
 from __future__ import annotations
@@ -34,12 +38,15 @@ from numba.experimental import structref
 from aoisearch.envs import kernels as env_kernels
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.rewards import leg_reward_kernel, mission_reward_kernel
+from aoisearch.envs.task import held
 from aoisearch.sim import kernels as sim_kernels
 from aoisearch.sim import observe_kernels
 from aoisearch.sim.constants import NUM_ACTIONS
 from aoisearch.sim.fleet import FleetWorld
 from aoisearch.sim.handover import leg_rules
 from aoisearch.sim.paths import action_masks
+from aoisearch.sim.world import PARALLEL_MIN_MISSIONS
+from aoisearch.types import BoolArray, Float64Array, IntArray
 
 if TYPE_CHECKING:
     from aoisearch.envs.mission import MissionTask
@@ -48,24 +55,32 @@ if TYPE_CHECKING:
     from aoisearch.sim.handover import LegTracker
 
 FUSE_AFTER_STEPS = 2_000
-"""Steps an env takes through the batched task before it compiles (or reuses) the fused call."""
+"""Env-steps an env takes through the batched task before it compiles (or reuses) the fused
+call: 2,000 steps of a single env, 2 of a vector env of 1,024."""
 
-_STEP = sim_kernels.SERIAL[sim_kernels.step_kernel]
-_OBSERVE = sim_kernels.SERIAL[observe_kernels.observe_update_kernel]
 _ONE = np.zeros(1, dtype=np.int64)
+
+
+def _world_kernels(world: World) -> tuple[Any, Any]:
+    """The world's step and observation kernels for its batch size (serial twins for small
+    batches, as :meth:`World._run` picks)."""
+    step, observe = sim_kernels.step_kernel, observe_kernels.observe_update_kernel
+    if world.num_missions < PARALLEL_MIN_MISSIONS:
+        return sim_kernels.SERIAL[step], sim_kernels.SERIAL[observe]
+    return step, observe
+
+
+def read_only(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array`` (what an env hands out of its own buffers)."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
 
 
 @nb.njit(cache=True, nogil=True)
 def _clear(terminated, truncated):  # pragma: no cover - jitted
     terminated[:] = False
     truncated[:] = False
-
-
-@nb.njit(cache=True, nogil=True)
-def _copy_observation(state, ego, state_out, ego_out):  # pragma: no cover - jitted
-    """The world's own observation buffers (state cut to the task's layout) into the step's."""
-    state_out[:, :] = state[:, : state_out.shape[1]]
-    ego_out[:, :, :] = ego
 
 
 def _unliteral_fields(self: Any, fields: Any) -> tuple[tuple[str, Any], ...]:
@@ -112,6 +127,10 @@ def fuse(kernels: Sequence[Any], counts: Sequence[int], result: int) -> tuple[ty
 SingleStep = tuple[dict[str, Any], float, bool, bool, dict[str, Any]]
 """What a single env's step returns: observation, reward, terminated, truncated, info."""
 
+BatchStep = tuple[dict[str, np.ndarray], Float64Array, BoolArray, BoolArray, dict[str, np.ndarray]]
+"""What a vector env's step returns: observation, reward, terminated, truncated and info, (B,)
+or (B, ...) arrays, all fresh but the observation's with ``copy=False``."""
+
 _FUSED: dict[tuple[Any, ...], tuple[type, Any]] = {}
 
 
@@ -130,11 +149,10 @@ def ablation_off(ablation: AblationConfig, world: World) -> bool:
 
 def leg_step_applies(world: World, reward: LegReward, ablation: AblationConfig) -> bool:
     """Whether :class:`LegStep` steps and observes this task exactly as the batched task: one
-    mission of one drone, no return-to-home (its landing is a kernel more), no shaping terms,
-    the detector's p (the truth's is a gather per step), no ablation."""
+    drone a mission, no return-to-home (its landing is a kernel more), no shaping terms, the
+    detector's p (the truth's is a gather per step), no ablation."""
     return (
-        world.num_missions == 1
-        and not isinstance(world, FleetWorld)
+        not isinstance(world, FleetWorld)
         and not world.config.return_home
         and reward.per_step_only
         and reward.source == "detector"
@@ -143,34 +161,33 @@ def leg_step_applies(world: World, reward: LegReward, ablation: AblationConfig) 
 
 
 class _FusedStep:
-    """What the single envs' fused steps share: the world's step, the AoI coverage, the action
-    mask, the observation (the world's own buffers updated, T_L marked or not, copied out), the
-    first :attr:`steps_left` steps left to the batched task.
+    """What the fused steps share: the world's step, the AoI coverage, the action mask and the
+    update of the world's own observation buffers (T_L marked or not), over every mission of
+    the world; the first :attr:`steps_left` env-steps left to the batched task.
 
     Attributes:
-        steps_left: steps the task takes through its batched methods before the fused call is
-            used (:meth:`ready` counts them down; 0: from now on).
+        steps_left: env-steps the task takes through its batched methods before the fused
+            call is used (:meth:`ready` counts them down; 0: from now on).
 
     Attributes (the last step's, overwritten by the next: copy to keep):
-        terminated, truncated: (1,) bool the episode's end.
-        rewards: (1,) float64 the step's reward.
-        coverage: (1,) float64 ``world.aoi_coverage``.
-        mask: (1, 5) bool ``world.action_mask()``.
-        state, ego: (1, F + 6 or F + 4), (1, E, E) float32, the task's observation.
+        terminated, truncated: (B,) bool the episodes' ends.
+        rewards: (B,) float64 the step's rewards.
+        coverage: (B,) float64 ``world.aoi_coverage``.
+        mask: (B, 5) bool ``world.action_mask()``.
+        state, ego: (B, F + 6 or F + 4), (B, E, E) float32 read-only views of the world's own
+            observation buffers (the state cut to the task's layout).
     """
 
     def __init__(self, world: World, *, with_offset: bool, show_target: bool) -> None:
         self.world, self.show_target = world, show_target
-        c = world.config
-        self.actions = np.zeros(1, dtype=np.int64)
-        self.terminated = np.zeros(1, dtype=np.bool_)
-        self.truncated = np.zeros(1, dtype=np.bool_)
-        self.rewards = np.zeros(1, dtype=np.float64)
-        self.coverage = np.zeros(1, dtype=np.float64)
-        self.mask = np.zeros((1, NUM_ACTIONS), dtype=np.bool_)
-        size = c.state_layout(with_offset=with_offset).size
-        self.state = np.zeros((1, size), dtype=np.float32)
-        self.ego = np.zeros((1, c.ego_side, c.ego_side), dtype=np.float32)
+        B = world.num_missions
+        self.actions = np.zeros(B, dtype=np.int64)
+        self.terminated = np.zeros(B, dtype=np.bool_)
+        self.truncated = np.zeros(B, dtype=np.bool_)
+        self.rewards = np.zeros(B, dtype=np.float64)
+        self.coverage = np.zeros(B, dtype=np.float64)
+        self.mask = np.zeros((B, NUM_ACTIONS), dtype=np.bool_)
+        self.size = world.config.state_layout(with_offset=with_offset).size
         self.steps_left = FUSE_AFTER_STEPS
         self._world_args: tuple[Any, ...] | None = None
         self._args: Any = None
@@ -180,13 +197,15 @@ class _FusedStep:
         # the struct and the compiled function do not pickle: the copy gathers its own
         state = self.__dict__.copy()
         state.update(_world_args=None, _args=None, _fused=None)
+        for key in ("state", "ego"):
+            state.pop(key, None)  # views of the world's buffers: made again with the struct
         return state
 
     def ready(self) -> bool:
-        """Whether this step goes through the fused call (False for the first
-        :attr:`steps_left` calls: the task's batched methods take those)."""
+        """Whether this step goes through the fused call (False until :attr:`steps_left`
+        env-steps went through the task's batched methods: B a call)."""
         if self.steps_left > 0:
-            self.steps_left -= 1
+            self.steps_left = max(0, self.steps_left - self.world.num_missions)
             return False
         return True
 
@@ -203,9 +222,9 @@ class _FusedStep:
         if world_args is not self._world_args:
             before, before_args, after, after_args = self._task_calls()
             observe = w.observe_update_arguments(self.show_target)  # T_L marked or not
+            step, observe_kernel = _world_kernels(w)
             kernels = (
-                *before, _STEP, *after, sim_kernels.aoi_coverage, action_masks, _OBSERVE,
-                _copy_observation,
+                *before, step, *after, sim_kernels.aoi_coverage, action_masks, observe_kernel,
             )  # fmt: skip
             parts = [
                 *before_args,
@@ -214,19 +233,27 @@ class _FusedStep:
                 (w.aoi_mass, w.aoi_total, w.map_index, self.coverage),
                 (w.flyable, w.map_index, w.pos, self.mask),
                 observe,
-                (*observe[-2:], self.state, self.ego),  # the world's own state and ego
             ]
             counts = tuple(len(p) for p in parts)
             proxy, self._fused = _fused(kernels, counts, result=len(before) + 1)
             self._args = proxy(*(arg for part in parts for arg in part))
             self._world_args = world_args
+            state, ego = observe[-2:]  # the world's own state and ego buffers
+            self.state, self.ego = read_only(state[:, : self.size]), read_only(ego)
         return self._args
 
-    def _run(self, action: int) -> Any:
-        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe in one call."""
-        self.actions[0] = action
+    def _run(self, actions: int | IntArray) -> Any:
+        """Fly ``actions`` (an int in [0, 5) for every mission, or one per mission, checked by
+        the caller) and observe in one call."""
+        self.actions[:] = actions
         args = self._arguments()  # first: it may make the fused function
         return self._fused(args)
+
+    def _run_held(self, actions: IntArray, hold: IntArray) -> Any:
+        """:meth:`_run` while the missions ``hold`` stay exactly as they are
+        (:func:`~aoisearch.envs.task.held`)."""
+        with held(self.world, hold):
+            return self._run(actions)
 
     def metrics(self) -> dict[str, Any]:
         """:func:`~aoisearch.envs.task.metrics_info` of the mission after the step, one value
@@ -240,11 +267,29 @@ class _FusedStep:
             "action_mask": self.mask[0].copy(),
         }
 
+    def metrics_batch(self) -> dict[str, np.ndarray]:
+        """:func:`~aoisearch.envs.task.metrics_info` after the step, fresh (B,) arrays."""
+        w = self.world
+        return {
+            "aoi_coverage": self.coverage.copy(),
+            "flown_coverage": w.flown_coverage,
+            "imaged_area": w.imaged_area,
+            "step": w.steps.copy(),
+            "action_mask": self.mask.copy(),
+        }
+
+    def observation(self, copy: bool) -> tuple[np.ndarray, np.ndarray]:
+        """(state, ego) after the step: fresh arrays, or (``copy=False``) read-only views of
+        the world's own buffers, overwritten by the next step."""
+        if copy:
+            return np.ascontiguousarray(self.state), self.ego.copy()
+        return self.state, self.ego
+
 
 def leg_step(
     world: World, legs: LegTracker, reward: LegReward, ablation: AblationConfig, *, exploit: bool
 ) -> LegStep | None:
-    """The fused single step of a leg task, or None where it does not apply
+    """The fused step of a leg task, or None where it does not apply
     (:func:`leg_step_applies`: the task then steps through its batched methods)."""
     if not leg_step_applies(world, reward, ablation):
         return None
@@ -252,7 +297,7 @@ def leg_step(
 
 
 class LegStep(_FusedStep):
-    """One step of a leg task (Navigate-v1, Exploit-v1) over a world of one mission.
+    """One step of a leg task (Navigate-v1, Exploit-v1) over every mission of its world.
 
     Args:
         world: the task's world (see :func:`leg_step_applies`).
@@ -265,7 +310,7 @@ class LegStep(_FusedStep):
     def __init__(self, world: World, legs: LegTracker, reward: LegReward, *, exploit: bool) -> None:
         super().__init__(world, with_offset=not exploit, show_target=not exploit)
         self.legs, self.reward, self.exploit = legs, reward, exploit
-        self.check = np.zeros(1, dtype=np.bool_)
+        self.check = np.zeros(world.num_missions, dtype=np.bool_)
 
     def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
         w = self.world
@@ -280,37 +325,58 @@ class LegStep(_FusedStep):
             [rules, self.reward.kernel_arguments(w, info, self.rewards)],
         )
 
+    def _after_run(self, due: int) -> None:
+        if due:  # kappa_2 checks are due
+            self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
+
+    def _info(self) -> dict[str, np.ndarray]:
+        info = self.metrics_batch()
+        info["episode_step"] = self.legs.steps.copy()
+        info["target_region"] = self.world.target_region.copy()
+        if self.exploit:
+            info["gain"] = self.legs.gain.copy()
+        return info
+
     def step_single(self, action: int) -> SingleStep | None:
         """The single env's step of ``action`` (checked by the caller): observation, reward,
         terminated, truncated and info (the task's ``info`` keys, one value each); None while the
         task's first steps still go through its batched methods (:meth:`ready`)."""
         if not self.ready():
             return None
-        reward, terminated, truncated = self.step(action, end_bonus=self.exploit)
+        self._after_run(self._run(action))
         w, legs = self.world, self.legs
+        terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
+        reward = self.rewards[0]
+        if self.exploit and (terminated or truncated):
+            reward += self.reward.end_bonus(w, _ONE, w.target_region[_ONE])[0]
         info = self.metrics()
         info["episode_step"] = legs.steps[0]
         info["target_region"] = w.target_region[0]
         if self.exploit:
             info["gain"] = legs.gain[0]
         obs = {"state": self.state[0].copy(), "ego": self.ego[0].copy()}
-        return obs, reward, terminated, truncated, info
+        return obs, float(reward), terminated, truncated, info
 
-    def step(self, action: int, *, end_bonus: bool) -> tuple[float, bool, bool]:
-        """Fly ``action`` (an int in [0, 5), checked by the caller) and observe; return
-        (reward, terminated, truncated). ``end_bonus``: R_e's bonus on the leg's last step."""
-        if self._run(action):  # kappa_2 checks are due
-            self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
-        terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
-        reward = self.rewards[0]
-        if end_bonus and (terminated or truncated):
-            w = self.world
-            reward += self.reward.end_bonus(w, _ONE, w.target_region[_ONE])[0]
-        return float(reward), terminated, truncated
+    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
+        """A vector env's step of ``actions`` (checked by the caller, (B,) int64) with the
+        missions ``hold`` held (they were just reset): what the task's ``step``, ``observe`` and
+        ``info`` give; None while the first steps still go through them (:meth:`ready`)."""
+        if not self.ready():
+            return None
+        self._after_run(self._run_held(actions, hold))
+        w = self.world
+        terminated, truncated = self.terminated.copy(), self.truncated.copy()
+        rewards = self.rewards.copy()
+        if self.exploit:  # R_e's end bonus on the leg's last step, as LegReward.after
+            ended = np.flatnonzero(terminated | truncated)
+            if ended.size:
+                rewards[ended] += self.reward.end_bonus(w, ended, w.target_region[ended])
+        state, ego = self.observation(copy)
+        return {"state": state, "ego": ego}, rewards, terminated, truncated, self._info()
 
 
 class MissionStep(_FusedStep):
-    """One step of Mission-v1 over a world of one mission: the global view's edge snapshot
+    """One step of Mission-v1 over every mission of its world: the global view's edge snapshot
     before the world's step, its update, the reward and the end after it.
 
     Args:
@@ -320,7 +386,7 @@ class MissionStep(_FusedStep):
     def __init__(self, task: MissionTask) -> None:
         super().__init__(task.world, with_offset=False, show_target=False)
         self.task = task
-        self.pos_before = np.zeros((1, 2), dtype=np.int64)
+        self.pos_before = np.zeros((task.world.num_missions, 2), dtype=np.int64)
 
     def _task_calls(self) -> tuple[list[Any], list[tuple[Any, ...]], list[Any], list[Any]]:
         t, w = self.task, self.world
@@ -344,15 +410,20 @@ class MissionStep(_FusedStep):
         self._run(action)
         return float(self.rewards[0]), bool(self.terminated[0])
 
+    def step_batch(self, actions: IntArray, hold: IntArray) -> tuple[Float64Array, BoolArray]:
+        """Fly ``actions`` ((B,) int64, checked by the caller) with the missions ``hold`` held
+        and observe; return fresh (B,) rewards and terminated."""
+        self._run_held(actions, hold)
+        return self.rewards.copy(), self.terminated.copy()
+
 
 def mission_step_applies(task: MissionTask) -> bool:
     """Whether :class:`MissionStep` steps and observes the mission task exactly as its batched
-    step: one mission of one drone, no return-to-home (it may fly another move than the
-    agent's, and lands in a kernel more), no ablation."""
+    step: one drone a mission, no return-to-home (it may fly another move than the agent's,
+    and lands in a kernel more), no ablation."""
     w = task.world
     return (
-        w.num_missions == 1
-        and not isinstance(w, FleetWorld)
+        not isinstance(w, FleetWorld)
         and not w.config.return_home
         and ablation_off(task.config.ablation, w)
     )

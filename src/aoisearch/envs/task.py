@@ -8,7 +8,8 @@ copy of every rule.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
@@ -113,19 +114,27 @@ def check_options(options: Mapping[str, Any] | None, allowed: tuple[str, ...]) -
     return dict(options)
 
 
-def step_world(world: World, actions: np.ndarray, hold: IntArray) -> StepInfo:
-    """Step the world while the missions in ``hold`` stay exactly as they are.
+@contextmanager
+def held(world: World, hold: IntArray) -> Iterator[None]:
+    """Within the block the world's step leaves the missions in ``hold`` exactly as they are.
 
-    The world skips missions that are done, so held missions are marked done for the one call.
+    The world skips missions that are done, so held missions are marked done for the block.
     """
     if hold.size == 0:
-        return world.step(actions)
+        yield
+        return
     saved = world.done[hold].copy()
     world.done[hold] = True
     try:
-        return world.step(actions)
+        yield
     finally:
         world.done[hold] = saved
+
+
+def step_world(world: World, actions: np.ndarray, hold: IntArray) -> StepInfo:
+    """Step the world while the missions in ``hold`` stay exactly as they are (:func:`held`)."""
+    with held(world, hold):
+        return world.step(actions)
 
 
 def metrics_info(world: World) -> dict[str, np.ndarray]:

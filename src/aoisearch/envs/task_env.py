@@ -124,6 +124,8 @@ class TaskVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
         self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
         self._all = np.arange(self.num_envs, dtype=np.int64)
+        # the task's step, observation and info of every mission in one compiled call
+        self._batch = getattr(task, "step_batch", None)
 
     @property
     def world(self) -> Any:
@@ -184,10 +186,16 @@ class TaskVectorEnv(VectorEnv):
             rngs = [self._rngs[i] for i in restart]
             seeded = np.zeros(restart.size, dtype=np.bool_)
             self.task.reset_missions(restart, rngs, seeded, None)  # type: ignore[arg-type]
-        reward, terminated, truncated = self.task.step(actions, restart)
-        obs = self.task.observe(copy=self.copy)
+        fused = None
+        if self._batch is not None:
+            fused = self._batch(self.task.world.check_actions(actions), restart, self.copy)
+        if fused is None:
+            reward, terminated, truncated = self.task.step(actions, restart)
+            obs, info = self.task.observe(copy=self.copy), self.task.info()
+        else:
+            obs, reward, terminated, truncated, info = fused
         self._autoreset = terminated | truncated
-        info = self._with_masks(self.task.info(), np.ones(self.num_envs, dtype=np.bool_))
+        info = self._with_masks(info, np.ones(self.num_envs, dtype=np.bool_))
         return obs, reward, terminated, truncated, info
 
     @staticmethod

@@ -397,7 +397,7 @@ class World:
         A caller that must know the move before it is made (a live mission's next waypoint)
         asks this; :attr:`returning` then marks the drones flown home.
         """
-        return self._resolve(self._check_actions(actions)).copy()
+        return self._resolve(self.check_actions(actions)).copy()
 
     def _resolve(self, acts: IntArray) -> IntArray:
         if not self.config.return_home:
@@ -548,7 +548,7 @@ class World:
         (:meth:`resolve_actions`) and its mission is done when it lands.
         Returns the world's :class:`StepInfo` buffers (overwritten by the next step).
         """
-        acts = self._resolve(self._check_actions(actions))
+        acts = self._resolve(self.check_actions(actions))
         self._run(kernels.step_kernel, acts, *self.step_arguments())
         c, o = self.config, self._out
         if c.return_home:
@@ -606,7 +606,9 @@ class World:
             self._last_pos, self._last_center, self._last_target, o.state, o.ego,
         )  # fmt: skip
 
-    def _check_actions(self, actions: ArrayLike) -> IntArray:
+    def check_actions(self, actions: ArrayLike) -> IntArray:
+        """``actions`` as a (B,) int64 array in [0, 5) (a clear error otherwise), what
+        :meth:`step` flies; the array itself where it is one already."""
         acts = np.asarray(actions)
         if acts.shape != (self.num_missions,):
             raise ConfigError(f"actions must have shape ({self.num_missions},); got {acts.shape}")
