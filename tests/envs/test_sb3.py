@@ -146,3 +146,17 @@ def test_native_adapter_refuses_other_vector_envs() -> None:
     sync = gym.make_vec("aoisearch/Navigate-v1", num_envs=2, vectorization_mode="sync", config=cfg)
     with pytest.raises(ConfigError, match="NavigateVectorEnv"):
         Sb3VecEnv(sync)
+
+
+def test_native_adapter_refuses_shared_observation_buffers() -> None:
+    """SB3 adds the last observation to its rollout buffer after the next step: buffers that
+    the step overwrites (copy=False) would train on the wrong observations."""
+    from aoisearch.envs import NavigateVectorEnv
+    from aoisearch.envs.sb3 import Sb3VecEnv
+    from aoisearch.errors import ConfigError
+
+    cfg = small_configs()["aoisearch/Navigate-v1"]
+    shared = NavigateVectorEnv(2, cfg, maps=blob_maps(2, size=40), copy=False)
+    with pytest.raises(ConfigError, match="copy=True"):
+        Sb3VecEnv(shared)
+    Sb3VecEnv(NavigateVectorEnv(2, cfg, maps=blob_maps(2, size=40)))  # the default copies

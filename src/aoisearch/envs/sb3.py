@@ -52,7 +52,8 @@ class Sb3VecEnv(VecEnv):
 
     Args:
         env: a ``NavigateVectorEnv``, ``ExploitVectorEnv`` or ``MissionVectorEnv`` (any native
-            vector environment of this package).
+            vector environment of this package), with fresh observations (``copy=True``, the
+            default).
         seed: seed of the first reset (mission i gets seed + i); SB3's ``seed()`` overrides it
             for the next reset. None: unseeded.
     """
@@ -62,6 +63,12 @@ class Sb3VecEnv(VecEnv):
             raise ConfigError(
                 f"Sb3VecEnv needs a native vector environment of aoisearch (NavigateVectorEnv, "
                 f"ExploitVectorEnv or MissionVectorEnv); got {type(env).__name__}"
+            )
+        if getattr(env, "copy", True) is False:
+            raise ConfigError(
+                "Sb3VecEnv needs a vector environment built with copy=True: SB3 stores the "
+                "previous step's observation in its rollout buffer only after the next step, "
+                "which overwrites the buffers a copy=False environment hands out"
             )
         self.env = env  # before VecEnv.__init__, which reads render_mode through get_attr
         super().__init__(env.num_envs, env.single_observation_space, env.single_action_space)

@@ -104,7 +104,9 @@ class TaskVectorEnv(VectorEnv):
         copy: True: reset and step return fresh observation arrays (as
             :class:`gymnasium.vector.SyncVectorEnv`'s ``copy``); False: where nothing changes
             them, the world's and the task's own buffers -- read-only, overwritten by the next
-            step, so copy what you keep (a rollout buffer that copies its inputs needs none).
+            step, so copy what you keep (a rollout buffer that copies each observation before
+            the next step needs no more; SB3's copies it after, so
+            :class:`~aoisearch.envs.sb3.Sb3VecEnv` refuses ``copy=False``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 (Gymnasium declares it an attribute)
