@@ -95,6 +95,18 @@ def _same(a: object, b: object) -> None:
         assert np.asarray(a).tobytes() == np.asarray(b).tobytes(), (a, b)
 
 
+def same_tasks(fast: object, slow: object) -> None:
+    """The two tasks' worlds, and their legs or global views, equal bit for bit."""
+    w, v = fast.world, slow.world  # type: ignore[attr-defined]
+    for key in ("pos", "steps", "done", "seen", "visits", "known", "region_aoi_seen"):
+        _same(getattr(w, key), getattr(v, key))
+    if hasattr(fast, "view"):  # the mission task
+        _same(fast.view, slow.view)  # type: ignore[attr-defined]
+        return
+    for key in ("phase", "steps", "count", "aoi_at_check", "gain"):
+        _same(getattr(fast.legs, key), getattr(slow.legs, key))  # type: ignore[attr-defined]
+
+
 def _roll(fast: gym.Env, slow: gym.Env, steps: int, seed: int) -> int:
     _same(fast.reset(seed=seed), slow.reset(seed=seed))
     ends = 0
@@ -113,14 +125,7 @@ def test_single_step_equals_the_batched_task(name: str, zoned: bool) -> None:
     fast, slow = _pair(name, zoned_maps() if zoned else blob_maps(2, size=40))
     ends = _roll(fast, slow, 1_500, seed=7)
     assert ends >= 10  # the rollout went through many episode ends (and kappa_2 checks)
-    w, v = fast.task.world, slow.task.world
-    for key in ("pos", "steps", "done", "seen", "visits", "known", "region_aoi_seen"):
-        _same(getattr(w, key), getattr(v, key))
-    if name.startswith("mission"):
-        _same(fast.task.view, slow.task.view)
-        return
-    for key in ("phase", "steps", "count", "aoi_at_check", "gain"):
-        _same(getattr(fast.task.legs, key), getattr(slow.task.legs, key))
+    same_tasks(fast.task, slow.task)
 
 
 def test_the_single_path_takes_over_after_its_batched_steps() -> None:

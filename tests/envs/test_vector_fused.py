@@ -11,7 +11,7 @@ from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.sim.world import PARALLEL_MIN_MISSIONS
 
 from .conftest import blob_maps
-from .test_single import _configs, _same, zoned_maps
+from .test_single import _configs, _same, same_tasks, zoned_maps
 
 VECTOR = {"navigate": NavigateVectorEnv, "exploit": ExploitVectorEnv, "mission": MissionVectorEnv}
 
@@ -46,14 +46,7 @@ def test_vector_step_equals_the_batched_task(name: str, num_envs: int) -> None:
     ends = _roll(fast, slow, 300, seed=11)
     assert ends >= 2 * num_envs  # every env ended (and was reset on the next step) twice or more
     assert fast.task.fused_step.steps_left == 0 and fast.task.fused_step._fused is not None
-    w, v = fast.task.world, slow.task.world
-    for key in ("pos", "steps", "done", "seen", "visits", "known", "region_aoi_seen"):
-        _same(getattr(w, key), getattr(v, key))
-    if name.startswith("mission"):
-        _same(fast.task.view, slow.task.view)
-        return
-    for key in ("phase", "steps", "count", "aoi_at_check", "gain"):
-        _same(getattr(fast.task.legs, key), getattr(slow.task.legs, key))
+    same_tasks(fast.task, slow.task)
 
 
 @pytest.mark.parametrize("name", ["navigate", "exploit", "mission"])
