@@ -5,8 +5,8 @@ on ``--envs`` missions twice: through :class:`aoisearch.envs.sb3.Sb3VecEnv` over
 vector environment (one batched world), and through ``make_vec_env`` of the registered single
 environments (SB3's ``DummyVecEnv``: ``--envs`` worlds of one mission, stepped in a loop). It also
 times the bare ``VecEnv.step`` of each with random actions (no learning), which is what the
-adapter changes. A short warm-up run first keeps Numba compilation out of the timings; torch and
-Numba run on one thread. Prints one line per figure and writes
+adapter changes. A warm-up run first keeps Numba compilation (the one-call steps' too) out of
+the timings; torch and Numba run on one thread. Prints one line per figure and writes
 ``benchmarks/results/sb3_ppo.json`` stamped with the git revision and the load average.
 
 Run: ``.venv/bin/python benchmarks/sb3_ppo.py [--envs 16] [--steps 8192]``
@@ -33,6 +33,7 @@ from aoisearch.envs.exploit import ExploitVectorEnv
 from aoisearch.envs.mission import MissionVectorEnv
 from aoisearch.envs.navigate import NavigateVectorEnv
 from aoisearch.envs.sb3 import Sb3VecEnv
+from aoisearch.envs.single import FUSE_AFTER_STEPS
 from aoisearch.scenario import load_maps
 from aoisearch.sim import WorldConfig
 
@@ -85,7 +86,10 @@ def main() -> None:
     load_before = os.getloadavg()[0]
     for task in TASKS:
         for kind in ("native", "single"):
-            step_rate(build(kind, task, args.envs, maps), 4 * args.envs)  # warm-up (compile)
+            # warm-up: Numba's compilation, and past the steps an env takes before its one-call
+            # step (envs/single.py: FUSE_AFTER_STEPS env-steps, each single env its own)
+            warm = args.envs * (FUSE_AFTER_STEPS + 4)
+            step_rate(build(kind, task, args.envs, maps), warm)
             rates = {
                 "vecenv_step": step_rate(build(kind, task, args.envs, maps), args.steps),
                 "ppo_learn": ppo_rate(build(kind, task, args.envs, maps), args.steps),

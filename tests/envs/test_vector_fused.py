@@ -55,16 +55,22 @@ def test_vector_step_in_no_fly_zones(name: str) -> None:
     assert _roll(fast, slow, 200, seed=3) > 0
 
 
-def test_read_only_buffers_and_fresh_copies() -> None:
-    fast, _ = _pair("exploit", 3, False, blob_maps(2, size=40))
-    fast.reset(seed=0)
+@pytest.mark.parametrize("name", ["navigate", "exploit", "mission"])
+def test_read_only_buffers_and_fresh_copies(name: str) -> None:
+    shared, _ = _pair(name, 3, False, blob_maps(2, size=40))
+    shared.reset(seed=0)
     for _ in range(5):
-        obs, *_ = fast.step(np.zeros(3, dtype=np.int64))
+        obs, *_ = shared.step(np.zeros(3, dtype=np.int64))
     assert not obs["state"].flags.writeable and not obs["ego"].flags.writeable
-    fresh, _ = _pair("exploit", 3, True, blob_maps(2, size=40))
+    fresh, _ = _pair(name, 3, True, blob_maps(2, size=40))
     fresh.reset(seed=0)
     for _ in range(5):
         obs, reward, terminated, _, info = fresh.step(np.zeros(3, dtype=np.int64))
+    w = fresh.task.world
+    for key, value in obs.items():  # fresh: writeable, none of the world's own memory
+        assert value.flags.writeable and value.flags.c_contiguous, key
+        for own in (w._obs.state, w._obs.ego):
+            assert not np.shares_memory(value, own), key
     kept = {key: value.copy() for key, value in obs.items()}
     kept.update(reward=reward.copy(), terminated=terminated.copy())
     obs = {**obs, "reward": reward, "terminated": terminated}

@@ -282,7 +282,7 @@ class _FusedStep:
         """(state, ego) after the step: fresh arrays, or (``copy=False``) read-only views of
         the world's own buffers, overwritten by the next step."""
         if copy:
-            return np.ascontiguousarray(self.state), self.ego.copy()
+            return self.state.copy(), self.ego.copy()  # C order: contiguous, writeable
         return self.state, self.ego
 
 
