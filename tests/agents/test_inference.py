@@ -65,9 +65,11 @@ def test_fused_equals_torch_over_a_sequence(case: str, rows: int) -> None:
         np.testing.assert_array_equal(h[others], before[others])  # only idx advance
 
 
-def test_contiguous_weights_give_the_bits_of_the_views_from_dense_min_rows() -> None:
-    # the claim DENSE_MIN_ROWS rests on (MKL's sgemm on this machine): a forward's results do not
-    # depend on which layout its row count picks
+def test_contiguous_weights_give_the_results_of_the_views_from_dense_min_rows() -> None:
+    # a forward's results do not depend on which layout its row count picks. On the development
+    # machine (MKL's sgemm, AVX-512) they are the same bits from DENSE_MIN_ROWS rows, which keeps
+    # every mission of the benchmarks unchanged; that is the BLAS's behaviour, not this code's,
+    # so the test holds them equal to float32 rounding only (another CPU may sum in another order)
     torch.manual_seed(4)
     model = CASES["exploit_shared"]().eval()
     rng = np.random.default_rng(2)
@@ -83,7 +85,7 @@ def test_contiguous_weights_give_the_bits_of_the_views_from_dense_min_rows() -> 
                     logits = actor(state, ego, np.arange(rows), np.zeros(rows, bool), (h, c))
             out.append((logits.copy(), h.copy(), c.copy()))
         for dense, views in zip(out[0], out[1], strict=True):
-            np.testing.assert_array_equal(dense, views)
+            np.testing.assert_allclose(dense, views, rtol=1e-6, atol=1e-6)
 
 
 def test_thread_count_untouched_and_buffers_grow() -> None:

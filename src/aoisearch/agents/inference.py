@@ -294,7 +294,8 @@ def scatter_rows(idx, h_rows, c_rows, h, c):  # pragma: no cover - jitted
 
 DENSE_MIN_ROWS = 16
 """Fewest rows for which a forward multiplies by contiguous copies of the W^T (the weights'
-transposed views below it). From 16 rows MKL's sgemm gives the same bits either way and the
+transposed views below it). From 16 rows MKL's sgemm gives the same bits either way on the
+development machine (AVX-512; a property of the BLAS, tested to float32 rounding only) and the
 copies are faster (28 rows x 625 x 100: 42 -> 31 us, out of cache 110 -> 79 us); below it its
 small-matrix kernels sum in an order that depends on the layout, and the views keep the results
 the forward always gave."""
