@@ -6,10 +6,12 @@ observation arrays (or, with ``copy=False`` -- Gymnasium's ``SyncVectorEnv`` con
 own read-only buffers where nothing changes them). All run the same random actions on the same
 180 x 180 maps, for B = 1, 64, 1024, after a warm-up so Numba compilation is not counted; the
 measurements are interleaved in short chunks and the median chunk rate of each is kept (the
-machine may be shared: the load average is recorded).
+machine may be shared: the load average is recorded). ``--batched`` times every env a second
+time through its task's batched methods, the one compiled call of a step
+(:mod:`aoisearch.envs.single`) off, in the same interleaving: what that call buys.
 Prints a table and writes ``benchmarks/results/vector_env.json`` stamped with the git revision.
 
-Run: ``.venv/bin/python benchmarks/vector_env.py [--seconds S] [--threads N]``
+Run: ``.venv/bin/python benchmarks/vector_env.py [--seconds S] [--threads N] [--batched]``
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from aoisearch.envs.config import ExploitEnvConfig, MissionEnvConfig, NavigateEn
 from aoisearch.envs.exploit import ExploitVectorEnv
 from aoisearch.envs.mission import MissionVectorEnv
 from aoisearch.envs.navigate import NavigateVectorEnv
+from aoisearch.envs.single import FUSE_AFTER_STEPS
 from aoisearch.scenario import load_maps
 from aoisearch.sim import World, WorldConfig
 
@@ -60,7 +63,7 @@ def _rates(
     return rates
 
 
-def _steppers(maps: list, batch: int, world: WorldConfig) -> dict[str, Callable]:
+def _steppers(maps: list, batch: int, world: WorldConfig, batched: bool) -> dict[str, Callable]:
     raw = World(maps, batch, world)
     raw.reset(np.arange(batch))
 
@@ -84,6 +87,12 @@ def _steppers(maps: list, batch: int, world: WorldConfig) -> dict[str, Callable]
                 ),
             }
         )
+    if batched:  # each env again through its task's batched methods (the one-call step off)
+        for name in list(envs):
+            env = envs[f"{name} batched"] = type(envs[name])(
+                batch, envs[name].task.config, maps=maps, copy=envs[name].copy
+            )
+            env._batch = None
     steppers: dict[str, Callable] = {"raw world": raw_step}
     for name, env in envs.items():
         env.reset(seed=0)
@@ -95,6 +104,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=3.0, help="time per stepper and B")
     parser.add_argument("--threads", type=int, default=0, help="Numba threads (0: default)")
+    parser.add_argument(
+        "--batched",
+        action="store_true",
+        help="also time each env through its task's batched methods (the one-call step off)",
+    )
     args = parser.parse_args()
     if args.threads > 0:
         numba.set_num_threads(args.threads)
@@ -103,10 +117,13 @@ def main() -> None:
     rng = np.random.default_rng(0)
     rows = []
     for batch in BATCHES:
-        steppers = _steppers(maps, batch, world)
+        steppers = _steppers(maps, batch, world, args.batched)
         actions = rng.integers(0, 5, size=(max(10, 2_000 // batch), batch))
-        for step in steppers.values():  # warm-up: compile or load the cached kernels
-            for row in actions[:5]:
+        # warm-up: compile or load the cached kernels, and past the env-steps an env takes
+        # before its one-call step (envs/single.py)
+        warm = rng.integers(0, 5, size=(FUSE_AFTER_STEPS // batch + 5, batch))
+        for step in steppers.values():
+            for row in warm:
                 step(row)
         rates = _rates(steppers, actions, args.seconds * len(steppers))
         median = {name: float(np.median(r)) for name, r in rates.items()}
@@ -121,9 +138,9 @@ def main() -> None:
                 }
             )
         del steppers
-    print(f"{'B':>6} {'stepper':>22} {'env-steps/s':>14} {'vs raw':>8}")
+    print(f"{'B':>6} {'stepper':>30} {'env-steps/s':>14} {'vs raw':>8}")
     for row in rows:
-        print(f"{row['batch']:>6} {row['stepper']:>22} {row['rate']:>14,.0f} {row['vs_raw']:>8.2f}")
+        print(f"{row['batch']:>6} {row['stepper']:>30} {row['rate']:>14,.0f} {row['vs_raw']:>8.2f}")
     out = Path(__file__).parent / "results" / "vector_env.json"
     out.parent.mkdir(exist_ok=True)
     record = {
@@ -133,6 +150,7 @@ def main() -> None:
         "seconds": args.seconds,
         "numba_threads": numba.get_num_threads(),
         "load_average": os.getloadavg(),
+        "batched": args.batched,
         "target_vs_raw_at_1024": TARGET,
         "results": rows,
     }
