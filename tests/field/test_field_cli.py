@@ -62,6 +62,7 @@ def test_plan_over_the_photo_with_its_picture(tmp_path: Path, photo_path: Path) 
         (["--scene", "x.jpg", "--maps", "y.npz", "--cell-m", "2"], "exactly one of --maps"),
         (["--scene", "x.jpg"], "--metres-per-px"),
         (["--maps", "y.npz", "--cell-m", "2", "--firmware", "inav"], "ardupilot or px4"),
+        (["--maps", "y.npz", "--cell-m", "2", "--method", "nosuch"], "unknown method(s) 'nosuch'"),
     ],
 )
 def test_plan_refuses_bad_options(tmp_path: Path, args, match) -> None:

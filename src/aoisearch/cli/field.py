@@ -229,10 +229,12 @@ def plan(
     from aoisearch.field.geo import altitude_for_footprint
     from aoisearch.field.simulate import path_home, simulate_mission
     from aoisearch.fileio import check_out_file
+    from aoisearch.policies import check_policy_names
 
     check_out_file(out)
     if picture is not None:
         check_out_file(picture, "--picture")
+    check_policy_names((method,))  # before the map: an unknown name is the first thing to say
 
     firmwares = {"ardupilot": MAV_AUTOPILOT_ARDUPILOTMEGA, "px4": MAV_AUTOPILOT_PX4}
     if firmware not in firmwares:
