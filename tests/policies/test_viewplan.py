@@ -261,3 +261,30 @@ def test_knowledge_changed_sees_a_new_cell_and_a_changed_value() -> None:
     np.testing.assert_array_equal(changed, [False, True, True])
     sub = viewplan_kernels.knowledge_changed(np.array([0]), known, then, imaged, imaged_then)
     np.testing.assert_array_equal(sub, [False])
+
+
+def test_edge_offsets_move_the_logits_by_band_of_distance_to_the_edge() -> None:
+    from aoisearch.policies.viewplan import EDGE_OFFSETS, EdgeCalibrated
+
+    world = World(_maps(2, 30), 2, WorldConfig(budget_steps=50))
+    world.reset(np.array([0, 1]))
+    inner = _cnn_policy().model
+    assert inner is not None
+    bands = ((0, 2, -1.0), (2, 5, 0.5))
+    calibrated = EdgeCalibrated(inner, bands)
+    plain, moved = np.zeros((2, 30, 30), np.float32), np.zeros((2, 30, 30), np.float32)
+    inner.logits(world, np.array([0, 1]), plain)
+    calibrated.logits(world, np.array([1]), moved)
+    np.testing.assert_array_equal(moved[0], 0.0)  # a mission not listed is left alone
+    for r in range(30):
+        for c in range(30):
+            d = min(r, c, 29 - r, 29 - c)
+            offset = -1.0 if d < 2 else 0.5 if d < 5 else 0.0
+            assert moved[1, r, c] == np.float32(plain[1, r, c] + np.float32(offset)), (r, c)
+    # the shipped viewplan flies the bands, viewpolicy's planner (trained without) none
+    assert make_policy("viewplan").config.edge_offsets == EDGE_OFFSETS
+    assert isinstance(make_policy("viewplan").model, EdgeCalibrated)
+    assert ViewPlanConfig().edge_offsets == ()
+    for bad in ([[0, 0, 1.0]], [[0, 2]], [[0, 2, 99.0]], [[-1, 2, 0.5]]):
+        with pytest.raises(ConfigError, match="edge_offsets"):
+            make_policy("viewplan", edge_offsets=bad)

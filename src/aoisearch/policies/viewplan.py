@@ -33,6 +33,7 @@ from typing import Protocol
 import numpy as np
 
 from aoisearch.config import check_choice, check_int, check_range
+from aoisearch.errors import ConfigError
 from aoisearch.policies import greedy_kernels, viewplan_kernels, viewplan_lookahead
 from aoisearch.policies.base import Policy, from_options
 from aoisearch.policies.claims import drones_of
@@ -49,6 +50,20 @@ validation missions (T = 6,000; AoI @1k / AUC / steps to 90 %): 100 `paper` miss
 missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400 no better). It
 refreshes more often while new ground is imaged: 100 x 18,000 paper missions took 37.2 s of CPU
 against 31.2 s for 200 / 800 (alternated in one process, loaded machine; target 60 s)."""
+
+
+EDGE_OFFSETS: tuple[tuple[int, int, float], ...] = ((0, 3, -0.5), (3, 6, -0.25))
+"""``viewplan``'s correction of the learned belief near the map's edge (round 2 session 6): the
+belief overestimates P(AoI) there -- on the validation missions' states (`viewplan`, T = 3,000,
+unimaged cells at steps 300 / 1,000 / 2,000), cells within 3 of the edge: mean belief 0.150 vs
+an AoI rate of 0.090 on the 20 mining validation windows, 0.041 vs 0.004 on 20 `paper` maps of
+seed 500 (0.10-0.12 vs 0.07-0.08 and 0.06-0.07 vs 0.05-0.08 further in) -- so the planner flew
+along the edges. A logit offset of -0.5 within 3 cells and -0.25 within 6 was chosen on the
+validation missions against none and -1 / -0.5 (T = 3,000, AoI @1k / @2k / @3k; T = 18,000, AUC
+and steps to 90 %): `paper` (100 missions) 0.572 / 0.833 / 0.926 -> 0.576 / 0.847 / 0.935 (-1 /
+-0.5: 0.576 / 0.845 / 0.933), AUC 0.9343 -> 0.9352, 2,434 -> 2,436 steps; mining (160 missions)
+0.484 / 0.767 / 0.915 -> 0.507 / 0.780 / 0.912 (0.500 / 0.776 / 0.919), AUC 0.9257 -> 0.9272,
+2,605 -> 2,560 steps."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -108,6 +123,10 @@ class ViewPlanConfig:
     """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view; validation,
     T = 6,000, AoI @1k / AUC / steps to 90 %: `paper` 0.551 / 0.802 / 2,416 -> 0.571 / 0.802 /
     2,461, mining 0.479 / 0.778 / 2,595 -> 0.457 / 0.772 / 2,602: not better, off)."""
+    edge_offsets: tuple[tuple[int, int, float], ...] = ()
+    """Learned belief: (lo, hi, offset) bands added to the network's logits of the cells whose
+    distance to the map's edge d satisfies lo <= d < hi (:class:`EdgeCalibrated`; ``viewplan``
+    flies :data:`EDGE_OFFSETS`; empty: none, the default that ``viewpolicy`` was trained with)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -127,6 +146,18 @@ class ViewPlanConfig:
         check_int(owner, "lookahead_radius", self.lookahead_radius, 1, 1000)
         check_range(owner, "lookahead_discount", self.lookahead_discount, 0.0, 10.0)
         check_int(owner, "lookahead_views", self.lookahead_views, 2, 3)
+        bands = []
+        for band in self.edge_offsets:
+            if not isinstance(band, tuple | list) or len(band) != 3:
+                raise ConfigError(
+                    f"{owner}.edge_offsets must hold (lo, hi, offset) triples; got {band!r}"
+                )
+            lo, hi, offset = band
+            check_int(owner, "edge_offsets lo", lo, 0)
+            check_int(owner, "edge_offsets hi", hi, lo + 1)
+            check_range(owner, "edge_offsets offset", offset, -10.0, 10.0)
+            bands.append((int(lo), int(hi), float(offset)))
+        object.__setattr__(self, "edge_offsets", tuple(bands))
 
 
 class BeliefModel(Protocol):
@@ -135,6 +166,41 @@ class BeliefModel(Protocol):
     def logits(self, world: World, missions: IntArray, out: np.ndarray) -> None:
         """Write the (H, W) logits of P(AoI) of each listed mission into ``out[missions]``."""
         ...
+
+
+class EdgeCalibrated:
+    """A belief model whose logits are moved by fixed offsets in bands of distance to the map's
+    edge (:attr:`ViewPlanConfig.edge_offsets`).
+
+    Args:
+        model: the belief model whose logits are corrected.
+        bands: (lo, hi, offset) triples: ``offset`` is added where lo <= d < hi, d the cell's
+            distance (in cells) to the nearest edge of the map.
+    """
+
+    def __init__(self, model: BeliefModel, bands: tuple[tuple[int, int, float], ...]) -> None:
+        self.model, self.bands = model, bands
+        self._offsets: dict[tuple[int, int], np.ndarray] = {}
+
+    def offsets(self, height: int, width: int) -> np.ndarray:
+        """(H, W) float32 the offset of every cell (made once per map size)."""
+        key = (height, width)
+        if key not in self._offsets:
+            rows, cols = np.arange(height), np.arange(width)
+            d_row = np.minimum(rows, height - 1 - rows)[:, None]
+            d_col = np.minimum(cols, width - 1 - cols)[None, :]
+            distance = np.minimum(d_row, d_col)
+            out = np.zeros((height, width), np.float32)
+            for lo, hi, offset in self.bands:
+                out[(distance >= lo) & (distance < hi)] = offset
+            self._offsets[key] = out
+        return self._offsets[key]
+
+    def logits(self, world: World, missions: IntArray, out: np.ndarray) -> None:
+        """The model's logits of the listed missions, each plus the offsets."""
+        self.model.logits(world, missions, out)
+        idx = np.asarray(missions).ravel()
+        out[idx] += self.offsets(*out.shape[1:])
 
 
 def load_belief_model(weights: str | None) -> BeliefModel:
@@ -166,6 +232,8 @@ class ViewPlanPolicy:
         self.model = (
             model if model is not None or not learned else load_belief_model(self.config.weights)
         )
+        if self.model is not None and self.config.edge_offsets:
+            self.model = EdgeCalibrated(self.model, self.config.edge_offsets)
 
     def reset(self, world: World) -> None:
         """Compute every mission's belief and plan the first views."""
@@ -294,7 +362,10 @@ class ViewPlanPolicy:
 def make_viewplan(**options: object) -> Policy:
     """The view planner on the learned belief; options: :class:`ViewPlanConfig` fields."""
     return ViewPlanPolicy(
-        from_options(ViewPlanConfig, {"belief": "cnn", **PLANNER_REFRESH, **options})
+        from_options(
+            ViewPlanConfig,
+            {"belief": "cnn", **PLANNER_REFRESH, "edge_offsets": EDGE_OFFSETS, **options},
+        )
     )
 
 
