@@ -281,10 +281,9 @@ def test_edge_offsets_move_the_logits_by_band_of_distance_to_the_edge() -> None:
             d = min(r, c, 29 - r, 29 - c)
             offset = -1.0 if d < 2 else 0.5 if d < 5 else 0.0
             assert moved[1, r, c] == np.float32(plain[1, r, c] + np.float32(offset)), (r, c)
-    # the shipped viewplan flies the bands, viewpolicy's planner (trained without) none
-    assert make_policy("viewplan").config.edge_offsets == EDGE_OFFSETS
-    assert isinstance(make_policy("viewplan").model, EdgeCalibrated)
-    assert ViewPlanConfig().edge_offsets == ()
+    # an option: the shipped viewplan flies none, the tried bands on request
+    assert make_policy("viewplan").config.edge_offsets == ()
+    assert isinstance(make_policy("viewplan", edge_offsets=EDGE_OFFSETS).model, EdgeCalibrated)
     for bad in ([[0, 0, 1.0]], [[0, 2]], [[0, 2, 99.0]], [[-1, 2, 0.5]]):
         with pytest.raises(ConfigError, match="edge_offsets"):
             make_policy("viewplan", edge_offsets=bad)

@@ -53,17 +53,22 @@ against 31.2 s for 200 / 800 (alternated in one process, loaded machine; target 
 
 
 EDGE_OFFSETS: tuple[tuple[int, int, float], ...] = ((0, 3, -0.5), (3, 6, -0.25))
-"""``viewplan``'s correction of the learned belief near the map's edge (round 2 session 6): the
-belief overestimates P(AoI) there -- on the validation missions' states (`viewplan`, T = 3,000,
+"""A correction of the learned belief near the map's edge, tried in round 2 session 6 and not
+flown by default (``make_policy("viewplan", edge_offsets=EDGE_OFFSETS)`` flies it). The belief
+overestimates P(AoI) there -- on the validation missions' states (`viewplan`, T = 3,000,
 unimaged cells at steps 300 / 1,000 / 2,000), cells within 3 of the edge: mean belief 0.150 vs
 an AoI rate of 0.090 on the 20 mining validation windows, 0.041 vs 0.004 on 20 `paper` maps of
-seed 500 (0.10-0.12 vs 0.07-0.08 and 0.06-0.07 vs 0.05-0.08 further in) -- so the planner flew
-along the edges. A logit offset of -0.5 within 3 cells and -0.25 within 6 was chosen on the
-validation missions against none and -1 / -0.5 (T = 3,000, AoI @1k / @2k / @3k; T = 18,000, AUC
-and steps to 90 %): `paper` (100 missions) 0.572 / 0.833 / 0.926 -> 0.576 / 0.847 / 0.935 (-1 /
--0.5: 0.576 / 0.845 / 0.933), AUC 0.9343 -> 0.9352, 2,434 -> 2,436 steps; mining (160 missions)
-0.484 / 0.767 / 0.915 -> 0.507 / 0.780 / 0.912 (0.500 / 0.776 / 0.919), AUC 0.9257 -> 0.9272,
-2,605 -> 2,560 steps."""
+seed 500 (0.10-0.12 vs 0.07-0.08 and 0.06-0.07 vs 0.05-0.08 further in). These offsets were
+chosen on the validation missions against none and -1 / -0.5 (T = 3,000, AoI @1k / @2k / @3k;
+T = 18,000, AUC and steps to 90 %): `paper` (100 missions) 0.572 / 0.833 / 0.926 -> 0.576 / 0.847
+/ 0.935 (-1 / -0.5: 0.576 / 0.845 / 0.933), AUC 0.9343 -> 0.9352, 2,434 -> 2,436 steps; mining
+(160 missions) 0.484 / 0.767 / 0.915 -> 0.507 / 0.780 / 0.912 (0.500 / 0.776 / 0.919), AUC
+0.9257 -> 0.9272, 2,605 -> 2,560 steps. On the test missions (run once after that choice;
+AoI @1k / @2k / @3k, AUC over 18,000, steps to 90 %) it did not hold on both families: `paper`
+0.515 / 0.816 / 0.921, 0.930, 2,429 -> 0.512 / 0.827 / 0.927, 0.930, 2,374; mining 0.525 /
+0.759 / 0.892, 0.927, 2,442 -> 0.506 / 0.754 / 0.887, 0.924, 2,567. The validation gains were
+small against their noise, so the shipped planner stays without it (the next step would be a
+belief trained to be calibrated near the edge, not an offset)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -125,8 +130,8 @@ class ViewPlanConfig:
     2,461, mining 0.479 / 0.778 / 2,595 -> 0.457 / 0.772 / 2,602: not better, off)."""
     edge_offsets: tuple[tuple[int, int, float], ...] = ()
     """Learned belief: (lo, hi, offset) bands added to the network's logits of the cells whose
-    distance to the map's edge d satisfies lo <= d < hi (:class:`EdgeCalibrated`; ``viewplan``
-    flies :data:`EDGE_OFFSETS`; empty: none, the default that ``viewpolicy`` was trained with)."""
+    distance to the map's edge d satisfies lo <= d < hi (:class:`EdgeCalibrated`; empty: none,
+    what ``viewplan`` and ``viewpolicy`` fly; :data:`EDGE_OFFSETS` was tried and is not)."""
 
     def __post_init__(self) -> None:
         owner = "ViewPlanConfig"
@@ -364,7 +369,7 @@ def make_viewplan(**options: object) -> Policy:
     return ViewPlanPolicy(
         from_options(
             ViewPlanConfig,
-            {"belief": "cnn", **PLANNER_REFRESH, "edge_offsets": EDGE_OFFSETS, **options},
+            {"belief": "cnn", **PLANNER_REFRESH, **options},
         )
     )
 
