@@ -80,6 +80,7 @@ class FleetWorld(World):
         super().__init__(maps, self.missions * self.drones, config)
         K, M = self.drones, self.missions
         self._first = np.arange(M + 1, dtype=np.int64) * K
+        self._every_mission = np.arange(M, dtype=np.int64)
         self.share_cells = bool(share_cells)
         self._owner = np.zeros((M, self.height, self.width), dtype=np.int8)
         self._overlap = np.zeros(M, dtype=np.int64)

@@ -257,6 +257,7 @@ def _update_mission(
 
 @nb.njit(parallel=True, **_JIT)
 def observe_update_kernel(
+    missions,
     first,
     map_index,
     flyable,
@@ -283,8 +284,9 @@ def observe_update_kernel(
     out_ego,
 ):  # pragma: no cover - jitted
     """Bring the world's own observation buffers (one row per drone; mission q's drones are rows
-    ``first[q] .. first[q + 1] - 1`` and share its M) up to date, and record what each row now
-    shows (``last_*``).
+    ``first[q] .. first[q + 1] - 1`` and share its M) up to date for the listed ``missions``
+    (every row of each; the other rows stay as they were, their ``last_*`` with them), and
+    record what each row now shows (``last_*``).
 
     A row is updated in place when its window did not move and every drone of its mission is at
     most one step on from the row's last observation (``steps`` up by 0 or 1, the drone at most
@@ -293,49 +295,6 @@ def observe_update_kernel(
     was then, so a call may show T_L's mark or not regardless of the last one (a task without a
     target, the environments' ``show_target=False``, asks for none: no copy to take it out).
     """
-    for q in nb.prange(first.shape[0] - 1):
-        _update_mission(
-            q, first, map_index, flyable, nofly, zoned, s, ego_half, binary_visits, mark_target,
-            mark_drone, detector, pos, steps, visits, known, ego_center, local_target, last_valid,
-            last_steps, last_pos, last_center, last_target, out_state, out_ego,
-        )  # fmt: skip
-
-
-@nb.njit(parallel=True, **_JIT)
-def observe_update_rows_kernel(
-    rows,
-    first,
-    map_index,
-    flyable,
-    nofly,
-    zoned,
-    s,
-    ego_half,
-    binary_visits,
-    mark_target,
-    mark_drone,
-    detector,
-    pos,
-    steps,
-    visits,
-    known,
-    ego_center,
-    local_target,
-    last_valid,
-    last_steps,
-    last_pos,
-    last_center,
-    last_target,
-    out_state,
-    out_ego,
-):  # pragma: no cover - jitted
-    """:func:`observe_update_kernel` for the missions of the drone rows ``rows`` only (every
-    row of such a mission; the other rows stay as they were, their ``last_*`` with them).
-    """
-    wanted = np.zeros(first.shape[0] - 1, dtype=np.bool_)
-    for r in range(rows.shape[0]):
-        wanted[np.searchsorted(first, rows[r], side="right") - 1] = True
-    missions = np.flatnonzero(wanted)
     for k in nb.prange(missions.shape[0]):
         _update_mission(
             missions[k], first, map_index, flyable, nofly, zoned, s, ego_half, binary_visits,
@@ -344,9 +303,13 @@ def observe_update_rows_kernel(
         )  # fmt: skip
 
 
-SERIAL.update(
-    {
-        kernel: _serial_twin(kernel)
-        for kernel in (observe_kernel, observe_update_kernel, observe_update_rows_kernel)
-    }
-)
+@nb.njit(**_JIT)
+def missions_of_rows(first, rows):  # pragma: no cover - jitted
+    """The missions (sorted, each once) that the drone rows ``rows`` belong to."""
+    wanted = np.zeros(first.shape[0] - 1, dtype=np.bool_)
+    for r in range(rows.shape[0]):
+        wanted[np.searchsorted(first, rows[r], side="right") - 1] = True
+    return np.flatnonzero(wanted)
+
+
+SERIAL.update({kernel: _serial_twin(kernel) for kernel in (observe_kernel, observe_update_kernel)})

@@ -200,6 +200,7 @@ class World:
         self._obs_view = _read_only_views(self._obs)  # what observe() hands out
         # one drone per mission: row b is mission b (a FleetWorld groups K rows, sim/fleet.py)
         self._first = np.arange(B + 1, dtype=np.int64)  # (missions + 1,) first row of each
+        self._every_mission = np.arange(B, dtype=np.int64)  # 0 .. missions - 1, made once
         self.share_cells = True  # drones of a mission may stand on one cell
         self._owner = np.zeros((0, 1, 1), dtype=np.int8)  # first drone to image a cell (fleet)
         self._overlap = np.zeros(0, dtype=np.int64)  # cells imaged by two drones (fleet)
@@ -592,18 +593,22 @@ class World:
         self.__dict__["_step_args"] = args
         return args
 
-    def observe_update_arguments(self, show_target: bool = True) -> tuple[Any, ...]:
+    def observe_update_arguments(
+        self, show_target: bool = True, missions: IntArray | None = None
+    ) -> tuple[Any, ...]:
         """The arguments of :func:`~aoisearch.sim.observe_kernels.observe_update_kernel` that
         :meth:`observe` (no ``out``, no ``missions``) brings the world's own buffers up to date
-        with: the world's arrays and constants (a caller that runs the kernel inside its own
-        compiled call, the single environment, passes them on)."""
+        with, for every mission or the listed ``missions`` (mission indices, each once): the
+        world's arrays and constants (a caller that runs the kernel inside its own compiled
+        call, the fused environment step, passes them on)."""
         c, o = self.config, self._obs
         return (
-            self._first, self.map_index, self.flyable, self.nofly, self.zoned, c.camera_half_size,
-            c.ego_half_size, c.visit_encoding == "binary", show_target, c.mark_drone,
-            self.detector, self.pos, self.steps, self.visits, self.known,
-            self.ego_center, self.local_target, self._last_valid, self._last_steps,
-            self._last_pos, self._last_center, self._last_target, o.state, o.ego,
+            self._every_mission if missions is None else missions, self._first, self.map_index,
+            self.flyable, self.nofly, self.zoned, c.camera_half_size, c.ego_half_size,
+            c.visit_encoding == "binary", show_target, c.mark_drone, self.detector, self.pos,
+            self.steps, self.visits, self.known, self.ego_center, self.local_target,
+            self._last_valid, self._last_steps, self._last_pos, self._last_center,
+            self._last_target, o.state, o.ego,
         )  # fmt: skip
 
     def check_actions(self, actions: ArrayLike) -> IntArray:
@@ -665,17 +670,18 @@ class World:
         if out is None and missions is None:
             # a fleet's drones image into their mission's M: a row is brought up to date with
             # the footprints of all of them
-            arguments = self.observe_update_arguments(show_target)
-            if update_only is None:
-                self._run(observe_kernels.observe_update_kernel, *arguments)
-                return self._obs_view
-            rows = np.ascontiguousarray(update_only, dtype=np.int64).reshape(-1)
-            if not kernels.all_below(rows, self.num_missions):
-                raise ConfigError(
-                    f"observe(update_only=...) rows must lie in [0, {self.num_missions}); got "
-                    f"{rows}"
-                )
-            self._run(observe_kernels.observe_update_rows_kernel, rows, *arguments, work=rows.size)
+            listed = None
+            if update_only is not None:
+                rows = np.ascontiguousarray(update_only, dtype=np.int64).reshape(-1)
+                if not kernels.all_below(rows, self.num_missions):
+                    raise ConfigError(
+                        f"observe(update_only=...) rows must lie in [0, {self.num_missions}); "
+                        f"got {rows}"
+                    )
+                listed = observe_kernels.missions_of_rows(self._first, rows)
+            arguments = self.observe_update_arguments(show_target, listed)
+            work = None if listed is None else listed.size
+            self._run(observe_kernels.observe_update_kernel, *arguments, work=work)
             return self._obs_view
         if missions is None:
             idx = self._all
