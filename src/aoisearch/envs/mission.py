@@ -156,10 +156,10 @@ class MissionTask:
         }
         return obs, reward, terminated, False, fused.metrics()
 
-    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
-        """:meth:`step` (``actions`` checked, (B,) int64), :meth:`observe` and :meth:`info` in
-        one compiled call (:class:`aoisearch.envs.single.MissionStep`); None where that path
-        does not apply or not yet: the batched methods (also where the world writes fresh
+    def step_batch(self, actions: Any, hold: IntArray, copy: bool) -> BatchStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of every mission in one compiled call
+        (:class:`aoisearch.envs.single.MissionStep`); None where that path does not apply or
+        not yet: the batched methods (also where the world writes fresh
         observation arrays, :func:`writes_fresh`: cheaper than updating its buffers and copying
         them, so the compiled call would lose: B = 1,024 0.68 -> 0.63 of the raw world)."""
         fused = self.fused_step
@@ -167,13 +167,7 @@ class MissionTask:
         if fused is None or writes_fresh(w, window_moves=True, copy=copy) or not fused.ready():
             return None
         reward, terminated = fused.step_batch(actions, hold)
-        state, ego = fused.observation(copy)
-        obs = {
-            "state": state,
-            "ego": ego,
-            "global": self.view.copy() if copy else read_only(self.view),
-            "budget": budget_left(w)[:, None],
-        }
+        obs = self._observation(*fused.observation(copy), copy)
         truncated = np.zeros(w.num_missions, dtype=np.bool_)
         return obs, reward, terminated, truncated, fused.metrics_batch()
 
@@ -183,16 +177,20 @@ class MissionTask:
         buffers, read-only, overwritten by the next step -- state and ego only where the world
         brings its own up to date, not in the large batches that :func:`observe_fresh` writes
         afresh)."""
-        w = self.world
         state, ego = observe_fresh(
-            w, self.config.ablation, with_offset=False, show_target=False, window_moves=True,
-            copy=copy,
+            self.world, self.config.ablation, with_offset=False, show_target=False,
+            window_moves=True, copy=copy,
         )  # fmt: skip
+        return self._observation(state, ego, copy)
+
+    def _observation(self, state: np.ndarray, ego: np.ndarray, copy: bool) -> dict[str, np.ndarray]:
+        """The observation dict around the world's (state, ego): the global view (a copy, or
+        with ``copy=False`` its read-only buffer) and the budget left."""
         return {
             "state": state,
             "ego": ego,
             "global": self.view.copy() if copy else read_only(self.view),
-            "budget": budget_left(w)[:, None],
+            "budget": budget_left(self.world)[:, None],
         }
 
     def info(self) -> dict[str, np.ndarray]:

@@ -12,13 +12,13 @@ from aoisearch.envs.config import NavigateEnvConfig
 from aoisearch.envs.fleet_start import build_leg_task, select_regions
 from aoisearch.envs.observations import ego_space, observe_fresh, state_space
 from aoisearch.envs.rewards import Shaping
-from aoisearch.envs.single import BatchStep, SingleStep, leg_step
+from aoisearch.envs.single import FusedLegTask, leg_step
 from aoisearch.envs.task import (
     START_OPTIONS,
     MapsArg,
     as_config,
     check_options,
-    metrics_info,
+    leg_info,
     step_world,
 )
 from aoisearch.envs.task_env import TaskEnv, TaskVectorEnv
@@ -29,7 +29,7 @@ from aoisearch.types import BoolArray, Float64Array, IntArray
 OPTIONS = (*START_OPTIONS, "target_region")
 
 
-class NavigateTask:
+class NavigateTask(FusedLegTask):
     """The batched navigation task (see :class:`NavigateEnv` for its definition).
 
     Args:
@@ -99,19 +99,6 @@ class NavigateTask:
         terminated, truncated = self.legs.update(w, info.active, advance=True, spent=info.done)
         return reward, terminated, truncated
 
-    def step_single(self, action: int) -> SingleStep | None:
-        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one
-        compiled call (:meth:`aoisearch.envs.single.LegStep.step_single`); None where that path
-        does not apply (shaping, return-to-home, an ablation, a fleet) or not yet (the first
-        steps): the batched methods."""
-        return None if self.fused_step is None else self.fused_step.step_single(action)
-
-    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
-        """:meth:`step` (``actions`` checked, (B,) int64), :meth:`observe` and :meth:`info` in
-        one compiled call (:meth:`aoisearch.envs.single.LegStep.step_batch`); None where that
-        path does not apply or not yet: the batched methods."""
-        return None if self.fused_step is None else self.fused_step.step_batch(actions, hold, copy)
-
     def observe(self, copy: bool = True) -> dict[str, np.ndarray]:
         """state (B, F + 6) and ego (B, E, E), fresh float32 arrays (``copy=False``: both are the
         world's own buffers, read-only, overwritten by the next step; :func:`observe_fresh`)."""
@@ -122,10 +109,7 @@ class NavigateTask:
 
     def info(self) -> dict[str, np.ndarray]:
         """Metrics, the mission step, the episode step and the target region."""
-        info = metrics_info(self.world)
-        info["episode_step"] = self.legs.steps.copy()
-        info["target_region"] = self.world.target_region.copy()
-        return info
+        return leg_info(self.world, self.legs, exploit=False)
 
 
 _DOC = """

@@ -38,7 +38,7 @@ from numba.experimental import structref
 from aoisearch.envs import kernels as env_kernels
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.rewards import leg_reward_kernel, mission_reward_kernel
-from aoisearch.envs.task import held
+from aoisearch.envs.task import held, leg_info, metrics_info
 from aoisearch.sim import kernels as sim_kernels
 from aoisearch.sim import observe_kernels
 from aoisearch.sim.constants import NUM_ACTIONS
@@ -249,9 +249,10 @@ class _FusedStep:
         args = self._arguments()  # first: it may make the fused function
         return self._fused(args)
 
-    def _run_held(self, actions: IntArray, hold: IntArray) -> Any:
-        """:meth:`_run` while the missions ``hold`` stay exactly as they are
-        (:func:`~aoisearch.envs.task.held`)."""
+    def _run_held(self, actions: Any, hold: IntArray) -> Any:
+        """:meth:`_run` of one action per mission (checked here: :meth:`World.check_actions`)
+        while the missions ``hold`` stay exactly as they are (:func:`~aoisearch.envs.task.held`)."""
+        actions = self.world.check_actions(actions)
         with held(self.world, hold):
             return self._run(actions)
 
@@ -268,15 +269,9 @@ class _FusedStep:
         }
 
     def metrics_batch(self) -> dict[str, np.ndarray]:
-        """:func:`~aoisearch.envs.task.metrics_info` after the step, fresh (B,) arrays."""
-        w = self.world
-        return {
-            "aoi_coverage": self.coverage.copy(),
-            "flown_coverage": w.flown_coverage,
-            "imaged_area": w.imaged_area,
-            "step": w.steps.copy(),
-            "action_mask": self.mask.copy(),
-        }
+        """:func:`~aoisearch.envs.task.metrics_info` after the step, fresh (B,) arrays (the
+        coverage and the mask the fused call computed)."""
+        return metrics_info(self.world, coverage=self.coverage, action_mask=self.mask)
 
     def observation(self, copy: bool) -> tuple[np.ndarray, np.ndarray]:
         """(state, ego) after the step: fresh arrays, or (``copy=False``) read-only views of
@@ -329,14 +324,6 @@ class LegStep(_FusedStep):
         if due:  # kappa_2 checks are due
             self.legs.run_checks(self.world, self.check, self.terminated, self.truncated)
 
-    def _info(self) -> dict[str, np.ndarray]:
-        info = self.metrics_batch()
-        info["episode_step"] = self.legs.steps.copy()
-        info["target_region"] = self.world.target_region.copy()
-        if self.exploit:
-            info["gain"] = self.legs.gain.copy()
-        return info
-
     def step_single(self, action: int) -> SingleStep | None:
         """The single env's step of ``action`` (checked by the caller): observation, reward,
         terminated, truncated and info (the task's ``info`` keys, one value each); None while the
@@ -357,10 +344,10 @@ class LegStep(_FusedStep):
         obs = {"state": self.state[0].copy(), "ego": self.ego[0].copy()}
         return obs, float(reward), terminated, truncated, info
 
-    def step_batch(self, actions: IntArray, hold: IntArray, copy: bool) -> BatchStep | None:
-        """A vector env's step of ``actions`` (checked by the caller, (B,) int64) with the
-        missions ``hold`` held (they were just reset): what the task's ``step``, ``observe`` and
-        ``info`` give; None while the first steps still go through them (:meth:`ready`)."""
+    def step_batch(self, actions: Any, hold: IntArray, copy: bool) -> BatchStep | None:
+        """A vector env's step of ``actions`` (one per mission) with the missions ``hold`` held
+        (they were just reset): what the task's ``step``, ``observe`` and ``info`` give; None
+        while the first steps still go through them (:meth:`ready`)."""
         if not self.ready():
             return None
         self._after_run(self._run_held(actions, hold))
@@ -372,7 +359,29 @@ class LegStep(_FusedStep):
             if ended.size:
                 rewards[ended] += self.reward.end_bonus(w, ended, w.target_region[ended])
         state, ego = self.observation(copy)
-        return {"state": state, "ego": ego}, rewards, terminated, truncated, self._info()
+        info = leg_info(
+            w, self.legs, exploit=self.exploit, coverage=self.coverage, action_mask=self.mask
+        )
+        return {"state": state, "ego": ego}, rewards, terminated, truncated, info
+
+
+class FusedLegTask:
+    """The fused-step methods a leg task (Navigate-v1, Exploit-v1) hands its envs: they go
+    through its :class:`LegStep` where it has one (:func:`leg_step`), else return None (the
+    task's batched methods then step)."""
+
+    fused_step: LegStep | None
+
+    def step_single(self, action: int) -> SingleStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of a world of one mission in one
+        compiled call (:meth:`LegStep.step_single`); None where that path does not apply
+        (shaping, return-to-home, an ablation, a fleet) or not yet (the first steps)."""
+        return None if self.fused_step is None else self.fused_step.step_single(action)
+
+    def step_batch(self, actions: Any, hold: IntArray, copy: bool) -> BatchStep | None:
+        """:meth:`step`, :meth:`observe` and :meth:`info` of every mission in one compiled call
+        (:meth:`LegStep.step_batch`); None where that path does not apply or not yet."""
+        return None if self.fused_step is None else self.fused_step.step_batch(actions, hold, copy)
 
 
 class MissionStep(_FusedStep):
@@ -410,9 +419,9 @@ class MissionStep(_FusedStep):
         self._run(action)
         return float(self.rewards[0]), bool(self.terminated[0])
 
-    def step_batch(self, actions: IntArray, hold: IntArray) -> tuple[Float64Array, BoolArray]:
-        """Fly ``actions`` ((B,) int64, checked by the caller) with the missions ``hold`` held
-        and observe; return fresh (B,) rewards and terminated."""
+    def step_batch(self, actions: Any, hold: IntArray) -> tuple[Float64Array, BoolArray]:
+        """Fly ``actions`` (one per mission) with the missions ``hold`` held and observe; return
+        fresh (B,) rewards and terminated."""
         self._run_held(actions, hold)
         return self.rewards.copy(), self.terminated.copy()
 

@@ -20,6 +20,7 @@ from aoisearch.config import from_mapping
 from aoisearch.envs.config import MapSourceConfig, StartConfig
 from aoisearch.errors import ConfigError, MapFormatError
 from aoisearch.sim import Action, StepInfo, World
+from aoisearch.sim.handover import LegTracker
 from aoisearch.sim.world import MapLike
 from aoisearch.types import BoolArray, Float64Array, IntArray
 
@@ -137,16 +138,38 @@ def step_world(world: World, actions: np.ndarray, hold: IntArray) -> StepInfo:
         return world.step(actions)
 
 
-def metrics_info(world: World) -> dict[str, np.ndarray]:
+def metrics_info(
+    world: World, *, coverage: np.ndarray | None = None, action_mask: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     """(B,) fresh arrays of the world's metrics (BRIEF §4), the mission step, and the (B, 5)
-    action mask (the moves onto flyable cells; hover always), read by e.g. MaskablePPO."""
+    action mask (the moves onto flyable cells; hover always), read by e.g. MaskablePPO.
+    ``coverage`` / ``action_mask``: the step's own values of these (a fused step computed them
+    already), copied instead of computed again."""
     return {
-        "aoi_coverage": world.aoi_coverage,
+        "aoi_coverage": world.aoi_coverage if coverage is None else coverage.copy(),
         "flown_coverage": world.flown_coverage,
         "imaged_area": world.imaged_area,
         "step": world.steps.copy(),
-        "action_mask": world.action_mask(),
+        "action_mask": world.action_mask() if action_mask is None else action_mask.copy(),
     }
+
+
+def leg_info(
+    world: World,
+    legs: LegTracker,
+    *,
+    exploit: bool,
+    coverage: np.ndarray | None = None,
+    action_mask: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """A leg task's info: :func:`metrics_info`, the episode (leg) step and the target region,
+    and for Exploit-v1 (``exploit``) the last kappa_2 check's gain; fresh (B,) arrays."""
+    info = metrics_info(world, coverage=coverage, action_mask=action_mask)
+    info["episode_step"] = legs.steps.copy()
+    info["target_region"] = world.target_region.copy()
+    if exploit:
+        info["gain"] = legs.gain.copy()
+    return info
 
 
 class MissionStarter:

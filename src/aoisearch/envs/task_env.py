@@ -190,7 +190,7 @@ class TaskVectorEnv(VectorEnv):
             self.task.reset_missions(restart, rngs, seeded, None)  # type: ignore[arg-type]
         fused = None
         if self._batch is not None:
-            fused = self._batch(self.task.world.check_actions(actions), restart, self.copy)
+            fused = self._batch(actions, restart, self.copy)
         if fused is None:
             reward, terminated, truncated = self.task.step(actions, restart)
             obs, info = self.task.observe(copy=self.copy), self.task.info()
