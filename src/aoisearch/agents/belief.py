@@ -158,11 +158,16 @@ def mining_gate(x: Tensor) -> Tensor:
     return x[:, NUM_FEATURES + 1, 0, 0] >= MINING_GATE
 
 
-def edge_distance(height: int, width: int) -> np.ndarray:
-    """(H, W) each cell's distance to the nearest map edge over half the shorter side."""
+def edge_cells(height: int, width: int) -> np.ndarray:
+    """(H, W) int64 each cell's distance, in cells, to the nearest map edge (0 on the edge)."""
     rows = np.minimum(np.arange(height), np.arange(height)[::-1])
     cols = np.minimum(np.arange(width), np.arange(width)[::-1])
-    dist = np.minimum(rows[:, None], cols[None, :]).astype(np.float32)
+    return np.minimum(rows[:, None], cols[None, :])
+
+
+def edge_distance(height: int, width: int) -> np.ndarray:
+    """(H, W) each cell's distance to the nearest map edge over half the shorter side."""
+    dist = edge_cells(height, width).astype(np.float32)
     return dist / max(min(height, width) / 2.0, 1.0)
 
 

@@ -191,10 +191,9 @@ class EdgeCalibrated:
         """(H, W) float32 the offset of every cell (made once per map size)."""
         key = (height, width)
         if key not in self._offsets:
-            rows, cols = np.arange(height), np.arange(width)
-            d_row = np.minimum(rows, height - 1 - rows)[:, None]
-            d_col = np.minimum(cols, width - 1 - cols)[None, :]
-            distance = np.minimum(d_row, d_col)
+            from aoisearch.agents.belief import edge_cells  # torch: a learned model is loaded
+
+            distance = edge_cells(height, width)
             out = np.zeros((height, width), np.float32)
             for lo, hi, offset in self.bands:
                 out[(distance >= lo) & (distance < hi)] = offset
