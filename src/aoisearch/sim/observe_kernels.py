@@ -188,73 +188,6 @@ def _ego_update(
     _write_marks(b, b, r0, c0, side, mark_target, mark_drone, pos, local_target, out_ego)
 
 
-@nb.njit(**_JIT)
-def _update_mission(
-    q,
-    first,
-    map_index,
-    flyable,
-    nofly,
-    zoned,
-    s,
-    ego_half,
-    binary_visits,
-    mark_target,
-    mark_drone,
-    detector,
-    pos,
-    steps,
-    visits,
-    known,
-    ego_center,
-    local_target,
-    last_valid,
-    last_steps,
-    last_pos,
-    last_center,
-    last_target,
-    out_state,
-    out_ego,
-):  # pragma: no cover - jitted
-    """Bring the rows of mission ``q`` up to date (:func:`observe_update_kernel`)."""
-    lo = first[q]
-    hi = first[q + 1]
-    recent = True  # every drone of the mission at most one step on (checked before writing)
-    for k in range(lo, hi):
-        gap = steps[k] - last_steps[k]
-        moved = abs(pos[k, 0] - last_pos[k, 0]) + abs(pos[k, 1] - last_pos[k, 1])
-        if not (last_valid[k] and 0 <= gap <= 1 and moved <= gap):
-            recent = False
-    for b in range(lo, hi):
-        m = map_index[b]
-        _observe_state(
-            b, b, m, s, binary_visits, flyable, detector, pos, visits, local_target,
-            out_state,
-        )  # fmt: skip
-        same_window = (
-            ego_center[b, 0] == last_center[b, 0] and ego_center[b, 1] == last_center[b, 1]
-        )
-        if recent and same_window:
-            _ego_update(
-                b, lo, hi, m, s, ego_half, zoned[m], mark_target, mark_drone, pos,
-                ego_center, local_target, nofly, known, last_pos, last_target, out_ego,
-            )  # fmt: skip
-        else:
-            _ego_full(
-                b, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
-                local_target, nofly, known, out_ego,
-            )  # fmt: skip
-    for b in range(lo, hi):  # after every row of the mission is written (they read last_*)
-        last_valid[b] = True
-        last_steps[b] = steps[b]
-        last_pos[b, 0] = pos[b, 0]
-        last_pos[b, 1] = pos[b, 1]
-        last_center[b, 0] = ego_center[b, 0]
-        last_center[b, 1] = ego_center[b, 1]
-        last_target[b, 0] = local_target[b, 0]
-        last_target[b, 1] = local_target[b, 1]
-
-
 @nb.njit(parallel=True, **_JIT)
 def observe_update_kernel(
     missions,
@@ -295,12 +228,44 @@ def observe_update_kernel(
     was then, so a call may show T_L's mark or not regardless of the last one (a task without a
     target, the environments' ``show_target=False``, asks for none: no copy to take it out).
     """
-    for k in nb.prange(missions.shape[0]):
-        _update_mission(
-            missions[k], first, map_index, flyable, nofly, zoned, s, ego_half, binary_visits,
-            mark_target, mark_drone, detector, pos, steps, visits, known, ego_center, local_target,
-            last_valid, last_steps, last_pos, last_center, last_target, out_state, out_ego,
-        )  # fmt: skip
+    for i in nb.prange(missions.shape[0]):
+        q = missions[i]
+        lo = first[q]
+        hi = first[q + 1]
+        recent = True  # every drone of the mission at most one step on (checked before writing)
+        for d in range(lo, hi):
+            gap = steps[d] - last_steps[d]
+            moved = abs(pos[d, 0] - last_pos[d, 0]) + abs(pos[d, 1] - last_pos[d, 1])
+            if not (last_valid[d] and 0 <= gap <= 1 and moved <= gap):
+                recent = False
+        for b in range(lo, hi):
+            m = map_index[b]
+            _observe_state(
+                b, b, m, s, binary_visits, flyable, detector, pos, visits, local_target,
+                out_state,
+            )  # fmt: skip
+            same_window = (
+                ego_center[b, 0] == last_center[b, 0] and ego_center[b, 1] == last_center[b, 1]
+            )
+            if recent and same_window:
+                _ego_update(
+                    b, lo, hi, m, s, ego_half, zoned[m], mark_target, mark_drone, pos,
+                    ego_center, local_target, nofly, known, last_pos, last_target, out_ego,
+                )  # fmt: skip
+            else:
+                _ego_full(
+                    b, b, m, ego_half, zoned[m], mark_target, mark_drone, pos, ego_center,
+                    local_target, nofly, known, out_ego,
+                )  # fmt: skip
+        for b in range(lo, hi):  # after every row of the mission is written (they read last_*)
+            last_valid[b] = True
+            last_steps[b] = steps[b]
+            last_pos[b, 0] = pos[b, 0]
+            last_pos[b, 1] = pos[b, 1]
+            last_center[b, 0] = ego_center[b, 0]
+            last_center[b, 1] = ego_center[b, 1]
+            last_target[b, 0] = local_target[b, 0]
+            last_target[b, 1] = local_target[b, 1]
 
 
 @nb.njit(**_JIT)
