@@ -12,6 +12,7 @@ from aoisearch.errors import ConfigError
 from aoisearch.policies import make_policy, viewplan_kernels
 from aoisearch.policies.belief_cnn import CnnBelief
 from aoisearch.policies.viewplan import ViewPlanConfig, ViewPlanPolicy
+from aoisearch.scenario import AoiMap
 from aoisearch.sim import World, WorldConfig, flight
 from aoisearch.sim.paths import UNREACHABLE
 from aoisearch.testing import check_policy, grid_map, random_map
@@ -287,3 +288,73 @@ def test_edge_offsets_move_the_logits_by_band_of_distance_to_the_edge() -> None:
     for bad in ([[0, 0, 1.0]], [[0, 2]], [[0, 2, 99.0]], [[-1, 2, 0.5]]):
         with pytest.raises(ConfigError, match="edge_offsets"):
             make_policy("viewplan", edge_offsets=bad)
+
+
+def _new_cells(world: World, b: int, action: int) -> np.ndarray:
+    """(H, W) the cells drone b's footprint covers after ``action`` and not before."""
+    from aoisearch.sim.constants import ACTION_DELTAS
+
+    s = world.config.camera_half_size
+    before = np.zeros((world.height, world.width), dtype=bool)
+    r, c = world.pos[b]
+    before[r - s : r + s + 1, c - s : c + s + 1] = True
+    after = np.zeros_like(before)
+    r, c = world.pos[b] + ACTION_DELTAS[action]
+    after[r - s : r + s + 1, c - s : c + s + 1] = True
+    return after & ~before
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_gainful_steps_take_the_shortest_step_over_more_unimaged_belief(seed) -> None:
+    """Against a brute force: the step kept is one of the world's two shortest steps, and the
+    one whose newly covered cells hold more unimaged belief (+ bonus each; ties: rows first)."""
+    rng = np.random.default_rng(seed)
+    nofly = np.zeros((30, 30), dtype=bool)
+    if seed % 2:  # a block the drones fly around (their shortest steps from distance fields)
+        nofly[12:17, 12:17] = True
+    base = random_map(30, 30, seed=seed)
+    maps = [AoiMap(base.truth, base.detector, nofly=nofly if seed % 2 else None)] * 2
+    world = World(maps, 6, WorldConfig(budget_steps=60))
+    world.reset(np.arange(6))
+    for row in rng.integers(0, 4, size=(25, 6)):  # image some ground at random
+        world.step(row)
+    allowed = np.flatnonzero(world.flyable[0].ravel())
+    targets = np.stack(np.unravel_index(rng.choice(allowed, 6), (30, 30)), axis=1)
+    belief = rng.random((6, 30, 30)).astype(np.float32)
+    first = world.step_towards(targets)
+    other = world.step_towards(targets, rows_first=False)
+    chosen = first.copy()
+    s, bonus = world.config.camera_half_size, 0.01
+    viewplan_kernels.gainful_steps(
+        np.arange(6), world.pos, chosen, other, belief, world.seen, s, bonus
+    )
+    for b in range(6):
+        assert chosen[b] in (first[b], other[b])
+        gains = {
+            a: float(((belief[b] + bonus) * (_new_cells(world, b, a) & ~world.seen[b])).sum())
+            for a in {int(first[b]), int(other[b])}
+        }
+        expect = other[b] if gains[int(other[b])] > gains[int(first[b])] + 1e-6 else first[b]
+        assert chosen[b] == expect
+
+
+def test_gainful_paths_reach_the_view_as_soon_and_obey_the_world() -> None:
+    policy = make_policy("viewplan-local", gainful_paths=True)
+    check = check_policy(policy, _maps(), num_missions=4, steps=200, max_stall_steps=60)
+    assert check.steps == 200 and (check.imaged_area > 0.3).all()
+    # the same views are reached in as many steps: only the order of the moves changes
+    world = World(_maps(1, 40), 1, WorldConfig(budget_steps=100))
+    world.reset(np.array([3]))
+    target = np.array([[30, 30]])
+    steps = 0
+    belief = np.random.default_rng(0).random((1, 40, 40)).astype(np.float32)
+    start = np.abs(target - world.pos).sum()
+    while (world.pos != target).any():
+        first = world.step_towards(target)
+        other = world.step_towards(target, rows_first=False)
+        viewplan_kernels.gainful_steps(
+            np.array([0]), world.pos, first, other, belief, world.seen, 2, 0.0
+        )
+        world.step(first)
+        steps += 1
+    assert steps == start

@@ -51,6 +51,15 @@ missions 0.479 / 0.778 / 2,595 -> 0.495 / 0.782 / 2,561 (150 / 600 and 100 / 400
 refreshes more often while new ground is imaged: 100 x 18,000 paper missions took 37.2 s of CPU
 against 31.2 s for 200 / 800 (alternated in one process, loaded machine; target 60 s)."""
 
+PLANNER_PATHS: dict[str, object] = {"gainful_paths": True}
+"""``viewplan`` and ``viewplan-local`` fly the shortest path that images the more promising cells
+on the way (round 2 session 7; :attr:`ViewPlanConfig.gainful_paths`), chosen on the validation
+missions (`viewplan`, T = 6,000, two seed sets each: seeds 0 and 1,000; AoI @3k / AUC over 6,000 /
+steps to 90 % / imaged at 6,000, means of the two sets): 160 mining validation missions 0.917 ->
+0.919 / 0.779 -> 0.779 / 2,579 -> 2,578 / 0.722 -> 0.740; 100 `paper` missions of seed 500
+0.925 -> 0.932 / 0.807 -> 0.806 / 2,425 -> 2,405 / 0.725 -> 0.741. The same AoI, the map imaged
+faster; AoI @3k up in all four comparisons (+0.000 to +0.008)."""
+
 
 EDGE_OFFSETS: tuple[tuple[int, int, float], ...] = ((0, 3, -0.5), (3, 6, -0.25))
 """A correction of the learned belief near the map's edge, tried in round 2 session 6 and not
@@ -128,6 +137,12 @@ class ViewPlanConfig:
     """Look-ahead: views per tour, 2 or 3 (3: the best pair extended by a third view; validation,
     T = 6,000, AoI @1k / AUC / steps to 90 %: `paper` 0.551 / 0.802 / 2,416 -> 0.571 / 0.802 /
     2,461, mining 0.479 / 0.778 / 2,595 -> 0.457 / 0.772 / 2,602: not better, off)."""
+    gainful_paths: bool = False
+    """Of the shortest paths to the chosen view, fly the one that images the more promising
+    cells on the way: at each step, of the world's two shortest steps (rows first or columns
+    first, :meth:`~aoisearch.sim.World.step_towards`), the one whose move newly covers more
+    unimaged belief mass (:func:`~aoisearch.policies.viewplan_kernels.gainful_steps`). The
+    travel is the same; False: always rows first (the staircase)."""
     edge_offsets: tuple[tuple[int, int, float], ...] = ()
     """Learned belief: (lo, hi, offset) bands added to the network's logits of the cells whose
     distance to the map's edge d satisfies lo <= d < hi (:class:`EdgeCalibrated`; empty: none,
@@ -360,7 +375,18 @@ class ViewPlanPolicy:
         if due.any():
             self._plan(world, np.flatnonzero(due))
         self.since_plan += 1
-        return world.step_towards(self.targets)
+        actions = world.step_towards(self.targets)
+        if not c.gainful_paths:
+            return actions
+        # the other shortest step (columns first): where it differs, the more promising one
+        other = world.step_towards(self.targets, rows_first=False)
+        differ = np.flatnonzero(live & (actions != other))
+        if differ.size:
+            viewplan_kernels.gainful_steps(
+                differ, world.pos, actions, other, self.belief, world.seen,
+                world.config.camera_half_size, c.unseen_bonus,
+            )  # fmt: skip
+        return actions
 
 
 def make_viewplan(**options: object) -> Policy:
@@ -368,7 +394,7 @@ def make_viewplan(**options: object) -> Policy:
     return ViewPlanPolicy(
         from_options(
             ViewPlanConfig,
-            {"belief": "cnn", **PLANNER_REFRESH, **options},
+            {"belief": "cnn", **PLANNER_REFRESH, **PLANNER_PATHS, **options},
         )
     )
 
@@ -376,5 +402,7 @@ def make_viewplan(**options: object) -> Policy:
 def make_viewplan_local(**options: object) -> Policy:
     """The view planner on greedy's local-mean estimate (the 'belief off' ablation)."""
     return ViewPlanPolicy(
-        from_options(ViewPlanConfig, {"belief": "local", **PLANNER_REFRESH, **options})
+        from_options(
+            ViewPlanConfig, {"belief": "local", **PLANNER_REFRESH, **PLANNER_PATHS, **options}
+        )
     )
