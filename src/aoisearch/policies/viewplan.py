@@ -57,7 +57,7 @@ on the way (round 2 session 7; :attr:`ViewPlanConfig.gainful_paths`), chosen on 
 missions (`viewplan`, T = 6,000, two seed sets each: seeds 0 and 1,000; AoI @3k / AUC over 6,000 /
 steps to 90 % / imaged at 6,000, means of the two sets): 160 mining validation missions 0.917 ->
 0.919 / 0.779 -> 0.779 / 2,579 -> 2,578 / 0.722 -> 0.740; 100 `paper` missions of seed 500
-0.925 -> 0.932 / 0.807 -> 0.806 / 2,425 -> 2,405 / 0.725 -> 0.741. The same AoI, the map imaged
+0.925 -> 0.932 / 0.806 -> 0.806 / 2,425 -> 2,405 / 0.725 -> 0.741. The same AoI, the map imaged
 faster; AoI @3k up in all four comparisons (+0.000 to +0.008)."""
 
 
