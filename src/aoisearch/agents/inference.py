@@ -3,78 +3,38 @@
 At act time the paper's small networks (:mod:`aoisearch.agents.networks`) cost more in torch's
 per-call overhead (a dozen module calls, the re-centring's gather, oneDNN's LSTM set-up) than in
 arithmetic. :class:`FusedActor` copies a trained network's weights out of torch once and runs the
-step in a dozen calls: one Numba call gathers the acting missions' observations and recurrent
-state into preallocated buffers (scaling the state and re-centring m_t on the drone on the way),
-then torch's matrix products and in-place activations run on those buffers, without autograd or
-module dispatch; the LSTM cell is written out (two products and its gates) instead of oneDNN's
-LSTM, whose set-up per call costs more than its arithmetic at these sizes. It runs on torch's
-current thread count and never changes it.
+step on preallocated buffers: one Numba call gathers the acting missions' observations and
+recurrent state (scaling the state and re-centring m_t on the drone on the way) and runs every
+linear layer up to the LSTM's gates, calling the BLAS's ``sgemm_`` that torch's ``addmm`` calls,
+with the same arguments (:mod:`aoisearch.agents.inference_kernels`); torch's in-place sigmoid
+and tanh run the cell (its vectorised functions are not libm's, bit for bit); a second Numba call
+writes h and c back and runs the head. The LSTM cell is written out (two products and its gates)
+instead of oneDNN's LSTM, whose set-up per call costs more than its arithmetic at these sizes.
+Where torch exposes no ``sgemm_`` that gives its own bits (checked on a probe forward), every
+layer is a torch call on the same buffers instead. It runs on torch's current thread count and
+never changes it.
 
 The logits equal torch's forward within float32 rounding (tested to 1e-5) but are not
-bit-identical to it (oneDNN sums the LSTM in its own order).
+bit-identical to it (oneDNN sums the LSTM in its own order); the compiled layers give the bits of
+the torch calls they replace (tested).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
-import numba as nb
 import numpy as np
 import torch
 from torch import Tensor, nn
 
+from aoisearch.agents import inference_kernels as kernels
+from aoisearch.agents.blas import torch_sgemm
+from aoisearch.agents.inference_kernels import PROGRAM_COLUMNS, SLOTS, gather_inputs, scatter_rows
 from aoisearch.agents.networks import TwoStreamNet, TwoStreamTrunk
-from aoisearch.sim.constants import DRONE_VALUE, UNSEEN_VALUE
 from aoisearch.types import BoolArray, FloatArray, IntArray
 
-_DRONE = np.float32(DRONE_VALUE)
-_UNSEEN = np.float32(UNSEEN_VALUE)
-
-
-@nb.njit(cache=True, nogil=True)
-def gather_inputs(
-    state, ego, rows, idx, starts, h, c, scale, center, out_state, out_ego, out_h, out_c
-):  # pragma: no cover - jitted
-    """Copy the observations of the missions ``idx`` (row ``rows[r]`` of ``state``/``ego`` is
-    mission ``idx[r]``) and their recurrent state into the network's input buffers (n rows each).
-
-    The first ``len(scale)`` state entries are taken, scaled by ``scale``; m_t is re-centred on
-    its drone mark when ``center`` (cells shifted in from beyond the window read UNSEEN_VALUE, as
-    networks.center_on_drone); the recurrent state is zeroed where ``starts``. Returns False
-    (and copies nothing) when a row lies outside ``state`` or ``ego``.
-    """
-    for r in range(rows.shape[0]):
-        if not (0 <= rows[r] < state.shape[0] and rows[r] < ego.shape[0]):
-            return False
-    side = ego.shape[1]
-    half = side // 2
-    for r in range(idx.shape[0]):
-        b = idx[r]
-        q = rows[r]
-        for k in range(scale.shape[0]):
-            out_state[r, k] = state[q, k] * scale[k]
-        d_row, d_col = 0, 0
-        if center:  # the first drone mark in row-major order
-            for i in range(side):
-                marks = 0
-                for j in range(side):  # a count, not a search: it vectorises
-                    marks += ego[q, i, j] == _DRONE
-                if marks:
-                    for j in range(side):
-                        if ego[q, i, j] == _DRONE:
-                            d_row, d_col = i - half, j - half
-                            break
-                    break
-        for i in range(side):
-            ii = i + d_row
-            for j in range(side):
-                jj = j + d_col
-                inside = 0 <= ii < side and 0 <= jj < side
-                out_ego[r, i * side + j] = ego[q, ii, jj] if inside else _UNSEEN
-        for k in range(h.shape[1]):
-            out_h[r, k] = 0.0 if starts[r] else h[b, k]
-            out_c[r, k] = 0.0 if starts[r] else c[b, k]
-    return True
+__all__ = ["DENSE_MIN_ROWS", "FusedActor", "gather_inputs", "scatter_rows"]
 
 
 def _linears(stream: nn.Sequential) -> list[nn.Linear]:
@@ -124,27 +84,114 @@ class FusedActor:
             (self.fc,) = [_weights(lin) for lin in _linears(trunk.fc)]
         self.head = _weights(head)
         self.hidden_width = self.head[0].shape[0]
+        self._layers = self._layer_list()
+        self._params, self._weight_offsets, self._bias_hh = _pack_params(self._layers, self.lstm)
         self._capacity = 0
         self._dense: dict[int, tuple[Tensor, Tensor]] = {}  # id of a W^T view -> (it, its copy)
+        self._sgemm = self._choose_sgemm()
 
     def initial_state(self, num_missions: int) -> tuple[FloatArray, FloatArray]:
         """Zero (h, c), each (num_missions, hidden_size) float32."""
         shape = (num_missions, self.hidden_size)
         return np.zeros(shape, np.float32), np.zeros(shape, np.float32)
 
+    def __getstate__(self) -> dict[str, Any]:
+        # a ctypes function and views into buffers do not pickle: the copy makes its own
+        state = self.__dict__.copy()
+        for key in ("_sgemm", "_np", "_t", "_plans", "_scratch", "_program", "_slots", "_rows"):
+            state.pop(key, None)
+        state["_capacity"], state["_dense"] = 0, {}
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._sgemm = self._choose_sgemm()
+
+    def _layer_list(self) -> list[_Layer]:
+        """The forward's linear layers in order: the streams (each one's last layer into its
+        columns of the features), the LSTM's two products or the ablation's layer, the head."""
+        layers = []
+        width = self.state_layers[-1][0].shape[1]
+        for name, stream, column in (
+            ("state", self.state_layers, 0), ("ego", self.map_layers, width)
+        ):  # fmt: skip
+            x = name
+            for i, (w, b) in enumerate(stream):
+                last = i == len(stream) - 1
+                out = "features" if last else f"{name}{i}"
+                layers.append(_Layer(x, out, column if last else 0, w, b, relu=True))
+                x = out
+        if self.lstm is not None:
+            w_ih, w_hh, b_ih, _ = self.lstm
+            layers.append(_Layer("features", "gates", 0, w_ih, b_ih, relu=False))
+            layers.append(_Layer("h", "gates", 0, w_hh, None, relu=False))  # addmm_: adds
+        else:
+            assert self.fc is not None
+            layers.append(_Layer("features", "hidden", 0, *self.fc, relu=True))
+        layers.append(_Layer("hidden", "logits", 0, *self.head, relu=False))
+        return layers
+
     def _allocate(self, rows: int) -> None:
-        """Input, hidden and output buffers for up to ``rows`` missions (numpy and torch views)."""
+        """Input, hidden and output buffers for up to ``rows`` missions (numpy and torch views
+        into one flat array, each 64-byte aligned) and the compiled forward's program on them."""
         H = self.hidden_size
         widths = {
             "state": self.state_size, "ego": self.map_size, "h": H, "c": H,
             "features": self.feature_size, "gates": 4 * H, "hidden": self.hidden_width,
             "logits": self.num_actions, **self.widths,
         }  # fmt: skip
-        self._np = {k: np.zeros((rows, w), np.float32) for k, w in widths.items()}
+        offsets, size = {}, 0
+        for k, w in widths.items():
+            offsets[k], size = size, size + _aligned_size(rows * w)
+        self._scratch = _aligned_zeros(size)
+        self._np = {
+            k: self._scratch[offsets[k] : offsets[k] + rows * w].reshape(rows, w)
+            for k, w in widths.items()
+        }
         self._t = {k: torch.from_numpy(v) for k, v in self._np.items()}
+        program = []
+        for layer, (w_rows, w_cols, bias) in zip(self._layers, self._weight_offsets, strict=True):
+            out, x = widths[layer.output], widths[layer.input]
+            K, width = layer.weight_t.shape
+            program.append((
+                offsets[layer.input], x, K, offsets[layer.output] + layer.column, out, width,
+                w_rows, w_cols, bias, int(layer.relu),
+            ))  # fmt: skip
+        self._program = np.array(program, dtype=np.int64).reshape(-1, len(PROGRAM_COLUMNS))
+        before = len(self._layers) - 1 if self.lstm is not None else len(self._layers)
+        slots = {
+            "capacity": rows, **{k: offsets[k] for k in ("state", "ego", "h", "c", "gates")},
+            "hidden": offsets["hidden"], "num_before_gates": before,
+            "bias_hh": self._bias_hh,
+            "state_width": self.state_size, "ego_width": self.map_size, "hidden_size": H,
+        }  # fmt: skip
+        self._slots = np.array([slots[k] for k in SLOTS], dtype=np.int64)
         self._capacity = rows
         self._rows = np.arange(rows, dtype=np.int64)  # row r of compact inputs
         self._plans: dict[int, _Plan] = {}  # row count -> the calls on the buffers' first rows
+
+    def _choose_sgemm(self) -> Any | None:
+        """torch's own ``sgemm_`` for the compiled forward where it gives the bits of torch's
+        calls on a probe (a few rows and over DENSE_MIN_ROWS rows, every layer, h and c not
+        zero); None (torch's calls) otherwise."""
+        sgemm = torch_sgemm()
+        if sgemm is None:
+            return None
+        rng = np.random.default_rng(0)
+        for n in (3, DENSE_MIN_ROWS + 5):
+            state = rng.uniform(-2, 2, (n, self.state_size)).astype(np.float32)
+            ego = rng.uniform(-1, 1, (n, self.side, self.side)).astype(np.float32)
+            start = rng.uniform(-1, 1, (2, n, self.hidden_size)).astype(np.float32)
+            results = []
+            for backend in (None, sgemm):
+                self._sgemm = backend
+                h, c = start[0].copy(), start[1].copy()
+                logits = self(state, ego, np.arange(n), np.zeros(n, np.bool_), (h, c))
+                results.append((logits.copy(), h, c))
+            for torch_result, direct in zip(*results, strict=True):
+                if not np.array_equal(torch_result, direct):
+                    return None
+        return sgemm
 
     def _layout(self, w: Tensor, dense: bool) -> Tensor:
         """W^T as the transposed view of the layer's weight, or (``dense``) its contiguous copy,
@@ -230,16 +277,52 @@ class FusedActor:
             rows = self._rows[:n]
         elif len(rows) != n:
             raise ValueError(f"FusedActor needs one row per mission of idx ({n}); got {len(rows)}")
-        inside = gather_inputs(
-            state, ego, np.ascontiguousarray(rows, dtype=np.int64), idx,
-            np.ascontiguousarray(starts, dtype=np.bool_), h, c, self.scale, self.center,
-            a["state"], a["ego"], a["h"], a["c"],
-        )  # fmt: skip
+        rows = np.ascontiguousarray(rows, dtype=np.int64)
+        starts = np.ascontiguousarray(starts, dtype=np.bool_)
+        if self._sgemm is not None:
+            inside = self._direct(plan, state, ego, rows, idx, starts, h, c, n)
+        else:
+            inside = self._torch(plan, state, ego, rows, idx, starts, h, c)
         if not inside:
             raise ValueError(
                 f"FusedActor rows must lie in [0, {min(state.shape[0], ego.shape[0])}); got "
                 f"{np.asarray(rows)}"
             )
+        return a["logits"][:n]
+
+    def _direct(
+        self, plan: _Plan, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
+        starts: BoolArray, h: FloatArray, c: FloatArray, n: int,
+    ) -> bool:  # fmt: skip
+        """The forward as two compiled calls around the LSTM cell's activations (torch's: its
+        vectorised sigmoid and tanh are not libm's, bit for bit) on the same buffers."""
+        dense = n >= DENSE_MIN_ROWS
+        args = (self._params, self._program, self._scratch, self._slots, dense)
+        if not kernels.forward_to_gates(
+            self._sgemm, state, ego, rows, idx, starts, h, c, self.scale, self.center, *args
+        ):
+            return False
+        if self.lstm is not None:
+            plan.sig_if.sigmoid_()
+            plan.sig_o.sigmoid_()
+            plan.tanh_g.tanh_()
+            plan.c.mul_(plan.gate_f).addcmul_(plan.gate_i, plan.tanh_g)
+            torch.tanh(plan.c, out=plan.hidden)
+            kernels.finish_lstm(self._sgemm, idx, h, c, *args)
+        return True
+
+    def _torch(
+        self, plan: _Plan, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
+        starts: BoolArray, h: FloatArray, c: FloatArray,
+    ) -> bool:  # fmt: skip
+        """The forward as torch calls on the buffers (where torch's sgemm_ is not at hand)."""
+        a = self._np
+        inside = gather_inputs(
+            state, ego, rows, idx, starts, h, c, self.scale, self.center,
+            a["state"], a["ego"], a["h"], a["c"],
+        )  # fmt: skip
+        if not inside:
+            return False
         for b, x, w, out in plan.streams:
             torch.addmm(b, x, w, out=out).relu_()
         if self.lstm is not None:
@@ -258,7 +341,59 @@ class FusedActor:
             assert self.fc is not None and plan.fc is not None
             torch.addmm(self.fc[1], plan.features, plan.fc, out=plan.hidden).relu_()
         torch.addmm(self.head[1], plan.hidden, plan.head, out=plan.logits)
-        return a["logits"][:n]
+        return True
+
+
+@dataclass(frozen=True, slots=True)
+class _Layer:
+    """One linear layer of the forward: ``output[:, column:] = input @ W^T (+ bias)``."""
+
+    input: str  # buffer names (FusedActor._allocate)
+    output: str
+    column: int  # first column written in the output buffer
+    weight_t: Tensor  # W^T (K, O), the transposed view of the layer's weight
+    bias: Tensor | None  # None: added to what the output holds (torch's addmm_)
+    relu: bool
+
+
+def _aligned_size(size: int) -> int:
+    """``size`` floats rounded up to a whole number of 64-byte lines."""
+    return -(-size // 16) * 16
+
+
+def _aligned_zeros(size: int) -> FloatArray:
+    """(size,) float32 zeros starting on a 64-byte boundary (as torch's own allocations)."""
+    raw = np.zeros(size + 16, np.float32)
+    start = (-raw.ctypes.data // 4) % 16
+    return raw[start : start + size]
+
+
+def _pack_params(
+    layers: list[_Layer], lstm: tuple[Tensor, Tensor, Tensor, Tensor] | None
+) -> tuple[FloatArray, list[tuple[int, int, int]], int]:
+    """(params, per layer the offsets of W (O, K), W^T (K, O) and the bias (-1: none), the
+    offset of the LSTM's b_hh (-1: none)): every weight in one flat, 64-byte aligned array."""
+    pieces: list[np.ndarray] = []
+    size = 0
+
+    def put(array: np.ndarray) -> int:
+        nonlocal size
+        pieces.append(array.ravel())
+        offset, size = size, size + _aligned_size(array.size)
+        return offset
+
+    offsets = []
+    for layer in layers:
+        w_t = _np(layer.weight_t)
+        w_rows, w_cols = put(np.ascontiguousarray(w_t.T)), put(np.ascontiguousarray(w_t))
+        offsets.append((w_rows, w_cols, -1 if layer.bias is None else put(_np(layer.bias))))
+    b_hh = -1 if lstm is None else put(_np(lstm[3]))
+    params = _aligned_zeros(size)
+    at = 0
+    for piece in pieces:
+        params[at : at + piece.size] = piece
+        at += _aligned_size(piece.size)
+    return params, offsets, b_hh
 
 
 @dataclass(frozen=True, slots=True)
@@ -280,16 +415,6 @@ class _Plan:
     gate_f: Tensor
     hidden: Tensor
     logits: Tensor
-
-
-@nb.njit(cache=True, nogil=True)
-def scatter_rows(idx, h_rows, c_rows, h, c):  # pragma: no cover - jitted
-    """h[idx[r]] = h_rows[r] and c[idx[r]] = c_rows[r] for the first len(idx) rows."""
-    for r in range(idx.shape[0]):
-        b = idx[r]
-        for k in range(h.shape[1]):
-            h[b, k] = h_rows[r, k]
-            c[b, k] = c_rows[r, k]
 
 
 DENSE_MIN_ROWS = 16
