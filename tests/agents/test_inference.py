@@ -152,23 +152,24 @@ def test_shipped_adaptive_flies_the_same_actions_as_the_torch_modules() -> None:
     np.testing.assert_array_equal(flown[0], flown[1])
 
 
-@pytest.mark.parametrize("rows", [1, 6, DENSE_MIN_ROWS, 30])
+@pytest.mark.parametrize("rows", [1, 6, DENSE_MIN_ROWS, 30, 151])
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_compiled_forward_gives_the_bits_of_torchs_calls(case: str, rows: int) -> None:
-    # the compiled forward calls torch's own sgemm_ as torch's addmm does: the same bits, which
-    # keeps every flown mission unchanged (where the probe finds otherwise it is not used)
+    # the compiled forward calls torch's own sgemm_ and vmstanh_ as torch's addmm and tanh do and
+    # computes sigmoid as torch's vectorised loops do: the same bits, which keeps every flown
+    # mission unchanged (where the probe finds otherwise it is not used)
     torch.manual_seed(6)
     model = CASES[case]().eval()
     actor = FusedActor(model)
-    if actor._sgemm is None:
-        pytest.skip("torch exposes no sgemm_ giving its bits here")
+    if actor._compiled is None:
+        pytest.skip("torch exposes no sgemm_ and vmstanh_ giving its bits here")
     rng = np.random.default_rng(7)
     batch = rows + 4
     runs = []
     sequence = [observations(rng, batch, model.config) for _ in range(5)]
     masks = [np.sort(rng.choice(batch, rows, replace=False)) for _ in range(5)]
-    for backend in (actor._sgemm, None):
-        actor._sgemm = backend
+    for backend in (actor._compiled, None):
+        actor._compiled = backend
         h, c = actor.initial_state(batch)
         out = []
         for step, ((state, ego), idx) in enumerate(zip(sequence, masks, strict=True)):
@@ -189,6 +190,6 @@ def test_pickled_actor_acts_alike() -> None:
     h, c = actor.initial_state(5)
     first = actor(state, ego, np.arange(5), np.ones(5, bool), (h, c)).copy()
     copy = pickle.loads(pickle.dumps(actor))
-    assert (copy._sgemm is None) == (actor._sgemm is None)
+    assert (copy._compiled is None) == (actor._compiled is None)
     h, c = copy.initial_state(5)
     np.testing.assert_array_equal(copy(state, ego, np.arange(5), np.ones(5, bool), (h, c)), first)

@@ -1,22 +1,22 @@
-"""One forward of the two-stream network for acting over a whole batch, with few calls.
+"""One forward of the two-stream network for acting over a whole batch, in one compiled call.
 
 At act time the paper's small networks (:mod:`aoisearch.agents.networks`) cost more in torch's
 per-call overhead (a dozen module calls, the re-centring's gather, oneDNN's LSTM set-up) than in
 arithmetic. :class:`FusedActor` copies a trained network's weights out of torch once and runs the
-step on preallocated buffers: one Numba call gathers the acting missions' observations and
-recurrent state (scaling the state and re-centring m_t on the drone on the way) and runs every
-linear layer up to the LSTM's gates, calling the BLAS's ``sgemm_`` that torch's ``addmm`` calls,
-with the same arguments (:mod:`aoisearch.agents.inference_kernels`); torch's in-place sigmoid
-and tanh run the cell (its vectorised functions are not libm's, bit for bit); a second Numba call
-writes h and c back and runs the head. The LSTM cell is written out (two products and its gates)
-instead of oneDNN's LSTM, whose set-up per call costs more than its arithmetic at these sizes.
-Where torch exposes no ``sgemm_`` that gives its own bits (checked on a probe forward), every
-layer is a torch call on the same buffers instead. It runs on torch's current thread count and
-never changes it.
+step on preallocated buffers in one Numba call (:func:`aoisearch.agents.inference_kernels.forward`):
+it gathers the acting missions' observations and recurrent state (scaling the state and
+re-centring m_t on the drone on the way), runs every linear layer by calling the BLAS's
+``sgemm_`` that torch's ``addmm`` calls, with the same arguments, and the LSTM cell as torch's
+calls compute it (its vectorised sigmoid, MKL's tanh: :mod:`aoisearch.agents.activations`),
+and writes h and c back. The LSTM cell is written out (two products and its gates) instead of
+oneDNN's LSTM, whose set-up per call costs more than its arithmetic at these sizes. Where torch
+exposes no ``sgemm_`` / ``vmstanh_`` or they do not give its own bits (checked on probe
+forwards), the same steps run as torch calls on the same buffers. It runs on torch's current
+thread count and never changes it.
 
 The logits equal torch's forward within float32 rounding (tested to 1e-5) but are not
-bit-identical to it (oneDNN sums the LSTM in its own order); the compiled layers give the bits of
-the torch calls they replace (tested).
+bit-identical to it (oneDNN sums the LSTM in its own order); the compiled forward gives the bits
+of the torch calls it replaces (tested).
 """
 
 from __future__ import annotations
@@ -29,10 +29,10 @@ import torch
 from torch import Tensor, nn
 
 from aoisearch.agents import inference_kernels as kernels
-from aoisearch.agents.blas import torch_sgemm
+from aoisearch.agents.blas import address, torch_sgemm, torch_vml_tanh
 from aoisearch.agents.inference_kernels import PROGRAM_COLUMNS, SLOTS, gather_inputs, scatter_rows
 from aoisearch.agents.networks import TwoStreamNet, TwoStreamTrunk
-from aoisearch.types import BoolArray, FloatArray, IntArray
+from aoisearch.types import BoolArray, FloatArray, Int32Array, IntArray
 
 __all__ = ["DENSE_MIN_ROWS", "FusedActor", "gather_inputs", "scatter_rows"]
 
@@ -88,7 +88,7 @@ class FusedActor:
         self._params, self._weight_offsets, self._bias_hh = _pack_params(self._layers, self.lstm)
         self._capacity = 0
         self._dense: dict[int, tuple[Tensor, Tensor]] = {}  # id of a W^T view -> (it, its copy)
-        self._sgemm = self._choose_sgemm()
+        self._compiled = self._choose_compiled()
 
     def initial_state(self, num_missions: int) -> tuple[FloatArray, FloatArray]:
         """Zero (h, c), each (num_missions, hidden_size) float32."""
@@ -96,16 +96,16 @@ class FusedActor:
         return np.zeros(shape, np.float32), np.zeros(shape, np.float32)
 
     def __getstate__(self) -> dict[str, Any]:
-        # a ctypes function and views into buffers do not pickle: the copy makes its own
+        # ctypes functions and views into buffers do not pickle: the copy makes its own
         state = self.__dict__.copy()
-        for key in ("_sgemm", "_np", "_t", "_plans", "_scratch", "_program", "_slots", "_rows"):
+        for key in ("_compiled", "_np", "_t", "_plans", "_scratch", "_program", "_slots", "_rows"):
             state.pop(key, None)
         state["_capacity"], state["_dense"] = 0, {}
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._sgemm = self._choose_sgemm()
+        self._compiled = self._choose_compiled()
 
     def _layer_list(self) -> list[_Layer]:
         """The forward's linear layers in order: the streams (each one's last layer into its
@@ -170,28 +170,33 @@ class FusedActor:
         self._rows = np.arange(rows, dtype=np.int64)  # row r of compact inputs
         self._plans: dict[int, _Plan] = {}  # row count -> the calls on the buffers' first rows
 
-    def _choose_sgemm(self) -> Any | None:
-        """torch's own ``sgemm_`` for the compiled forward where it gives the bits of torch's
-        calls on a probe (a few rows and over DENSE_MIN_ROWS rows, every layer, h and c not
-        zero); None (torch's calls) otherwise."""
-        sgemm = torch_sgemm()
-        if sgemm is None:
+    def _choose_compiled(self) -> _Compiled | None:
+        """torch's own ``sgemm_`` and ``vmstanh_`` (and the block of its vectorised loops) for the
+        compiled forward where they give the bits of torch's calls on probes (a few rows, over
+        DENSE_MIN_ROWS and 100 rows, every layer, h and c not zero); None (torch's calls)
+        otherwise."""
+        sgemm, vml_tanh = torch_sgemm(), torch_vml_tanh()
+        block = _VECTOR_BLOCK.get(torch.backends.cpu.get_cpu_capability())
+        if sgemm is None or vml_tanh is None or block is None:
             return None
+        functions = np.array([0, 0], dtype=np.uint64)
+        functions[kernels.SGEMM], functions[kernels.VML_TANH] = address(sgemm), address(vml_tanh)
+        compiled = _Compiled(functions, kernels.call_words(), block)
         rng = np.random.default_rng(0)
-        for n in (3, DENSE_MIN_ROWS + 5):
+        for n in (3, DENSE_MIN_ROWS + 5, 100):
             state = rng.uniform(-2, 2, (n, self.state_size)).astype(np.float32)
             ego = rng.uniform(-1, 1, (n, self.side, self.side)).astype(np.float32)
             start = rng.uniform(-1, 1, (2, n, self.hidden_size)).astype(np.float32)
             results = []
-            for backend in (None, sgemm):
-                self._sgemm = backend
+            for backend in (None, compiled):
+                self._compiled = backend
                 h, c = start[0].copy(), start[1].copy()
                 logits = self(state, ego, np.arange(n), np.zeros(n, np.bool_), (h, c))
                 results.append((logits.copy(), h, c))
             for torch_result, direct in zip(*results, strict=True):
                 if not np.array_equal(torch_result, direct):
                     return None
-        return sgemm
+        return compiled
 
     def _layout(self, w: Tensor, dense: bool) -> Tensor:
         """W^T as the transposed view of the layer's weight, or (``dense``) its contiguous copy,
@@ -279,8 +284,15 @@ class FusedActor:
             raise ValueError(f"FusedActor needs one row per mission of idx ({n}); got {len(rows)}")
         rows = np.ascontiguousarray(rows, dtype=np.int64)
         starts = np.ascontiguousarray(starts, dtype=np.bool_)
-        if self._sgemm is not None:
-            inside = self._direct(plan, state, ego, rows, idx, starts, h, c, n)
+        compiled = self._compiled
+        if compiled is not None and (
+            n * 2 * self.hidden_size < _GRAIN_SIZE or torch.get_num_threads() == 1
+        ):  # (torch splits a larger activation between threads: its runs end elsewhere)
+            inside = kernels.forward(
+                compiled.functions, compiled.words, state, ego, rows, idx, starts, h, c,
+                self.scale, self.center, self._params, self._program, self._scratch, self._slots,
+                n >= DENSE_MIN_ROWS, compiled.block,
+            )  # fmt: skip
         else:
             inside = self._torch(plan, state, ego, rows, idx, starts, h, c)
         if not inside:
@@ -289,27 +301,6 @@ class FusedActor:
                 f"{np.asarray(rows)}"
             )
         return a["logits"][:n]
-
-    def _direct(
-        self, plan: _Plan, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
-        starts: BoolArray, h: FloatArray, c: FloatArray, n: int,
-    ) -> bool:  # fmt: skip
-        """The forward as two compiled calls around the LSTM cell's activations (torch's: its
-        vectorised sigmoid and tanh are not libm's, bit for bit) on the same buffers."""
-        dense = n >= DENSE_MIN_ROWS
-        args = (self._params, self._program, self._scratch, self._slots, dense)
-        if not kernels.forward_to_gates(
-            self._sgemm, state, ego, rows, idx, starts, h, c, self.scale, self.center, *args
-        ):
-            return False
-        if self.lstm is not None:
-            plan.sig_if.sigmoid_()
-            plan.sig_o.sigmoid_()
-            plan.tanh_g.tanh_()
-            plan.c.mul_(plan.gate_f).addcmul_(plan.gate_i, plan.tanh_g)
-            torch.tanh(plan.c, out=plan.hidden)
-            kernels.finish_lstm(self._sgemm, idx, h, c, *args)
-        return True
 
     def _torch(
         self, plan: _Plan, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
@@ -342,6 +333,23 @@ class FusedActor:
             torch.addmm(self.fc[1], plan.features, plan.fc, out=plan.hidden).relu_()
         torch.addmm(self.head[1], plan.hidden, plan.head, out=plan.logits)
         return True
+
+
+@dataclass(frozen=True, slots=True)
+class _Compiled:
+    """What the compiled forward calls (:mod:`aoisearch.agents.blas`, by address) and the
+    elements of one block of torch's vectorised loops (two vectors: their last partial block runs
+    in scalar code, :func:`aoisearch.agents.activations.sigmoid_run`)."""
+
+    functions: np.ndarray  # (2,) uint64 addresses (kernels.SGEMM, kernels.VML_TANH)
+    words: Int32Array  # kernels.call_words(): arguments passed by reference, rewritten per call
+    block: int
+
+
+_VECTOR_BLOCK = {"AVX512": 32, "AVX2": 16}
+"""torch's CPU capability -> two vectors of float32."""
+_GRAIN_SIZE = 32768
+"""Elements from which torch's elementwise loops may split between threads (at::GRAIN_SIZE)."""
 
 
 @dataclass(frozen=True, slots=True)
