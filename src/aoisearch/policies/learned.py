@@ -34,7 +34,7 @@ from aoisearch.agents.networks import NetworkConfig, TwoStreamNet
 from aoisearch.envs.config import AblationConfig
 from aoisearch.envs.observations import observe_fresh
 from aoisearch.errors import CheckpointError
-from aoisearch.policies.moves import mission_random_ints
+from aoisearch.policies.moves import mission_random_ints_at
 from aoisearch.sim import NUM_ACTIONS, World
 from aoisearch.types import BoolArray, FloatArray, IntArray
 
@@ -245,7 +245,7 @@ class LearnedSubPolicy:
     @staticmethod
     def _sample(logits: FloatArray, world: World, idx: IntArray) -> IntArray:
         """Inverse-CDF draws from per-mission streams (seed, step): batch-independent."""
-        ints = mission_random_ints(world.seeds[idx], world.steps[idx], _SAMPLE_STREAM, _RESOLUTION)
+        ints = mission_random_ints_at(world.seeds, world.steps, idx, _SAMPLE_STREAM, _RESOLUTION)
         return sample_logits(logits, ints, _RESOLUTION)
 
 

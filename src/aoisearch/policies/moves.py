@@ -59,6 +59,30 @@ def mission_random_ints(seeds: IntArray, counters: IntArray, stream: int, high: 
     return out
 
 
+def mission_random_ints_at(
+    seeds: IntArray, counters: IntArray, missions: IntArray, stream: int, high: int
+) -> IntArray:
+    """``mission_random_ints(seeds[missions], counters[missions], stream, high)`` in one compiled
+    call, without the copies (what a policy acting on some missions draws each step).
+
+    Args:
+        seeds: (B,) int64 mission seeds (``world.seeds``).
+        counters: (B,) int64 counters (``world.steps``).
+        missions: (n,) int64 indices into them.
+        stream: as :func:`mission_random_ints`.
+        high: exclusive upper bound (> 0).
+    """
+    if high <= 0:
+        raise ValueError(f"mission_random_ints_at needs high > 0; got {high}")
+    out = np.empty(len(missions), dtype=np.int64)
+    if not _random_ints_at(
+        seeds, counters, np.ascontiguousarray(missions, dtype=np.int64), np.uint64(stream),
+        np.uint64(high), out,
+    ):  # fmt: skip
+        raise IndexError(f"mission_random_ints_at: missions must lie in [0, {len(seeds)})")
+    return out
+
+
 def mission_random_ints_numpy(
     seeds: IntArray, counters: IntArray, stream: int, high: int
 ) -> IntArray:
@@ -86,3 +110,19 @@ def _random_ints(seeds, counters, stream, high, out):  # pragma: no cover - jitt
         x = _mix(x ^ stream)
         x = _mix(x ^ counters[b])
         out[b] = np.int64(x % high)
+
+
+@nb.njit(cache=True, nogil=True)
+def _random_ints_at(seeds, counters, missions, stream, high, out):  # pragma: no cover - jitted
+    """out[r] as :func:`_random_ints` for mission ``missions[r]`` (int64 seeds and counters read
+    as uint64, as ``astype``); False (nothing drawn) where a mission lies outside the arrays."""
+    for r in range(missions.shape[0]):
+        if not (0 <= missions[r] < seeds.shape[0] and missions[r] < counters.shape[0]):
+            return False
+    for r in range(missions.shape[0]):
+        b = missions[r]
+        x = np.uint64(seeds[b]) * np.uint64(0xBF58476D1CE4E5B9)
+        x = _mix(x ^ stream)
+        x = _mix(x ^ np.uint64(counters[b]))
+        out[r] = np.int64(x % high)
+    return True
