@@ -185,10 +185,12 @@ class RegionController:
         active = ~world.done & ~self.stopped
         self._hand_over(world, active)
         actions = np.full(world.num_missions, int(Action.HOVER), dtype=np.int64)
-        for phase, fn in ((Phase.NAVIGATE, self.navigate_fn), (Phase.EXPLOIT, self.exploit_fn)):
-            mask = active & (self.phase == int(phase))
+        navigating = self.phase == int(Phase.NAVIGATE)
+        for fn, mask in (
+            (self.navigate_fn, active & navigating), (self.exploit_fn, active & ~navigating)
+        ):  # fmt: skip  # (a leg is navigating or exploiting: Phase has two members)
             if mask.any():
-                actions[mask] = np.asarray(fn(world, mask), dtype=np.int64)[mask]
+                np.copyto(actions, np.asarray(fn(world, mask), dtype=np.int64), where=mask)
         self.legs.advance(active)
         return actions
 

@@ -101,6 +101,28 @@ def remember_legs(world: World, idx: IntArray, memory: tuple[IntArray, IntArray,
     )  # fmt: skip
 
 
+def begin_step(
+    world: World, idx: IntArray, memory: tuple[IntArray, IntArray, IntArray]
+) -> BoolArray:
+    """:func:`leg_starts` then :func:`remember_legs` for the missions ``idx`` in one pass (a
+    policy that acts on them now)."""
+    out = np.empty(len(idx), dtype=np.bool_)
+    _begin_step(
+        np.ascontiguousarray(idx, dtype=np.int64), world.steps, world.target_region, world.seeds,
+        *memory, out,
+    )  # fmt: skip
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _begin_step(
+    idx, steps, target, seeds, last_step, last_target, last_seed, out
+):  # pragma: no cover - jitted
+    """:func:`_leg_starts` then :func:`_remember_legs` (``idx`` holds each mission once)."""
+    _leg_starts(idx, steps, target, seeds, last_step, last_target, last_seed, out)
+    _remember_legs(idx, steps, target, seeds, last_step, last_target, last_seed)
+
+
 @nb.njit(cache=True, nogil=True)
 def _leg_starts(
     idx, steps, target, seeds, last_step, last_target, last_seed, out
@@ -206,20 +228,18 @@ class LearnedSubPolicy:
         """(B,) actions; only the entries under ``mask`` are computed (others hover)."""
         if self._world_id != id(world) or self._batch != world.num_missions:
             self._bind(world)
-        mask = np.asarray(mask, dtype=np.bool_)
-        actions = np.full(world.num_missions, 4, dtype=np.int64)
         idx = np.flatnonzero(mask)
+        actions = np.full(self._batch, 4, dtype=np.int64)
         if idx.size == 0:
             return actions
         navigate = self.task == "navigate"
         state, ego, rows = self._observe(world, idx, navigate)
-        new = leg_starts(world, idx, self._legs)
+        new = begin_step(world, idx, self._legs)  # the memory is written for the next step now
         logits = self.actor(state, ego, idx, new, (self._h, self._c), rows=rows)
-        if world.zoned[world.map_index[idx]].any():
+        if world.zoned.any() and world.zoned[world.map_index[idx]].any():
             # never a move into a no-fly zone (maps without zones: every action, as trained)
             logits = np.where(world.action_mask(zoned_only=True, missions=idx), logits, -np.inf)
         actions[idx] = logits.argmax(-1) if self.greedy else self._sample(logits, world, idx)
-        remember_legs(world, idx, self._legs)
         return actions
 
     def _observe(
