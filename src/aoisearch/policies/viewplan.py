@@ -4,9 +4,10 @@ The planner keeps a belief b (B, H, W): the probability that each cell holds AoI
 drone has imaged. A view (an allowed drone cell) is worth the belief mass of the unimaged cells in
 its footprint (:func:`aoisearch.policies.viewplan_kernels.plan_views`); the drone flies to the
 view with the largest worth per step of travel (the world's shortest flyable paths:
-:meth:`~aoisearch.sim.World.travel_fields`, flown with :meth:`~aoisearch.sim.World.step_towards`)
-among those it can still reach within the
-remaining budget T - t (the method knows T), and plans again on arrival or every
+:meth:`~aoisearch.sim.World.travel_fields`, flown with :meth:`~aoisearch.sim.World.step_towards`,
+each step the one of the two shortest steps over more unimaged belief:
+:attr:`ViewPlanConfig.gainful_paths`) among those it can still reach within the remaining budget
+T - t (the method knows T), and plans again on arrival or every
 :attr:`ViewPlanConfig.replan_every` steps. The best few views by that worth are then re-scored by
 a two-view look-ahead (:mod:`aoisearch.policies.viewplan_lookahead`): the worth per step of the
 best tour from the drone to the view and on to one more view near it, so a view inside a
