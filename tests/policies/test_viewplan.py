@@ -304,6 +304,17 @@ def _new_cells(world: World, b: int, action: int) -> np.ndarray:
     return after & ~before
 
 
+def _view_values(world: World, belief: np.ndarray, bonus: float) -> np.ndarray:
+    """The planner's view values G of every mission (what gainful_steps reads)."""
+    B = world.num_missions
+    values = np.zeros((B, world.height, world.width))
+    viewplan_kernels.view_values(
+        np.arange(B), belief, world.seen, world.config.camera_half_size, bonus, world.flyable,
+        world.map_index, values, np.zeros((B, world.height)),
+    )  # fmt: skip
+    return values
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_gainful_steps_take_the_shortest_step_over_more_unimaged_belief(seed) -> None:
     """Against a brute force: the step kept is one of the world's two shortest steps, and the
@@ -324,9 +335,9 @@ def test_gainful_steps_take_the_shortest_step_over_more_unimaged_belief(seed) ->
     first = world.step_towards(targets)
     other = world.step_towards(targets, rows_first=False)
     chosen = first.copy()
-    s, bonus = world.config.camera_half_size, 0.01
+    bonus = 0.01
     viewplan_kernels.gainful_steps(
-        np.arange(6), world.pos, chosen, other, belief, world.seen, s, bonus
+        np.arange(6), world.pos, chosen, other, _view_values(world, belief, bonus)
     )
     for b in range(6):
         assert chosen[b] in (first[b], other[b])
@@ -353,7 +364,7 @@ def test_gainful_paths_reach_the_view_as_soon_and_obey_the_world() -> None:
         first = world.step_towards(target)
         other = world.step_towards(target, rows_first=False)
         viewplan_kernels.gainful_steps(
-            np.array([0]), world.pos, first, other, belief, world.seen, 2, 0.0
+            np.array([0]), world.pos, first, other, _view_values(world, belief, 1e-3)
         )
         world.step(first)
         steps += 1

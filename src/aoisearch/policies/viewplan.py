@@ -383,10 +383,7 @@ class ViewPlanPolicy:
         other = world.step_towards(self.targets, rows_first=False)
         differ = np.flatnonzero(live & (actions != other))
         if differ.size:
-            viewplan_kernels.gainful_steps(
-                differ, world.pos, actions, other, self.belief, world.seen,
-                world.config.camera_half_size, c.unseen_bonus,
-            )  # fmt: skip
+            viewplan_kernels.gainful_steps(differ, world.pos, actions, other, self.values)
         return actions
 
 

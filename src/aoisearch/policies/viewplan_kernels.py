@@ -375,42 +375,24 @@ def detection_floor(
 
 
 @nb.njit(cache=True, nogil=True)
-def _strip_gain(b, pr, pc, action, belief, seen, s, bonus):  # pragma: no cover - jitted
-    """The unimaged belief mass (+ ``bonus`` per unimaged cell) of the strip of cells that
-    drone ``b`` at (pr, pc) newly covers with ``action``: its footprint's leading row or column
-    after the move (the footprint lies inside the map wherever a drone may stand)."""
-    dr = ACTION_DELTAS[action, 0]
-    dc = ACTION_DELTAS[action, 1]
-    nr = pr + dr
-    nc = pc + dc
-    gain = 0.0
-    for k in range(-s, s + 1):
-        r = nr + dr * s if dr != 0 else nr + k
-        c = nc + dc * s if dc != 0 else nc + k
-        if not seen[b, r, c]:
-            gain += belief[b, r, c] + bonus
-    return gain
-
-
-@nb.njit(cache=True, nogil=True)
-def gainful_steps(
-    missions, pos, first, second, belief, seen, s, bonus
-):  # pragma: no cover - jitted
+def gainful_steps(missions, pos, first, second, values):  # pragma: no cover - jitted
     """Between two steps along shortest paths to the same view (``first`` and ``second``, (B,)
     actions), each listed mission takes the one whose move newly covers more unimaged belief
-    mass (:func:`_strip_gain`); ties, and missions whose steps agree, keep ``first``. Written
-    into ``first`` in place; both steps shorten the travel alike, so the view is reached as
-    soon, and the cells flown over on the way are the more promising ones."""
+    mass; ties, and missions whose steps agree, keep ``first``. Written into ``first`` in place;
+    both steps shorten the travel alike, so the view is reached as soon, and the cells flown over
+    on the way are the more promising ones.
+
+    The drone's own footprint is imaged, so what a move newly covers is the unimaged worth of the
+    footprint it moves to: the view value G of the cell it steps onto (:func:`view_values`, kept
+    up to date around the drone)."""
     for i in range(missions.shape[0]):
         b = missions[i]
         a1 = first[b]
         a2 = second[b]
         if a1 == a2:
             continue
-        pr = pos[b, 0]
-        pc = pos[b, 1]
-        g1 = _strip_gain(b, pr, pc, a1, belief, seen, s, bonus)
-        g2 = _strip_gain(b, pr, pc, a2, belief, seen, s, bonus)
+        g1 = values[b, pos[b, 0] + ACTION_DELTAS[a1, 0], pos[b, 1] + ACTION_DELTAS[a1, 1]]
+        g2 = values[b, pos[b, 0] + ACTION_DELTAS[a2, 0], pos[b, 1] + ACTION_DELTAS[a2, 1]]
         if g2 > g1:
             first[b] = a2
 
