@@ -104,12 +104,18 @@ def _mix(x):  # pragma: no cover - jitted
 
 
 @nb.njit(cache=True, nogil=True)
+def _draw(seed, counter, stream, high):  # pragma: no cover - jitted
+    """One mission's integer in [0, high) from its uint64 (seed, counter, stream)."""
+    x = seed * np.uint64(0xBF58476D1CE4E5B9)
+    x = _mix(x ^ stream)
+    x = _mix(x ^ counter)
+    return np.int64(x % high)
+
+
+@nb.njit(cache=True, nogil=True)
 def _random_ints(seeds, counters, stream, high, out):  # pragma: no cover - jitted
     for b in range(seeds.shape[0]):
-        x = seeds[b] * np.uint64(0xBF58476D1CE4E5B9)
-        x = _mix(x ^ stream)
-        x = _mix(x ^ counters[b])
-        out[b] = np.int64(x % high)
+        out[b] = _draw(seeds[b], counters[b], stream, high)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -121,8 +127,5 @@ def _random_ints_at(seeds, counters, missions, stream, high, out):  # pragma: no
             return False
     for r in range(missions.shape[0]):
         b = missions[r]
-        x = np.uint64(seeds[b]) * np.uint64(0xBF58476D1CE4E5B9)
-        x = _mix(x ^ stream)
-        x = _mix(x ^ np.uint64(counters[b]))
-        out[r] = np.int64(x % high)
+        out[r] = _draw(np.uint64(seeds[b]), np.uint64(counters[b]), stream, high)
     return True
