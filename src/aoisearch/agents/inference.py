@@ -272,9 +272,6 @@ class FusedActor:
             )
         if n > self._capacity:
             self._allocate(max(n, hidden[0].shape[0]))
-        plan = self._plans.get(n)
-        if plan is None:  # at most one plan per row count (views: no memory of their own)
-            plan = self._plans[n] = self._plan(n)
         a = self._np
         idx = np.ascontiguousarray(idx, dtype=np.int64)
         h, c = hidden
@@ -294,7 +291,7 @@ class FusedActor:
                 n >= DENSE_MIN_ROWS, compiled.block,
             )  # fmt: skip
         else:
-            inside = self._torch(plan, state, ego, rows, idx, starts, h, c)
+            inside = self._torch(n, state, ego, rows, idx, starts, h, c)
         if not inside:
             raise ValueError(
                 f"FusedActor rows must lie in [0, {min(state.shape[0], ego.shape[0])}); got "
@@ -303,10 +300,14 @@ class FusedActor:
         return a["logits"][:n]
 
     def _torch(
-        self, plan: _Plan, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
+        self, n: int, state: FloatArray, ego: FloatArray, rows: IntArray, idx: IntArray,
         starts: BoolArray, h: FloatArray, c: FloatArray,
     ) -> bool:  # fmt: skip
-        """The forward as torch calls on the buffers (where torch's sgemm_ is not at hand)."""
+        """The forward over ``n`` rows as torch calls on the buffers (where torch's sgemm_ is not
+        at hand or would not give torch's bits)."""
+        plan = self._plans.get(n)
+        if plan is None:  # at most one plan per row count (views: no memory of their own)
+            plan = self._plans[n] = self._plan(n)
         a = self._np
         inside = gather_inputs(
             state, ego, rows, idx, starts, h, c, self.scale, self.center,
